@@ -1,0 +1,3 @@
+from rastercli.cli import main
+
+main()

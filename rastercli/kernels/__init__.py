@@ -1,0 +1,27 @@
+"""Numba kernels: @njit functions over contiguous arrays and scalars only.
+
+The stages, in order: vertex.transform_vertices (parallel over vertices), setup.setup_triangles
+(serial: clip, cull, snap, edge equations, binning into bands of rows), raster.rasterize (parallel
+over bands: coverage and depth, the visible triangle per pixel), shade.shade (parallel over bands:
+PixelShading of each visible pixel, MaxToOne, 8-bit rounding).
+"""
+
+# Outcode bits of a clip-space vertex (kernels.vertex) and the planes setup clips against.
+NEAR = 1  # z < 0
+FAR = 2  # z > w: only for trivial rejection; pixels past far are rejected one by one
+RIGHT = 4  # x > guard·w
+LEFT = 8  # x < -guard·w
+TOP = 16  # y > guard·w
+BOTTOM = 32  # y < -guard·w
+CLIP_PLANES = NEAR | RIGHT | LEFT | TOP | BOTTOM
+
+# Shading modes, an explicit tag per variant.
+MODE_OBSERVED_AREA = 0
+MODE_DIFFUSE = 1
+MODE_SPECULAR = 2
+MODE_COMBINED = 3
+MODE_DEPTH = 4
+
+CULL_BACK = 0
+CULL_FRONT = 1
+CULL_NONE = 2

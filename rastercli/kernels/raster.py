@@ -1,0 +1,64 @@
+"""Raster stage: coverage and depth per band of rows, in parallel.
+
+Each band is owned by one iteration, so no two threads write the same pixel, and within a band the
+triangles come in index order: with the strict `less` depth test an equal depth keeps the earlier
+triangle whatever the thread count. The result is the visible screen triangle per pixel (or -1);
+shading happens once per visible pixel afterwards (kernels.shade).
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
+
+
+@njit(parallel=True, cache=True)
+def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
+              depth, triangle_ids, coverage):
+    """Fill depth (H, W) float64 with z/w and triangle_ids (H, W) int32 with screen triangles.
+
+    band_order (B,) int64 is the order bands are handed to threads (interleaved, for balance).
+    coverage is (H, W) int32 to count every sample each triangle covers (tests of the fill rule),
+    or (0, 0) to skip counting.
+    """
+    height, width = depth.shape
+    count_coverage = coverage.shape[0] == height
+    for k in prange(band_order.shape[0]):
+        band = band_order[k]
+        row0 = band * band_rows
+        row1 = min(height, row0 + band_rows)
+        for y in range(row0, row1):
+            for x in range(width):
+                depth[y, x] = np.inf
+                triangle_ids[y, x] = -1
+        for e in range(band_start[band], band_start[band + 1]):
+            s = band_triangles[e]
+            a0, b0, c0, bias0 = edges[s, 0, 0], edges[s, 0, 1], edges[s, 0, 2], edges[s, 0, 3]
+            a1, b1, c1, bias1 = edges[s, 1, 0], edges[s, 1, 1], edges[s, 1, 2], edges[s, 1, 3]
+            a2, b2, c2, bias2 = edges[s, 2, 0], edges[s, 2, 1], edges[s, 2, 2], edges[s, 2, 3]
+            inv_area = 1.0 / areas[s]
+            z0, z1, z2 = zw[s, 0, 0], zw[s, 0, 1], zw[s, 0, 2]
+            x0, x1 = info[s, 2], info[s, 3]
+            y_first = max(info[s, 4], row0)
+            y_last = min(info[s, 5], row1 - 1)
+            px0 = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
+            step0 = a0 * SUBPIXEL_ONE
+            step1 = a1 * SUBPIXEL_ONE
+            step2 = a2 * SUBPIXEL_ONE
+            for y in range(y_first, y_last + 1):
+                py = np.int64(y) * SUBPIXEL_ONE + SUBPIXEL_HALF
+                e0 = a0 * px0 + b0 * py + c0
+                e1 = a1 * px0 + b1 * py + c1
+                e2 = a2 * px0 + b2 * py + c2
+                for x in range(x0, x1 + 1):
+                    if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0:
+                        if count_coverage:
+                            coverage[y, x] += 1
+                        # z/w is affine in screen space: the screen barycentrics weight it.
+                        z = (e0 * z0 + e1 * z1 + e2 * z2) * inv_area
+                        if z <= 1.0 and z < depth[y, x]:
+                            depth[y, x] = z
+                            triangle_ids[y, x] = s
+                    e0 += step0
+                    e1 += step1
+                    e2 += step2

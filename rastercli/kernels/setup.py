@@ -1,0 +1,231 @@
+"""Triangle setup: clip, cull, snap to the sub-pixel grid, edge equations, and binning into bands.
+
+Serial on purpose: it is a small share of a frame, and emitting screen triangles in index order
+(a clipped triangle's fan in its own order) is what lets every band keep depth ties in index order.
+
+A screen triangle remembers the mesh triangle it came from (`info[s, 0]`). A clipped one also has a
+row in `weights`: the barycentric weights of its three corners with respect to that mesh triangle,
+in clip space, so the shader interpolates the mesh's own vertex attributes.
+"""
+
+import numpy as np
+from numba import njit
+
+from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
+from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, NEAR, RIGHT, TOP
+
+# Sutherland-Hodgman against at most five planes: a triangle grows to at most 8 vertices, and its
+# fan to at most 6 triangles.
+MAX_POLYGON = 9
+MAX_FAN = 6
+PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
+
+
+@njit(cache=True)
+def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
+    """Signed distance to a clip plane in homogeneous space; inside is >= 0."""
+    if plane == NEAR:
+        return z
+    if plane == RIGHT:
+        return guard_x * w - x
+    if plane == LEFT:
+        return guard_x * w + x
+    if plane == TOP:
+        return guard_y * w - y
+    return guard_y * w + y
+
+
+@njit(cache=True)
+def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon, out_weights):
+    """Clip a convex polygon against one plane; returns the new vertex count.
+
+    The intersection is always computed from the inside vertex towards the outside one, so two
+    triangles sharing an edge produce bit-identical clip vertices on it (no cracks).
+    """
+    out = 0
+    for i in range(count):
+        j = (i + 1) % count
+        di = _plane_distance(plane, polygon[i, 0], polygon[i, 1], polygon[i, 2], polygon[i, 3],
+                             guard_x, guard_y)
+        dj = _plane_distance(plane, polygon[j, 0], polygon[j, 1], polygon[j, 2], polygon[j, 3],
+                             guard_x, guard_y)
+        if di >= 0.0:
+            for c in range(4):
+                out_polygon[out, c] = polygon[i, c]
+            for c in range(3):
+                out_weights[out, c] = weights[i, c]
+            out += 1
+        if (di >= 0.0) != (dj >= 0.0):
+            a, b, da, db = (i, j, di, dj) if di >= 0.0 else (j, i, dj, di)
+            t = da / (da - db)
+            for c in range(4):
+                out_polygon[out, c] = polygon[a, c] + t * (polygon[b, c] - polygon[a, c])
+            for c in range(3):
+                out_weights[out, c] = weights[a, c] + t * (weights[b, c] - weights[a, c])
+            out += 1
+    return out
+
+
+@njit(cache=True)
+def _ceil_div(a, b):
+    return -((-a) // b)
+
+
+@njit(cache=True)
+def _setup_screen_triangle(corners, width, height, cull_mode, s, edges, areas, info, zw):
+    """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
+
+    Returns False when it covers no pixel centre: zero area, culled, or outside the screen.
+    """
+    sx = np.empty(3, np.int64)
+    sy = np.empty(3, np.int64)
+    for k in range(3):
+        inv_w = 1.0 / corners[k, 3]
+        x_screen = (corners[k, 0] * inv_w + 1.0) * 0.5 * width
+        y_screen = (1.0 - corners[k, 1] * inv_w) * 0.5 * height
+        sx[k] = np.int64(np.rint(x_screen * SUBPIXEL_ONE))
+        sy[k] = np.int64(np.rint(y_screen * SUBPIXEL_ONE))
+        zw[s, 0, k] = corners[k, 2] * inv_w
+        zw[s, 1, k] = inv_w
+    # Twice the signed area; positive for clockwise on screen (y down): a front face.
+    area2 = (sx[1] - sx[0]) * (sy[2] - sy[0]) - (sy[1] - sy[0]) * (sx[2] - sx[0])
+    if area2 == 0:
+        return False
+    if cull_mode == CULL_BACK and area2 < 0:
+        return False
+    if cull_mode == CULL_FRONT and area2 > 0:
+        return False
+    # Orient every triangle so that the inside has positive edge functions.
+    sign = 1 if area2 > 0 else -1
+    x_min = min(sx[0], min(sx[1], sx[2]))
+    x_max = max(sx[0], max(sx[1], sx[2]))
+    y_min = min(sy[0], min(sy[1], sy[2]))
+    y_max = max(sy[0], max(sy[1], sy[2]))
+    x0 = max(0, _ceil_div(x_min - SUBPIXEL_HALF, SUBPIXEL_ONE))
+    x1 = min(width - 1, (x_max - SUBPIXEL_HALF) // SUBPIXEL_ONE)
+    y0 = max(0, _ceil_div(y_min - SUBPIXEL_HALF, SUBPIXEL_ONE))
+    y1 = min(height - 1, (y_max - SUBPIXEL_HALF) // SUBPIXEL_ONE)
+    if x0 > x1 or y0 > y1:
+        return False
+    for k in range(3):
+        # Edge k runs from corner k+1 to corner k+2 and is zero on them; its value over the
+        # area is corner k's screen barycentric.
+        i = (k + 1) % 3
+        j = (k + 2) % 3
+        dx = sign * (sx[j] - sx[i])
+        dy = sign * (sy[j] - sy[i])
+        edges[s, k, 0] = -dy
+        edges[s, k, 1] = dx
+        edges[s, k, 2] = dy * sx[i] - dx * sy[i]
+        # Top-left rule: a top edge is horizontal with the inside below it (it runs in +x), a
+        # left edge runs upwards (-y). Samples on any other edge are left to the neighbour.
+        top_left = (dy == 0 and dx > 0) or dy < 0
+        edges[s, k, 3] = 0 if top_left else 1
+    areas[s] = sign * area2
+    info[s, 2] = x0
+    info[s, 3] = x1
+    info[s, 4] = y0
+    info[s, 5] = y1
+    return True
+
+
+@njit(cache=True)
+def setup_triangles(triangles, clip, outcodes, width, height, guard_x, guard_y, cull_mode,
+                    band_rows):
+    """Clip, cull, snap and bin every mesh triangle.
+
+    triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32. Returns, for S screen
+    triangles:
+      edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
+        top-left bias (a sample is inside when E - bias >= 0 for all three edges);
+      areas (S,) int64: twice the area, > 0;
+      info (S, 6) int32: mesh triangle, weights row (-1: not clipped), x0, x1, y0, y1 (pixels);
+      zw (S, 2, 3) float64: z/w and 1/w of the corners;
+      weights (R, 3, 3) float64: corner k's weights of the mesh triangle's vertices;
+      band_start (B + 1,) int64 and band_triangles (sum,) int32: the screen triangles touching
+        each band of rows, in index order.
+    """
+    m = triangles.shape[0]
+    capacity = 0
+    clip_capacity = 0
+    for f in range(m):
+        a, b, c = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+        if outcodes[a] & outcodes[b] & outcodes[c]:
+            continue
+        if (outcodes[a] | outcodes[b] | outcodes[c]) & CLIP_PLANES:
+            capacity += MAX_FAN
+            clip_capacity += MAX_FAN
+        else:
+            capacity += 1
+    edges = np.empty((capacity, 3, 4), np.int64)
+    areas = np.empty(capacity, np.int64)
+    info = np.empty((capacity, 6), np.int32)
+    zw = np.empty((capacity, 2, 3), np.float64)
+    weights = np.empty((clip_capacity, 3, 3), np.float64)
+
+    corners = np.empty((3, 4), np.float64)
+    polygon = np.empty((MAX_POLYGON, 4), np.float64)
+    polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
+    scratch = np.empty((MAX_POLYGON, 4), np.float64)
+    scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
+    count = 0
+    clip_count = 0
+    for f in range(m):
+        a, b, c = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+        if outcodes[a] & outcodes[b] & outcodes[c]:
+            continue  # wholly outside one plane
+        planes = (outcodes[a] | outcodes[b] | outcodes[c]) & CLIP_PLANES
+        if planes == 0:
+            for k in range(3):
+                for q in range(4):
+                    corners[k, q] = clip[triangles[f, k], q]
+            if _setup_screen_triangle(corners, width, height, cull_mode, count, edges, areas,
+                                      info, zw):
+                info[count, 0] = f
+                info[count, 1] = -1
+                count += 1
+            continue
+        n = 3
+        for k in range(3):
+            for q in range(4):
+                polygon[k, q] = clip[triangles[f, k], q]
+            for q in range(3):
+                polygon_weights[k, q] = 1.0 if q == k else 0.0
+        for plane in PLANE_ORDER:
+            if planes & plane and n >= 3:
+                n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
+                                  scratch, scratch_weights)
+                polygon[:n] = scratch[:n]
+                polygon_weights[:n] = scratch_weights[:n]
+        for i in range(1, n - 1):
+            for q in range(4):
+                corners[0, q] = polygon[0, q]
+                corners[1, q] = polygon[i, q]
+                corners[2, q] = polygon[i + 1, q]
+            if _setup_screen_triangle(corners, width, height, cull_mode, count, edges, areas,
+                                      info, zw):
+                for q in range(3):
+                    weights[clip_count, 0, q] = polygon_weights[0, q]
+                    weights[clip_count, 1, q] = polygon_weights[i, q]
+                    weights[clip_count, 2, q] = polygon_weights[i + 1, q]
+                info[count, 0] = f
+                info[count, 1] = clip_count
+                clip_count += 1
+                count += 1
+
+    # Bin into bands of rows: count, prefix sum, fill in index order.
+    bands = (height + band_rows - 1) // band_rows
+    band_start = np.zeros(bands + 1, np.int64)
+    for s in range(count):
+        for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+            band_start[band + 1] += 1
+    for band in range(bands):
+        band_start[band + 1] += band_start[band]
+    fill = band_start[:-1].copy()
+    band_triangles = np.empty(band_start[bands], np.int32)
+    for s in range(count):
+        for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+            band_triangles[fill[band]] = s
+            fill[band] += 1
+    return (edges[:count], areas[:count], info[:count], zw[:count], weights[:clip_count],
+            band_start, band_triangles)

@@ -1,0 +1,71 @@
+"""Vertex stage: object space to clip and world space, with outcodes for clipping."""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP
+
+
+@njit(parallel=True, cache=True)
+def transform_vertices(positions, normals, tangents, clip_from_object, world_from_object,
+                       guard_x, guard_y, clip, world, world_normals, world_tangents, outcodes):
+    """Transform every vertex (row vectors: p · M).
+
+    positions, normals (N, 3) float32; tangents (N, 3) float32 or (0, 3) when not needed;
+    clip_from_object, world_from_object (4, 4) float64. Writes clip (N, 4), world (N, 3),
+    world_normals (N, 3) and world_tangents (N or 0, 3) float64, the last two normalized (zero
+    stays zero), and outcodes (N,) int32.
+    """
+    n = positions.shape[0]
+    with_tangents = tangents.shape[0] == n
+    m = clip_from_object
+    r = world_from_object
+    for i in prange(n):
+        x = np.float64(positions[i, 0])
+        y = np.float64(positions[i, 1])
+        z = np.float64(positions[i, 2])
+        for c in range(4):
+            clip[i, c] = x * m[0, c] + y * m[1, c] + z * m[2, c] + m[3, c]
+        for c in range(3):
+            world[i, c] = x * r[0, c] + y * r[1, c] + z * r[2, c] + r[3, c]
+        # Normals and tangents by the 3x3 part (scale is uniform), then normalized.
+        nx = np.float64(normals[i, 0])
+        ny = np.float64(normals[i, 1])
+        nz = np.float64(normals[i, 2])
+        wx = nx * r[0, 0] + ny * r[1, 0] + nz * r[2, 0]
+        wy = nx * r[0, 1] + ny * r[1, 1] + nz * r[2, 1]
+        wz = nx * r[0, 2] + ny * r[1, 2] + nz * r[2, 2]
+        length = math.sqrt(wx * wx + wy * wy + wz * wz)
+        inv = 1.0 / length if length > 1e-30 else 0.0
+        world_normals[i, 0] = wx * inv
+        world_normals[i, 1] = wy * inv
+        world_normals[i, 2] = wz * inv
+        if with_tangents:
+            tx = np.float64(tangents[i, 0])
+            ty = np.float64(tangents[i, 1])
+            tz = np.float64(tangents[i, 2])
+            wx = tx * r[0, 0] + ty * r[1, 0] + tz * r[2, 0]
+            wy = tx * r[0, 1] + ty * r[1, 1] + tz * r[2, 1]
+            wz = tx * r[0, 2] + ty * r[1, 2] + tz * r[2, 2]
+            length = math.sqrt(wx * wx + wy * wy + wz * wz)
+            inv = 1.0 / length if length > 1e-30 else 0.0
+            world_tangents[i, 0] = wx * inv
+            world_tangents[i, 1] = wy * inv
+            world_tangents[i, 2] = wz * inv
+        cx, cy, cz, cw = clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3]
+        code = 0
+        if cz < 0.0:
+            code |= NEAR
+        if cz > cw:
+            code |= FAR
+        if cx > guard_x * cw:
+            code |= RIGHT
+        if cx < -guard_x * cw:
+            code |= LEFT
+        if cy > guard_y * cw:
+            code |= TOP
+        if cy < -guard_y * cw:
+            code |= BOTTOM
+        outcodes[i] = code

@@ -1,0 +1,262 @@
+"""OBJ files to contiguous vertex arrays and int32 triangles (render spec, "OBJ, as read").
+
+Statements are grouped by kind and converted with numpy in one go; only the face tokens are split
+in Python. The result is left-handed (z negated, winding swapped, v replaced by 1 - v) and its
+vertices are unique (v, vt, vn) triples. Tangents are computed on request, because a render without
+the normal map needs none.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rastercli.errors import MeshError
+
+# Below this |det| a triangle's UVs are taken as degenerate: it adds nothing to the tangents.
+_UV_DET_EPSILON = 1e-12
+_LENGTH_EPSILON = 1e-12
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A triangle mesh in the renderer's left-handed object space.
+
+    positions (N, 3) float32, uvs (N, 2) float32, normals (N, 3) float32 (zero where no normal
+    could be found), triangles (M, 3) int32 indexing the vertices, clockwise front faces.
+    """
+
+    positions: np.ndarray
+    uvs: np.ndarray
+    normals: np.ndarray
+    triangles: np.ndarray
+    source: str = ""
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.positions)
+
+    @property
+    def triangle_count(self) -> int:
+        return len(self.triangles)
+
+
+def _parse_floats(path: str, rows: list[list[str]], line_numbers: list[int], kind: str,
+                  min_count: int, max_count: int, keep: int) -> np.ndarray:
+    """Rows of number tokens to an (n, keep) float64 array.
+
+    Components past `keep` (a position's w or colour, a texture coordinate's w) are dropped;
+    missing ones below `keep` are 0 (vt u has v = 0).
+    """
+    if not rows:
+        return np.zeros((0, keep))
+    lengths = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
+    bad = np.flatnonzero((lengths < min_count) | (lengths > max_count))
+    if bad.size:
+        i = int(bad[0])
+        raise MeshError(path, f"'{kind}' needs {min_count} to {max_count} numbers, got {lengths[i]}",
+                        line_numbers[i])
+    padding = ["0"] * keep
+    flat = [token for row in rows for token in (row + padding)[:keep]]
+    try:
+        values = np.array(flat, dtype=np.float64)
+    except ValueError:
+        for row, line in zip(rows, line_numbers):
+            for token in row[:keep]:
+                try:
+                    float(token)
+                except ValueError:
+                    raise MeshError(path, f"'{kind}': {token!r} is not a number", line) from None
+        raise
+    if not np.isfinite(values).all():
+        i = int(np.flatnonzero(~np.isfinite(values))[0]) // keep
+        raise MeshError(path, f"'{kind}': numbers must be finite", line_numbers[i])
+    return values.reshape(-1, keep)
+
+
+def _parse_faces(path: str, faces: list[list[str]], line_numbers: list[int],
+                 counts_before: np.ndarray, totals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Face tokens to corner index arrays.
+
+    Returns (corners (C, 3) int64 of 0-based (v, vt, vn) with -1 where absent, corner counts per
+    face). Positive indices may name any element of the file; negative ones count back from the
+    last one defined before the face.
+    """
+    sizes = np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces))
+    short = np.flatnonzero(sizes < 3)
+    if short.size:
+        i = int(short[0])
+        raise MeshError(path, f"a face needs at least 3 vertices, got {sizes[i]}", line_numbers[i])
+    raw = np.zeros((int(sizes.sum()), 3), dtype=np.int64)
+    corner = 0
+    for face, line in zip(faces, line_numbers):
+        for token in face:
+            parts = token.split("/")
+            if len(parts) > 3:
+                raise MeshError(path, f"face vertex {token!r} has more than v/vt/vn", line)
+            try:
+                for k, part in enumerate(parts):
+                    if part:
+                        raw[corner, k] = int(part)
+            except ValueError:
+                raise MeshError(path, f"face vertex {token!r} is not of the form v, v/vt, v//vn "
+                                      f"or v/vt/vn", line) from None
+            if raw[corner, 0] == 0:
+                raise MeshError(path, f"face vertex {token!r} has no position index", line)
+            corner += 1
+    corner_lines = np.repeat(np.asarray(line_numbers, dtype=np.int64), sizes)
+    before = np.repeat(counts_before, sizes, axis=0)  # (C, 3): v, vt, vn defined before the face
+    # 1-based indices count from the start, negative ones back from the last defined so far.
+    resolved = np.where(raw > 0, raw - 1, before + raw)
+    resolved[raw == 0] = -1
+    limit = np.where(raw > 0, totals[None, :], before)
+    out_of_range = (raw != 0) & ((resolved < 0) | (resolved >= limit))
+    if out_of_range.any():
+        c, k = (int(x) for x in np.argwhere(out_of_range)[0])
+        kind = ("v", "vt", "vn")[k]
+        scope = "in the file" if raw[c, k] > 0 else "before this face"
+        raise MeshError(path, f"{kind} index {raw[c, k]} is out of range ({limit[c, k]} defined "
+                              f"{scope})", int(corner_lines[c]))
+    return resolved, sizes
+
+
+def read_obj(path: str | Path) -> Mesh:
+    """Read an OBJ file (render spec, "OBJ, as read"). Raises MeshError naming file and line."""
+    shown = str(path)
+    try:
+        text = Path(path).read_bytes().decode("latin-1")
+    except OSError as exc:
+        raise MeshError(shown, f"cannot read: {exc.strerror or exc}") from None
+
+    rows: dict[str, list[list[str]]] = {"v": [], "vt": [], "vn": [], "f": []}
+    lines: dict[str, list[int]] = {"v": [], "vt": [], "vn": [], "f": []}
+    counts_before: list[tuple[int, int, int]] = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        tokens = line.split("#", 1)[0].split()
+        if not tokens:
+            continue
+        keyword = tokens[0]
+        # Statements other than v, vt, vn and f (o, g, s, mtllib, usemtl, l, ...) are skipped.
+        if keyword in rows:
+            if keyword == "f":
+                counts_before.append((len(rows["v"]), len(rows["vt"]), len(rows["vn"])))
+            rows[keyword].append(tokens[1:])
+            lines[keyword].append(number)
+
+    positions = _parse_floats(shown, rows["v"], lines["v"], "v", 3, 7, keep=3)
+    uvs = _parse_floats(shown, rows["vt"], lines["vt"], "vt", 1, 3, keep=2)
+    normals = _parse_floats(shown, rows["vn"], lines["vn"], "vn", 3, 3, keep=3)
+    if not rows["f"]:
+        raise MeshError(shown, "no faces")
+
+    totals = np.array([len(positions), len(uvs), len(normals)], dtype=np.int64)
+    corners, sizes = _parse_faces(shown, rows["f"], lines["f"],
+                                  np.asarray(counts_before, dtype=np.int64), totals)
+
+    # Fan each polygon (0, i, i+1), then swap the winding to (0, 2, 1) for left-handed space.
+    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    fan_sizes = sizes - 2
+    first = np.repeat(starts, fan_sizes)
+    step = np.arange(int(fan_sizes.sum())) - np.repeat(np.cumsum(fan_sizes) - fan_sizes, fan_sizes)
+    corner_triangles = np.stack([first, first + step + 2, first + step + 1], axis=1)
+
+    # Deduplicate corners by their (v, vt, vn) triple, keeping first-appearance order.
+    unique, first_index, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first_index, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    vertices = unique[order]
+    triangles = rank[inverse.reshape(-1)][corner_triangles]
+
+    # To left-handed: z negated, v replaced by 1 - v.
+    lh_positions = positions[vertices[:, 0]] * (1.0, 1.0, -1.0)
+    # A corner without vt gets uv (0, 0) before the flip.
+    raw_uvs = np.zeros((len(vertices), 2))
+    has_uv = vertices[:, 1] >= 0
+    raw_uvs[has_uv] = uvs[vertices[has_uv, 1]]
+    lh_uvs = raw_uvs * (1.0, -1.0) + (0.0, 1.0)
+
+    has_normal = vertices[:, 2] >= 0
+    lh_normals = np.zeros((len(vertices), 3))
+    if len(normals):
+        lh_normals[has_normal] = normals[vertices[has_normal, 2]] * (1.0, 1.0, -1.0)
+    if not has_normal.all():
+        smooth = smooth_normals(lh_positions, triangles, vertices[:, 0], len(positions))
+        lh_normals[~has_normal] = smooth[~has_normal]
+
+    return Mesh(
+        positions=np.ascontiguousarray(lh_positions, dtype=np.float32),
+        uvs=np.ascontiguousarray(lh_uvs, dtype=np.float32),
+        normals=np.ascontiguousarray(lh_normals, dtype=np.float32),
+        triangles=np.ascontiguousarray(triangles, dtype=np.int32),
+        source=shown,
+    )
+
+
+def _normalize_rows(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit rows, with zero rows left zero; also returns the lengths."""
+    lengths = np.linalg.norm(vectors, axis=1)
+    safe = np.where(lengths > _LENGTH_EPSILON, lengths, 1.0)
+    unit = np.where((lengths > _LENGTH_EPSILON)[:, None], vectors / safe[:, None], 0.0)
+    return unit, lengths
+
+
+def _sum_per_vertex(values: np.ndarray, triangles: np.ndarray, count: int) -> np.ndarray:
+    """Add each triangle's (M, 3) value to its three vertices."""
+    index = triangles.reshape(-1)
+    repeated = np.repeat(values, 3, axis=0)
+    return np.stack([np.bincount(index, repeated[:, k], minlength=count) for k in range(3)], axis=1)
+
+
+def smooth_normals(positions: np.ndarray, triangles: np.ndarray, position_index: np.ndarray,
+                   position_count: int) -> np.ndarray:
+    """Area-weighted normals per OBJ position, given back per vertex (render spec: missing vn)."""
+    p0, p1, p2 = (positions[triangles[:, k]] for k in range(3))
+    face_area_normals = np.cross(p1 - p0, p2 - p0)  # |n| = twice the area; points to the front
+    per_position = _sum_per_vertex(face_area_normals, position_index[triangles], position_count)
+    unit, _ = _normalize_rows(per_position)
+    return unit[position_index]
+
+
+def _any_perpendicular(normals: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to each unit row (+x where the row is zero)."""
+    axis = np.where((np.abs(normals[:, 0]) < 0.9)[:, None], (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    perpendicular = axis - normals * np.sum(normals * axis, axis=1, keepdims=True)
+    unit, _ = _normalize_rows(perpendicular)
+    return unit
+
+
+def compute_tangents(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Per-vertex unit tangents (N, 3) float32 and handedness (N,) float32 of ±1.
+
+    Render spec, "OBJ, as read": the handout's per-triangle formula, summed per vertex, made
+    perpendicular to the normal, with h = sign(dot(cross(n, tangent), B)) and 0 counted as +1.
+    """
+    positions = mesh.positions.astype(np.float64)
+    uvs = mesh.uvs.astype(np.float64)
+    tri = mesh.triangles
+    p0, p1, p2 = (positions[tri[:, k]] for k in range(3))
+    uv0, uv1, uv2 = (uvs[tri[:, k]] for k in range(3))
+    e0, e1 = p1 - p0, p2 - p0
+    dx = np.stack([uv1[:, 0] - uv0[:, 0], uv2[:, 0] - uv0[:, 0]], axis=1)
+    dy = np.stack([uv1[:, 1] - uv0[:, 1], uv2[:, 1] - uv0[:, 1]], axis=1)
+    det = dx[:, 0] * dy[:, 1] - dx[:, 1] * dy[:, 0]
+    usable = np.abs(det) > _UV_DET_EPSILON
+    inv_det = np.where(usable, 1.0 / np.where(usable, det, 1.0), 0.0)[:, None]
+    face_t = (e0 * dy[:, 1:2] - e1 * dy[:, 0:1]) * inv_det
+    face_b = (e1 * dx[:, 0:1] - e0 * dx[:, 1:2]) * inv_det
+
+    count = mesh.vertex_count
+    t_sum = _sum_per_vertex(face_t, tri, count)
+    b_sum = _sum_per_vertex(face_b, tri, count)
+    n, _ = _normalize_rows(mesh.normals.astype(np.float64))
+    rejected = t_sum - n * np.sum(n * t_sum, axis=1, keepdims=True)
+    tangents, lengths = _normalize_rows(rejected)
+    degenerate = lengths <= _LENGTH_EPSILON
+    if degenerate.any():
+        tangents[degenerate] = _any_perpendicular(n[degenerate])
+    handedness = np.where(np.sum(np.cross(n, tangents) * b_sum, axis=1) < 0.0, -1.0, 1.0)
+    return (np.ascontiguousarray(tangents, dtype=np.float32),
+            np.ascontiguousarray(handedness, dtype=np.float32))

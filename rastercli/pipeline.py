@@ -1,0 +1,270 @@
+"""The Renderer: the one place that knows the order of the stages.
+
+scene → mesh and maps (only those the mode needs) → vertex stage → clip, cull and bin → raster
+(visibility per band) → shade (per visible pixel) → uint8 image. A Renderer loads its assets and
+allocates its buffers once; every `render(t)` after that only runs the kernels.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from rastercli import kernels
+from rastercli.errors import AssetError, RenderError, SceneError
+from rastercli.fixedpoint import BAND_ROWS, guard_band_ndc
+from rastercli.kernels.raster import rasterize
+from rastercli.kernels.setup import setup_triangles
+from rastercli.kernels.shade import P_AMBIENT, P_CAMERA, P_INTENSITY, P_LIGHT, P_SHININESS, \
+    PARAM_COUNT, shade, shade_depth
+from rastercli.kernels.vertex import transform_vertices
+from rastercli.mesh import Mesh, compute_tangents, read_obj
+from rastercli.scene import Scene
+from rastercli.textures import load_texture
+from rastercli.transforms import clip_from_view, view_from_world, world_from_object
+
+MODE_TAGS = {
+    "observed-area": kernels.MODE_OBSERVED_AREA,
+    "diffuse": kernels.MODE_DIFFUSE,
+    "specular": kernels.MODE_SPECULAR,
+    "combined": kernels.MODE_COMBINED,
+    "depth": kernels.MODE_DEPTH,
+}
+CULL_TAGS = {"back": kernels.CULL_BACK, "front": kernels.CULL_FRONT, "none": kernels.CULL_NONE}
+_MAPS_BY_MODE = {
+    "observed-area": (),
+    "depth": (),
+    "diffuse": ("diffuse",),
+    "specular": ("specular", "gloss"),
+    "combined": ("diffuse", "specular", "gloss"),
+}
+# Buffer bytes per pixel: depth (8), triangle id (4), the image (3), the caller's copy (3), and
+# room for PNG encoding.
+_BYTES_PER_PIXEL = 24
+_NO_MAP = np.zeros((1, 1, 3), np.uint8)
+STAGES = ("vertex", "setup", "raster", "shade")
+
+
+def maps_needed(scene: Scene) -> tuple[str, ...]:
+    """The texture kinds the scene's shading mode reads (render spec, "Attributes")."""
+    kinds = _MAPS_BY_MODE[scene.shading.mode]
+    if kinds and scene.shading.normal_map:
+        kinds += ("normal",)
+    return kinds
+
+
+def _file_key(path: Path) -> tuple[str, int, int]:
+    stat = path.stat()
+    return str(path.resolve()), stat.st_mtime_ns, stat.st_size
+
+
+# Meshes, tangents and maps are cached by (path, mtime, size): renderers of one scene in several
+# modes (a contact sheet, animation workers) share one read-only copy.
+@functools.lru_cache(maxsize=8)
+def _cached_mesh(key: tuple[str, int, int]) -> Mesh:
+    mesh = read_obj(key[0])
+    for array in (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles):
+        array.flags.writeable = False
+    return mesh
+
+
+@functools.lru_cache(maxsize=8)
+def _cached_tangents(key: tuple[str, int, int]) -> tuple[np.ndarray, np.ndarray]:
+    tangents, handedness = compute_tangents(_cached_mesh(key))
+    tangents.flags.writeable = False
+    handedness.flags.writeable = False
+    return tangents, handedness
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_texture(key: tuple[str, int, int]) -> np.ndarray:
+    pixels = load_texture(key[0])
+    pixels.flags.writeable = False
+    return pixels
+
+
+def _available_memory() -> int | None:
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_buffer_memory(width: int, height: int, images: int = 1) -> None:
+    """Raise RenderError when the frame buffers would not fit in the memory available."""
+    needed = width * height * _BYTES_PER_PIXEL * images
+    available = _available_memory()
+    if available is not None and needed > available:
+        raise RenderError(f"a {width}×{height} render needs about {needed / 2**30:.1f} GiB of "
+                          f"buffers, but only {available / 2**30:.1f} GiB of memory is available")
+
+
+def band_order(bands: int, threads: int) -> np.ndarray:
+    """Bands interleaved so that numba's static split of a prange gives each thread every
+    threads-th band: the load stays balanced when the model covers only part of the frame."""
+    return np.concatenate([np.arange(r, bands, threads) for r in range(threads)]).astype(np.int64)
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One rendered frame and the buffers behind it.
+
+    image (H, W, 3) uint8; depth (H, W) float64 z/w (+inf where uncovered); triangle_ids (H, W)
+    int32, the visible mesh triangle (-1 where uncovered); coverage (H, W) int32, how many
+    triangles covered each sample before the depth test, or None when not asked for.
+    """
+
+    image: np.ndarray
+    depth: np.ndarray
+    triangle_ids: np.ndarray
+    coverage: np.ndarray | None
+
+
+class Renderer:
+    """Renders frames of one scene. Build once, then call `render(t)` for each frame.
+
+    Raises SceneError, MeshError or RenderError (all RastercliError) for bad input.
+    """
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.width = scene.render.width
+        self.height = scene.render.height
+        check_buffer_memory(self.width, self.height)
+        self.mode = MODE_TAGS[scene.shading.mode]
+        self.maps = maps_needed(scene)
+        self.mesh, self._tangents, self._handedness = self._load_mesh()
+        self._textures = {kind: self._load_texture(kind) for kind in self.maps}
+        self.timings_ms: dict[str, float] = {}
+
+        n = self.mesh.vertex_count
+        try:
+            self._clip = np.empty((n, 4))
+            self._world = np.empty((n, 3))
+            self._world_normals = np.empty((n, 3))
+            self._world_tangents = np.empty((n if self._tangents is not None else 0, 3))
+            self._outcodes = np.empty(n, np.int32)
+            self._depth = np.empty((self.height, self.width))
+            self._triangle_ids = np.empty((self.height, self.width), np.int32)
+        except MemoryError:
+            raise RenderError(f"not enough memory for a {self.width}×{self.height} render") from None
+
+        camera = scene.camera
+        self._view_projection = view_from_world(camera) @ clip_from_view(
+            camera, self.width / self.height)
+        self._guard_x = guard_band_ndc(self.width)
+        self._guard_y = guard_band_ndc(self.height)
+        params = np.zeros(PARAM_COUNT)
+        params[P_LIGHT:P_LIGHT + 3] = scene.light.unit_direction
+        params[P_INTENSITY] = scene.light.intensity
+        params[P_SHININESS] = scene.shading.shininess
+        params[P_AMBIENT:P_AMBIENT + 3] = scene.shading.ambient
+        params[P_CAMERA:P_CAMERA + 3] = camera.position
+        self._params = params
+        self._background = np.rint(np.asarray(scene.render.background) * 255.0).astype(np.uint8)
+        self._cull = CULL_TAGS[scene.render.cull]
+        self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
+
+    def _scene_error(self, key: str, message: str) -> SceneError:
+        return SceneError(key, message, self.scene.source)
+
+    def _load_mesh(self):
+        path = Path(self.scene.vehicle.mesh)
+        try:
+            key = _file_key(path)
+        except OSError as exc:
+            raise self._scene_error("vehicle.mesh", f"cannot read {str(path)!r}: "
+                                                    f"{exc.strerror or exc}") from None
+        mesh = _cached_mesh(key)
+        if "normal" in self.maps:
+            tangents, handedness = _cached_tangents(key)
+            return mesh, tangents, handedness
+        return mesh, None, None
+
+    def _load_texture(self, kind: str) -> np.ndarray:
+        key = f"vehicle.textures.{kind}"
+        path = self.scene.texture_path(kind)
+        if path is None:
+            why = "with shading.normal_map on" if kind == "normal" else ""
+            raise self._scene_error(key, f"is needed by shading.mode = "
+                                         f"{self.scene.shading.mode!r} {why}".rstrip()
+                                         + ", but the scene names no image")
+        try:
+            return _cached_texture(_file_key(Path(path)))
+        except OSError as exc:
+            raise self._scene_error(key, f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+        except AssetError as exc:
+            raise self._scene_error(key, str(exc)) from None
+
+    def render(self, t: float = 0.0) -> np.ndarray:
+        """The frame at time t seconds: a new (height, width, 3) uint8 array."""
+        return self._run(t, count_coverage=False)[0]
+
+    def render_frame(self, t: float = 0.0, count_coverage: bool = False) -> Frame:
+        """The frame at time t with copies of its depth and visibility buffers."""
+        image, info, coverage = self._run(t, count_coverage)
+        ids = self._triangle_ids
+        mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
+        return Frame(image=image, depth=self._depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
+                     coverage=coverage if count_coverage else None)
+
+    def _run(self, t: float, count_coverage: bool):
+        """Run every stage; returns the image, the screen triangles' info and the coverage."""
+        timings = self.timings_ms
+        clock = time.perf_counter
+        start = clock()
+        world = world_from_object(self.scene.vehicle, t)
+        clip_from_object = world @ self._view_projection
+        mesh = self.mesh
+        tangents = self._tangents if self._tangents is not None else np.zeros((0, 3), np.float32)
+        transform_vertices(mesh.positions, mesh.normals, tangents, clip_from_object, world,
+                           self._guard_x, self._guard_y, self._clip, self._world,
+                           self._world_normals, self._world_tangents, self._outcodes)
+        after_vertex = clock()
+        edges, areas, info, zw, weights, band_start, band_triangles = setup_triangles(
+            mesh.triangles, self._clip, self._outcodes, self.width, self.height,
+            self._guard_x, self._guard_y, self._cull, BAND_ROWS)
+        after_setup = clock()
+        order = band_order(self._bands, numba.get_num_threads())
+        coverage = (np.zeros((self.height, self.width), np.int32) if count_coverage
+                    else np.zeros((0, 0), np.int32))
+        rasterize(order, band_start, band_triangles, edges, areas, info, zw, BAND_ROWS,
+                  self._depth, self._triangle_ids, coverage)
+        after_raster = clock()
+        image = np.empty((self.height, self.width, 3), np.uint8)
+        if self.mode == kernels.MODE_DEPTH:
+            covered = self._triangle_ids >= 0
+            z_min = float(self._depth[covered].min()) if covered.any() else 0.0
+            z_max = float(self._depth[covered].max()) if covered.any() else 0.0
+            shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
+                        self._background, image)
+        else:
+            tex = self._textures
+            handedness = (self._handedness if self._handedness is not None
+                          else np.zeros(0, np.float32))
+            shade(order, BAND_ROWS, self._triangle_ids, edges, areas, info, zw, weights,
+                  mesh.triangles, self._world, self._world_normals, self._world_tangents,
+                  handedness, mesh.uvs, tex.get("diffuse", _NO_MAP), tex.get("normal", _NO_MAP),
+                  tex.get("specular", _NO_MAP), tex.get("gloss", _NO_MAP), self.mode,
+                  "normal" in tex, self._params, self._background, image)
+        end = clock()
+        timings["vertex"] = (after_vertex - start) * 1e3
+        timings["setup"] = (after_setup - after_vertex) * 1e3
+        timings["raster"] = (after_raster - after_setup) * 1e3
+        timings["shade"] = (end - after_raster) * 1e3
+        return image, info, coverage
+
+
+def render(scene: Scene, t: float = 0.0) -> np.ndarray:
+    """Render one frame of a scene (builds a Renderer; use Renderer for many frames)."""
+    return Renderer(scene).render(t)
+

@@ -1,0 +1,49 @@
+"""Image files to compact uint8 RGB arrays (render spec, "Textures").
+
+Any mode Pillow reads is converted to RGB; 16-bit and 32-bit integer images are scaled to 8 bits
+rather than clipped. Sampling itself is done per pixel by the shading kernel
+(`rastercli.kernels.shade`), which reads these arrays with row 0 at the top of the image.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from rastercli.errors import AssetError
+
+# Pillow's wide integer modes, and the largest value each can hold.
+_WIDE_MODES = {"I;16": 65535, "I;16B": 65535, "I;16L": 65535, "I;16N": 65535, "I": 65535}
+
+
+def _to_rgb_uint8(image: Image.Image) -> np.ndarray:
+    if image.mode in _WIDE_MODES or image.mode == "F":
+        values = np.asarray(image, dtype=np.float64)
+        top = 1.0 if image.mode == "F" else _WIDE_MODES[image.mode]
+        if image.mode == "I" and values.max(initial=0.0) <= 255.0:
+            top = 255.0  # an 8-bit image stored as 32-bit integers
+        gray = np.rint(np.clip(values / top, 0.0, 1.0) * 255.0).astype(np.uint8)
+        return np.repeat(gray[:, :, None], 3, axis=2)
+    return np.asarray(image.convert("RGB"), dtype=np.uint8)
+
+
+def load_texture(path: str | Path) -> np.ndarray:
+    """Read an image as a C-contiguous (height, width, 3) uint8 array.
+
+    Raises AssetError with the reason when the file is missing or Pillow cannot read it.
+    """
+    try:
+        with Image.open(path) as image:
+            image.load()
+            pixels = _to_rgb_uint8(image)
+    except FileNotFoundError:
+        raise AssetError(f"cannot open {str(path)!r}: no such file") from None
+    except UnidentifiedImageError:
+        raise AssetError(f"cannot read {str(path)!r}: not an image Pillow can read") from None
+    except (OSError, ValueError, SyntaxError) as exc:
+        raise AssetError(f"cannot read {str(path)!r}: {exc}") from None
+    except Image.DecompressionBombError as exc:
+        raise AssetError(f"cannot read {str(path)!r}: {exc}") from None
+    return np.ascontiguousarray(pixels)
