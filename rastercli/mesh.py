@@ -221,10 +221,12 @@ def smooth_normals(positions: np.ndarray, triangles: np.ndarray, position_index:
 
 
 def _any_perpendicular(normals: np.ndarray) -> np.ndarray:
-    """A unit vector perpendicular to each unit row (+x where the row is zero)."""
-    axis = np.where((np.abs(normals[:, 0]) < 0.9)[:, None], (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    """A unit vector perpendicular to each unit row: the world axis of the row's smallest
+    |component| (the first on ties), rejected against it; +x where the row is zero."""
+    axis = np.eye(3)[np.argmin(np.abs(normals), axis=1)]
     perpendicular = axis - normals * np.sum(normals * axis, axis=1, keepdims=True)
-    unit, _ = _normalize_rows(perpendicular)
+    unit, lengths = _normalize_rows(perpendicular)
+    unit[lengths <= _LENGTH_EPSILON] = (1.0, 0.0, 0.0)
     return unit
 
 

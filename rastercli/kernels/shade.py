@@ -45,6 +45,21 @@ def _normalize(x, y, z):
 
 
 @njit(cache=True)
+def _perpendicular(nx, ny, nz):
+    """A unit vector perpendicular to unit n, as mesh.compute_tangents picks it: the axis of
+    n's smallest |component| (the first on ties), rejected against n."""
+    ax, ay, az = abs(nx), abs(ny), abs(nz)
+    if ax <= ay and ax <= az:
+        px, py, pz = 1.0 - nx * nx, -nx * ny, -nx * nz
+    elif ay <= az:
+        px, py, pz = -ny * nx, 1.0 - ny * ny, -ny * nz
+    else:
+        px, py, pz = -nz * nx, -nz * ny, 1.0 - nz * nz
+    px, py, pz, ok = _normalize(px, py, pz)
+    return px, py, pz
+
+
+@njit(cache=True)
 def _to_byte(c):
     """round(clamp(c, 0, 1) · 255)."""
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
@@ -121,12 +136,8 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                     ty = w0 * world_tangents[i0, 1] + w1 * world_tangents[i1, 1] + w2 * world_tangents[i2, 1]
                     tz = w0 * world_tangents[i0, 2] + w1 * world_tangents[i1, 2] + w2 * world_tangents[i2, 2]
                     tx, ty, tz, ok = _normalize(tx, ty, tz)
-                    if not ok:  # any unit vector perpendicular to n
-                        if abs(nx) < 0.9:
-                            tx, ty, tz = 1.0 - nx * nx, -nx * ny, -nx * nz
-                        else:
-                            tx, ty, tz = -ny * nx, 1.0 - ny * ny, -ny * nz
-                        tx, ty, tz, ok = _normalize(tx, ty, tz)
+                    if not ok:
+                        tx, ty, tz = _perpendicular(nx, ny, nz)
                     h = w0 * handedness[i0] + w1 * handedness[i1] + w2 * handedness[i2]
                     sign = -1.0 if h < 0.0 else 1.0
                     bx = sign * (ny * tz - nz * ty)
