@@ -1,0 +1,184 @@
+"""Coverage, clipping, depth and interpolation on tiny scenes with exact expectations."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rastercli import Renderer
+from rastercli.scene import Light, Textures
+from tests.conftest import screen_to_view, tiny_scene, write_obj, write_png
+
+
+def grid_mesh(tmp_path, xs, ys, depth_of=lambda x, y: 1.0, size=16, flip=()):
+    """A grid of quads in pixel coordinates, two triangles each with alternating diagonals;
+    the triangles listed in `flip` get the opposite winding."""
+    points = [(x, y) for y in ys for x in xs]
+    positions = np.concatenate([screen_to_view([p], size, depth_of(*p)) for p in points])
+    n = len(xs)
+    triangles = []
+    for j in range(len(ys) - 1):
+        for i in range(n - 1):
+            a, b, c, d = j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i
+            if (i + j) % 2:
+                triangles += [[a, b, c], [a, c, d]]
+            else:
+                triangles += [[a, b, d], [b, c, d]]
+    for t in flip:
+        triangles[t] = triangles[t][::-1]
+    normals = np.tile([0.0, 0.0, -1.0], (len(points), 1))
+    return write_obj(tmp_path / "grid.obj", positions, triangles, normals=normals)
+
+
+def coverage(scene):
+    return Renderer(scene).render_frame(count_coverage=True).coverage
+
+
+def test_a_grid_covers_every_sample_exactly_once(tmp_path):
+    # Vertices on pixel centres (x.5), on pixel edges (x.0) and in between, on a tilted plane,
+    # with both windings and culling off.
+    xs = [1.5, 4.0, 6.5, 7.25, 9.5, 12.0, 14.5]
+    ys = [1.5, 3.0, 5.5, 8.5, 10.75, 14.5]
+    mesh = grid_mesh(tmp_path, xs, ys, depth_of=lambda x, y: 1.0 + 0.1 * x + 0.05 * y,
+                     flip=(0, 3, 7, 10, 21))
+    counts = coverage(tiny_scene(mesh, cull="none"))
+    expected = np.zeros((16, 16), np.int32)
+    # The outer left and top edges own their samples (top-left rule); right and bottom do not.
+    expected[1:14, 1:14] = 1
+    np.testing.assert_array_equal(counts, expected)
+
+
+def test_a_fan_around_a_vertex_on_a_pixel_centre(tmp_path):
+    size = 16
+    centre = (8.5, 8.5)
+    ring = [(8.5 + 6 * math.cos(a), 8.5 + 6 * math.sin(a))
+            for a in np.linspace(0, 2 * math.pi, 13)[:-1]]
+    points = [centre] + ring
+    positions = screen_to_view(points, size, 2.0)
+    triangles = [[0, 1 + k, 1 + (k + 1) % 12] for k in range(12)]  # clockwise on screen (y down)
+    mesh = write_obj(tmp_path / "fan.obj", positions, triangles,
+                     normals=np.tile([0, 0, -1.0], (13, 1)))
+    counts = coverage(tiny_scene(mesh, size=size, cull="back"))
+    assert counts.max() == 1
+    assert counts[8, 8] == 1  # the shared vertex's own pixel has exactly one owner
+    # Every sample strictly inside the ring polygon is covered.
+    yy, xx = np.mgrid[0:size, 0:size] + 0.5
+    inside = np.hypot(xx - 8.5, yy - 8.5) < 6 * math.cos(math.pi / 12) - 0.01
+    assert (counts[inside] == 1).all()
+
+
+def test_back_faces_are_culled_and_front_faces_kept(tmp_path):
+    positions = screen_to_view([(2, 2), (14, 2), (2, 14)], 16, 1.0)
+    clockwise = write_obj(tmp_path / "cw.obj", positions, [[0, 1, 2]])
+    counter = write_obj(tmp_path / "ccw.obj", positions, [[0, 2, 1]])
+    assert coverage(tiny_scene(clockwise, cull="back")).sum() > 0
+    assert coverage(tiny_scene(counter, cull="back")).sum() == 0
+    assert coverage(tiny_scene(counter, cull="front")).sum() > 0
+    assert coverage(tiny_scene(clockwise, cull="front")).sum() == 0
+    np.testing.assert_array_equal(coverage(tiny_scene(counter, cull="none")),
+                                  coverage(tiny_scene(clockwise, cull="none")))
+
+
+def test_zero_area_and_collinear_triangles_draw_nothing(tmp_path):
+    positions = screen_to_view([(2, 2), (8, 8), (14, 14), (2, 2)], 16, 1.0)
+    mesh = write_obj(tmp_path / "flat.obj", positions, [[0, 1, 2], [0, 3, 1], [1, 1, 2]])
+    frame = Renderer(tiny_scene(mesh, cull="none")).render_frame(count_coverage=True)
+    assert frame.coverage.sum() == 0 and (frame.image == 0).all()
+
+
+def test_a_ground_plane_through_the_near_plane_has_its_horizon_where_geometry_says(tmp_path):
+    # The plane y = -1 from 10 units behind the camera to 90 in front: it crosses the near
+    # plane and every screen edge. The ray through row j hits it at z = 1/(2(j + 0.5)/N - 1).
+    size = 32
+    positions = [[-50, -1, -10], [50, -1, -10], [50, -1, 90], [-50, -1, 90]]
+    mesh = write_obj(tmp_path / "ground.obj", positions, [[0, 3, 2], [0, 2, 1]],
+                     normals=[[0, 1, 0]] * 4)
+    scene = tiny_scene(mesh, size=size, cull="back", light=(0, -1, 0))
+    frame = Renderer(scene).render_frame()
+    rows_covered = (frame.triangle_ids >= 0).all(axis=1)
+    rows_empty = (frame.triangle_ids < 0).all(axis=1)
+    assert rows_empty[:16].all() and rows_covered[16:].all()
+    covered = frame.triangle_ids >= 0
+    assert np.isfinite(frame.depth[covered]).all() and (frame.depth[~covered] == np.inf).all()
+    # Depth is z/w = A·(1 - near/w), A = far/(far - near). Back from depth to view depth w, the
+    # plane y = -1 at depth w is seen at row Y = N/2·(1 + 1/w): the pixel centre's row, to
+    # within the 1/256-pixel vertex snap (near the horizon depth is very sensitive to it).
+    far, near = 100.0, 0.1
+    a = far / (far - near)
+    w = near * a / (a - frame.depth[16:, 5])
+    seen_at_row = size / 2 * (1.0 + 1.0 / w)
+    np.testing.assert_allclose(seen_at_row, np.arange(16, size) + 0.5, atol=1.0 / 256)
+    assert (frame.image[16:] == 255).all()  # lit head-on: observed area 1
+
+
+def test_geometry_behind_the_camera_never_reaches_the_screen(tmp_path):
+    # A triangle wholly behind the camera, whose naive projection would land on screen.
+    positions = [[-1, -1, -2], [1, -1, -2], [0, 1, -2]]
+    mesh = write_obj(tmp_path / "behind.obj", positions, [[0, 1, 2], [0, 2, 1]])
+    assert coverage(tiny_scene(mesh, cull="none")).sum() == 0
+
+
+def test_pixels_beyond_far_are_rejected(tmp_path):
+    positions = screen_to_view([(0, 0), (16, 0), (0, 16)], 16, 1.0)
+    positions[:, 2] = [50.0, 150.0, 50.0]
+    positions[:, :2] *= positions[:, 2:3]
+    mesh = write_obj(tmp_path / "far.obj", positions, [[0, 1, 2]])
+    frame = Renderer(tiny_scene(mesh, cull="none", far=100.0)).render_frame(count_coverage=True)
+    covered = frame.triangle_ids >= 0
+    assert covered.sum() < frame.coverage.sum()
+    assert (frame.depth[covered] <= 1.0).all()
+
+
+def test_equal_depths_keep_the_earlier_triangle(tmp_path):
+    positions = screen_to_view([(1, 1), (15, 1), (1, 15)], 16, 3.0)
+    mesh = write_obj(tmp_path / "twice.obj", np.concatenate([positions, positions]),
+                     [[0, 1, 2], [3, 4, 5]])
+    frame = Renderer(tiny_scene(mesh, cull="none")).render_frame()
+    ids = frame.triangle_ids[frame.triangle_ids >= 0]
+    assert ids.size > 0 and (ids == 0).all()
+
+
+def test_nearer_triangles_win(tmp_path):
+    near_tri = screen_to_view([(0, 0), (16, 0), (0, 16)], 16, 2.0)
+    far_tri = screen_to_view([(0, 0), (16, 0), (0, 16)], 16, 5.0)
+    mesh = write_obj(tmp_path / "two.obj", np.concatenate([far_tri, near_tri]),
+                     [[0, 1, 2], [3, 4, 5]])
+    frame = Renderer(tiny_scene(mesh, cull="none")).render_frame()
+    ids = frame.triangle_ids[frame.triangle_ids >= 0]
+    assert ids.size > 0 and (ids == 1).all()
+
+
+def test_perspective_correct_uv_matches_the_ray_plane_intersection(tmp_path):
+    # A quad from x = -1 at depth 1 to x = 3 at depth 4, with u = (x + 1)/4. Its texture's red
+    # channel is the column index, so the red byte of a pixel is floor(u · 256) exactly.
+    size = 64
+    positions = [[-1, -1, 1], [-1, 1, 1], [3, 1, 4], [3, -1, 4]]
+    uvs = [[0, 0], [0, 0], [1, 0], [1, 0]]
+    normals = [[0, 0, -1]] * 4
+    mesh = write_obj(tmp_path / "tilt.obj", positions, [[0, 1, 2], [0, 2, 3]], uvs, normals)
+    ramp = np.zeros((1, 256, 3), np.uint8)
+    ramp[0, :, 0] = np.arange(256)
+    texture = write_png(tmp_path / "ramp.png", ramp)
+    scene = tiny_scene(mesh, size=size, mode="diffuse", textures=Textures(diffuse=texture),
+                       light=(0, 0, 1))
+    scene = dataclasses.replace(scene, light=Light(direction=(0, 0, 1), intensity=math.pi))
+    frame = Renderer(scene).render_frame()
+    covered = frame.triangle_ids >= 0
+    dx = 2.0 * (np.arange(size) + 0.5) / size - 1.0
+    t = 1.75 / (1.0 - 0.75 * dx)
+    u = (dx * t + 1.0) / 4.0
+    expected = np.floor(u * 256.0)
+    clean = np.abs(u * 256.0 - np.round(u * 256.0)) > 1e-4
+    check = covered & clean[None, :]
+    assert check.sum() > 1000
+    expected_image = np.broadcast_to(expected, (size, size))
+    np.testing.assert_array_equal(frame.image[..., 0][check], expected_image[check])
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_band_order_partitions_every_band(threads):
+    from rastercli.pipeline import band_order
+
+    order = band_order(31, threads)
+    assert sorted(order.tolist()) == list(range(31))
