@@ -1,0 +1,90 @@
+"""rastercli against the independent float64 reference (tests/reference_renderer.py), written
+from the render spec alone, on models and views it was not tuned on: the embedded vehicle, a lumpy
+blob with mirrored UVs and TGA maps, and a camera inside the blob so that triangles cross the near
+plane and every screen edge. The bar is the faithful-implementation one of the render issue:
+≥ 99.9 % of pixels within 2/255 and PSNR ≥ 38 dB."""
+
+import dataclasses
+
+import pytest
+
+from rastercli import Renderer, load_scene
+from rastercli.compare import difference
+from rastercli.scene import Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle
+from tests.models import write_blob, write_maps
+from tests.reference_renderer import load_obj_reference, render_reference
+
+MODES = ["observed-area", "diffuse", "specular", "combined", "depth"]
+CASES = [(mode, True) for mode in MODES] + [(m, False) for m in ("diffuse", "specular", "combined")]
+
+
+@pytest.fixture(scope="module")
+def blob(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("blob")
+    mesh = write_blob(folder / "blob.obj")
+    maps = write_maps(folder, "blob", 512, seed=7, suffix=".tga")
+    return mesh, Textures(**maps), load_obj_reference(mesh)
+
+
+def blob_scene(mesh, textures, camera, size=(320, 240)):
+    return Scene(
+        render=RenderSettings(width=size[0], height=size[1]),
+        camera=camera,
+        vehicle=Vehicle(mesh=mesh, position=(0.0, 0.0, 40.0), textures=textures, yaw=0.3),
+        light=Light(),
+        shading=Shading(),
+    )
+
+
+def reference_of(scene, t, reference_mesh=None):
+    s = scene
+    return render_reference(
+        s.vehicle.mesh, width=s.render.width, height=s.render.height, t=t,
+        camera_position=s.camera.position, camera_target=s.camera.look_at, fov_deg=s.camera.fov,
+        near=s.camera.near, far=s.camera.far, vehicle_position=s.vehicle.position,
+        yaw=s.vehicle.yaw, scale=s.vehicle.scale, rotation_speed=s.vehicle.rotation_speed,
+        rotate=s.vehicle.rotate, light_direction=s.light.direction,
+        light_intensity=s.light.intensity, mode=s.shading.mode,
+        # Observed area needs no uv, so no normal map (render spec, "Attributes").
+        normal_map=s.shading.normal_map and s.shading.mode not in ("observed-area", "depth"),
+        shininess=s.shading.shininess, ambient=s.shading.ambient,
+        background=s.render.background, cull=s.render.cull,
+        **{kind: getattr(s.vehicle.textures, kind) for kind in ("diffuse", "normal", "specular", "gloss")},
+    )
+
+
+def assert_agrees(scene, t):
+    expected = reference_of(scene, t)
+    actual = Renderer(scene).render(t)
+    result = difference(expected, actual, tolerance=2)
+    assert result.share_over_tolerance <= 0.001 and result.psnr_db >= 38.0, result.summary()
+
+
+def with_mode(scene, mode, normal_map):
+    return dataclasses.replace(scene, shading=dataclasses.replace(scene.shading, mode=mode,
+                                                                  normal_map=normal_map))
+
+
+@pytest.mark.parametrize("mode, normal_map", CASES)
+def test_the_blob_from_outside(blob, mode, normal_map):
+    mesh, textures, _ = blob
+    scene = blob_scene(mesh, textures, Camera(position=(4.0, 6.0, 0.0), target=(0.0, 0.0, 40.0)))
+    assert_agrees(with_mode(scene, mode, normal_map), t=0.7)
+
+
+@pytest.mark.parametrize("mode, normal_map", CASES)
+def test_the_camera_inside_the_blob(blob, mode, normal_map):
+    mesh, textures, _ = blob
+    camera = Camera(position=(2.0, 1.0, 36.0), target=(-3.0, 0.0, 40.0), fov=70.0, near=0.1)
+    scene = dataclasses.replace(blob_scene(mesh, textures, camera),
+                                render=RenderSettings(width=320, height=240, cull="none"))
+    assert_agrees(with_mode(scene, mode, normal_map), t=0.0)
+
+
+@pytest.mark.parametrize("mode, normal_map", CASES)
+@pytest.mark.parametrize("t", [0.0, 1.0])
+def test_the_default_scene(mode, normal_map, t):
+    scene = load_scene()
+    if not scene.vehicle.mesh.exists():
+        pytest.skip("the embedded vehicle is not generated yet")
+    assert_agrees(with_mode(scene, mode, normal_map), t=t)
