@@ -11,7 +11,7 @@ in clip space, so the shader interpolates the mesh's own vertex attributes.
 import numpy as np
 from numba import njit
 
-from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
+from rastercli.fixedpoint import SUBPIXEL_BITS, SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, NEAR, RIGHT, TOP
 
 # Sutherland-Hodgman against at most five planes: a triangle grows to at most 8 vertices, and its
@@ -66,27 +66,30 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
     return out
 
 
-@njit(cache=True)
-def _ceil_div(a, b):
-    return -((-a) // b)
 
 
-@njit(cache=True)
+@njit(inline="always")
+def _snap(corner, width, height, s, k, zw):
+    """Screen position of a clip-space corner on the sub-pixel grid; stores its z/w and 1/w."""
+    inv_w = 1.0 / corner[3]
+    x_screen = (corner[0] * inv_w + 1.0) * 0.5 * width
+    y_screen = (1.0 - corner[1] * inv_w) * 0.5 * height
+    zw[s, 0, k] = corner[2] * inv_w
+    zw[s, 1, k] = inv_w
+    return np.int64(np.rint(x_screen * SUBPIXEL_ONE)), np.int64(np.rint(y_screen * SUBPIXEL_ONE))
+
+
+@njit(inline="always")
 def _setup_screen_triangle(corners, width, height, cull_mode, s, edges, areas, info, zw):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen.
     """
-    sx = np.empty(3, np.int64)
-    sy = np.empty(3, np.int64)
-    for k in range(3):
-        inv_w = 1.0 / corners[k, 3]
-        x_screen = (corners[k, 0] * inv_w + 1.0) * 0.5 * width
-        y_screen = (1.0 - corners[k, 1] * inv_w) * 0.5 * height
-        sx[k] = np.int64(np.rint(x_screen * SUBPIXEL_ONE))
-        sy[k] = np.int64(np.rint(y_screen * SUBPIXEL_ONE))
-        zw[s, 0, k] = corners[k, 2] * inv_w
-        zw[s, 1, k] = inv_w
+    x0_s, y0_s = _snap(corners[0], width, height, s, 0, zw)
+    x1_s, y1_s = _snap(corners[1], width, height, s, 1, zw)
+    x2_s, y2_s = _snap(corners[2], width, height, s, 2, zw)
+    sx = (x0_s, x1_s, x2_s)
+    sy = (y0_s, y1_s, y2_s)
     # Twice the signed area; positive for clockwise on screen (y down): a front face.
     area2 = (sx[1] - sx[0]) * (sy[2] - sy[0]) - (sy[1] - sy[0]) * (sx[2] - sx[0])
     if area2 == 0:
@@ -101,10 +104,11 @@ def _setup_screen_triangle(corners, width, height, cull_mode, s, edges, areas, i
     x_max = max(sx[0], max(sx[1], sx[2]))
     y_min = min(sy[0], min(sy[1], sy[2]))
     y_max = max(sy[0], max(sy[1], sy[2]))
-    x0 = max(0, _ceil_div(x_min - SUBPIXEL_HALF, SUBPIXEL_ONE))
-    x1 = min(width - 1, (x_max - SUBPIXEL_HALF) // SUBPIXEL_ONE)
-    y0 = max(0, _ceil_div(y_min - SUBPIXEL_HALF, SUBPIXEL_ONE))
-    y1 = min(height - 1, (y_max - SUBPIXEL_HALF) // SUBPIXEL_ONE)
+    # The pixels whose centres (256·i + 128) lie in the box; an arithmetic shift floors.
+    x0 = max(0, -((SUBPIXEL_HALF - x_min) >> SUBPIXEL_BITS))
+    x1 = min(width - 1, (x_max - SUBPIXEL_HALF) >> SUBPIXEL_BITS)
+    y0 = max(0, -((SUBPIXEL_HALF - y_min) >> SUBPIXEL_BITS))
+    y1 = min(height - 1, (y_max - SUBPIXEL_HALF) >> SUBPIXEL_BITS)
     if x0 > x1 or y0 > y1:
         return False
     for k in range(3):
