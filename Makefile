@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 OUT := out
 
-.PHONY: demo test vehicle clean
+.PHONY: demo test vehicle golden golden-accept clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -33,5 +33,13 @@ test: $(VENV)/.installed-test
 vehicle: | $(BIN)/python
 	$(BIN)/python tools/make_vehicle.py rastercli/data
 
+# Golden images: render the candidates into golden-review/ and show how they differ; replacing
+# the goldens is the separate, deliberate `make golden-accept`.
+golden: $(VENV)/.installed-test
+	$(BIN)/python tools/golden.py review
+
+golden-accept: $(VENV)/.installed-test
+	$(BIN)/python tools/golden.py accept
+
 clean:
-	rm -rf $(OUT) .pytest_cache
+	rm -rf $(OUT) .pytest_cache golden-review test-output

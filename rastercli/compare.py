@@ -44,3 +44,14 @@ def difference(expected: np.ndarray, actual: np.ndarray, tolerance: int = 2) -> 
         rmse=math.sqrt(mse),
         psnr_db=psnr,
     )
+
+
+def heat_map(expected: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """An (H, W, 3) uint8 picture of where two images differ: black where equal, then dark red
+    through yellow to white as the worst channel difference grows (white at ≥ 64/255)."""
+    delta = np.abs(expected.astype(np.int16) - actual.astype(np.int16)).max(axis=-1)
+    level = np.clip(delta / 64.0, 0.0, 1.0)
+    heat = np.stack([np.clip(3 * level, 0, 1), np.clip(3 * level - 1, 0, 1),
+                     np.clip(3 * level - 2, 0, 1)], axis=-1)
+    heat[delta > 0] = np.maximum(heat[delta > 0], (0.25, 0.0, 0.0))  # any difference shows
+    return np.rint(heat * 255).astype(np.uint8)

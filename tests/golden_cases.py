@@ -1,0 +1,50 @@
+"""The golden cases of tests/golden/cases.toml: how each is rendered and judged.
+
+Shared by tests/test_golden.py and tools/golden.py (`make golden`, `make golden-accept`).
+"""
+
+from __future__ import annotations
+
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from rastercli import Renderer, load_scene
+from rastercli.compare import ImageDifference, difference
+from rastercli.scene import override
+
+GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
+REPO = GOLDEN_DIR.parent.parent
+# Where a failing golden test leaves the actual image and the diff.
+FAILURE_DIR = Path(os.environ.get("RASTERCLI_TEST_OUTPUT", REPO / "test-output")) / "golden"
+REVIEW_DIR = REPO / "golden-review"
+# The renderer is deterministic; this allows for other CPUs' libm in the last bit of a channel.
+TOLERANCE = 1
+MAX_SHARE_OVER = 0.001
+
+_KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time"}
+
+
+def cases() -> dict[str, dict]:
+    table = tomllib.loads((GOLDEN_DIR / "cases.toml").read_text())
+    for name, case in table.items():
+        unknown = set(case) - _KEYS
+        if unknown:
+            raise ValueError(f"cases.toml: [{name}]: unknown keys {sorted(unknown)}")
+    return table
+
+
+def render_case(case: dict) -> np.ndarray:
+    scene_path = case.get("scene")
+    scene = load_scene(GOLDEN_DIR / scene_path if scene_path else None)
+    size = tuple(case["size"]) if "size" in case else None
+    scene = override(scene, mode=case.get("mode"), normal_map=case.get("normal_map"),
+                     rotate=case.get("rotate"), size=size)
+    return Renderer(scene).render(case.get("time", 0.0))
+
+
+def judge(expected: np.ndarray, actual: np.ndarray) -> tuple[bool, ImageDifference]:
+    result = difference(expected, actual, tolerance=TOLERANCE)
+    return result.share_over_tolerance <= MAX_SHARE_OVER, result

@@ -1,0 +1,174 @@
+"""The command line: outputs, overrides, exit codes and messages, nothing written on failure."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from rastercli import Renderer, load_scene
+from rastercli.cli import main
+from rastercli.scene import HANDOUT_MODES, override
+from tests.conftest import REPO
+
+
+@pytest.fixture
+def run(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+
+    def invoke(*args):
+        return CliRunner().invoke(main, [str(a) for a in args])
+
+    return invoke
+
+
+def read(path):
+    return np.asarray(Image.open(path).convert("RGB"))
+
+
+def test_render_writes_the_default_scene(run, tmp_path):
+    result = run("render")
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("wrote default.png (640×480, combined, t = 0 s)")
+    np.testing.assert_array_equal(read(tmp_path / "default.png"), Renderer(load_scene()).render(0.0))
+
+
+def test_flags_override_the_scene(run, tmp_path):
+    result = run("render", "-o", "x.png", "--size", "80x60", "--mode", "diffuse",
+                 "--no-normal-map", "--no-rotate", "--time", "2.5")
+    assert result.exit_code == 0, result.output
+    scene = override(load_scene(), mode="diffuse", normal_map=False, rotate=False, size=(80, 60))
+    np.testing.assert_array_equal(read(tmp_path / "x.png"), Renderer(scene).render(2.5))
+    # Without rotation the time changes nothing.
+    np.testing.assert_array_equal(read(tmp_path / "x.png"), Renderer(scene).render(0.0))
+
+
+def test_mode_all_is_a_labelled_sheet_of_the_four_handout_modes(run, tmp_path):
+    result = run("render", "--mode", "all", "--size", "64x48", "-o", "sheet.png", "--time", "1")
+    assert result.exit_code == 0, result.output
+    sheet = read(tmp_path / "sheet.png")
+    assert sheet.shape == (96, 128, 3)
+    for index, mode in enumerate(HANDOUT_MODES):
+        single = Renderer(override(load_scene(), mode=mode, size=(64, 48))).render(1.0)
+        y, x = (index // 2) * 48, (index % 2) * 64
+        quadrant = sheet[y:y + 48, x:x + 64]
+        # Below the label the quadrant is the single-mode render; the label itself differs.
+        np.testing.assert_array_equal(quadrant[24:], single[24:])
+        assert (quadrant[:12] != single[:12]).any()
+
+
+@pytest.mark.parametrize("args, code, message", [
+    (["--size", "64"], 2, "Invalid value for '--size': must look like 640x480, got '64'"),
+    (["--size", "0x10"], 2, "Invalid value for '--size': each side must be in 1…16384, got '0x10'"),
+    (["-o", "out.jpg"], 2, "Invalid value for '-o' / '--output': must end in .png, got 'out.jpg'"),
+    (["--mode", "shiny"], 2, "Invalid value for '--mode'"),
+    (["missing.toml"], 2, "Invalid value for '[SCENE]': File 'missing.toml' does not exist."),
+    (["--time", "nan"], 2, "Invalid value for '--time': must be a finite number, got nan"),
+    (["-o", "no/such/dir/x.png"], 1, "Error: cannot write 'no/such/dir/x.png': folder 'no/such/dir' does not exist"),
+])
+def test_usage_errors(run, tmp_path, args, code, message):
+    result = run("render", *args)
+    assert result.exit_code == code
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert list(tmp_path.iterdir()) == []
+
+
+def scene_file(tmp_path, text, name="scene.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("scene_text, obj_text, message", [
+    ("[camera]\nfov = 190\n", None, "Error: scene.toml: camera.fov: must be in (0, 180), got 190"),
+    ("[camera]\nfvo = 19\n", None, "Error: scene.toml: camera.fvo: unknown key (did you mean 'fov'?)"),
+    ("[camera\n", None, "Error: scene.toml: invalid TOML:"),
+    ('[vehicle.textures]\ndiffuse = "gone.png"\n', None,
+     "Error: scene.toml: vehicle.textures.diffuse: cannot read '"),
+    ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 x\n",
+     "car.obj:3: face vertex 'x' is not of the form v, v/vt, v//vn or v/vt/vn"),
+    ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 3\n",
+     "car.obj:3: v index 3 is out of range (2 defined in the file)"),
+    ('[vehicle]\nmesh = "car.obj"\n', "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+     "Error: scene.toml: vehicle.textures.diffuse: is needed by shading.mode = 'combined', "
+     "but the scene names no image"),
+    ('[vehicle.textures]\ndiffuse = "fake.png"\n', None, "not an image Pillow can read"),
+])
+def test_bad_input_is_one_line_exit_1_and_leaves_the_output_alone(run, tmp_path, scene_text,
+                                                                  obj_text, message):
+    scene_file(tmp_path, scene_text)
+    if obj_text is not None:
+        (tmp_path / "car.obj").write_text(obj_text)
+    (tmp_path / "fake.png").write_text("not a png")
+    previous = b"an earlier render"
+    (tmp_path / "out.png").write_bytes(previous)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    result = run("render", "scene.toml", "-o", "out.png")
+    assert result.exit_code == 1
+    assert message in result.output
+    assert result.output.count("\n") == 1 and "Traceback" not in result.output
+    assert (tmp_path / "out.png").read_bytes() == previous
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_init_writes_an_editable_copy_of_the_default_scene(run, tmp_path):
+    result = run("init", "start")
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in (tmp_path / "start").iterdir())
+    assert names == ["scene.toml", "vehicle.obj", "vehicle_diffuse.png", "vehicle_gloss.png",
+                     "vehicle_normal.png", "vehicle_specular.png"]
+    copied = load_scene(tmp_path / "start" / "scene.toml")
+    assert copied.vehicle.mesh == tmp_path / "start" / "vehicle.obj"
+    assert copied.vehicle.textures.gloss == tmp_path / "start" / "vehicle_gloss.png"
+    small = dict(size=(96, 72))
+    np.testing.assert_array_equal(Renderer(override(copied, **small)).render(0.5),
+                                  Renderer(override(load_scene(), **small)).render(0.5))
+    # A second init refuses to overwrite.
+    (tmp_path / "start" / "scene.toml").write_text("# mine\n")
+    result = run("init", "start")
+    assert result.exit_code == 1
+    assert "start/scene.toml exists already; use --force to overwrite" in result.output
+    assert (tmp_path / "start" / "scene.toml").read_text() == "# mine\n"
+
+
+def test_python_dash_m_and_help(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "rastercli", "render", "--help"],
+                            capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 0
+    for option in ("--time", "--mode", "--normal-map / --no-normal-map", "--rotate / --no-rotate",
+                   "--size", "--output"):
+        assert option in result.stdout
+
+
+def render_in_subprocess(tmp_path, threads, name, *args):
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
+    out = tmp_path / name
+    subprocess.run([sys.executable, "-m", "rastercli", "render", "-o", str(out), *args],
+                   check=True, capture_output=True, env=env, cwd=REPO)
+    return out.read_bytes()
+
+
+@pytest.mark.parametrize("args", [["--time", "0.4"], ["--mode", "depth", "--time", "2"]])
+def test_one_and_two_threads_write_identical_files(tmp_path, args):
+    one = render_in_subprocess(tmp_path, 1, "one.png", *args)
+    two = render_in_subprocess(tmp_path, 2, "two.png", *args)
+    again = render_in_subprocess(tmp_path, 2, "again.png", *args)
+    assert one == two == again
+
+
+def test_the_package_ships_the_default_scene(tmp_path):
+    # What `pip install .` installs: the wheel must carry the scene and every vehicle file.
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                    "-q", "-w", str(tmp_path), str(REPO)], check=True, capture_output=True)
+    import zipfile
+
+    wheel = next(Path(tmp_path).glob("rastercli-*.whl"))
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for data in ("default.toml", "vehicle.obj", "vehicle_diffuse.png", "vehicle_normal.png",
+                 "vehicle_specular.png", "vehicle_gloss.png"):
+        assert f"rastercli/data/{data}" in names
