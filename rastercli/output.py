@@ -12,6 +12,7 @@ from PIL import Image, ImageDraw, ImageFont
 from rastercli.errors import RastercliError
 
 PNG_SUFFIX = ".png"
+_TEMPORARY_SUFFIX = ".tmp"
 
 
 def check_writable(path: Path) -> None:
@@ -25,10 +26,28 @@ def check_writable(path: Path) -> None:
         raise RastercliError(f"cannot write {str(path)!r}: it is a folder")
 
 
+def temporary_file(path: Path) -> tuple[int, Path]:
+    """A new empty file beside path to write it under, and its open descriptor.
+
+    Named .<name>.<random>.tmp: hidden, and recognised by `temporary_target` when a killed process
+    leaves it behind.
+    """
+    folder = path.parent if str(path.parent) else Path(".")
+    fd, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=_TEMPORARY_SUFFIX)
+    return fd, Path(temporary)
+
+
+def temporary_target(name: str) -> str | None:
+    """The file name that a `temporary_file` of this name stands in for; None for other names."""
+    if not (name.startswith(".") and name.endswith(_TEMPORARY_SUFFIX)):
+        return None
+    target, dot, _random = name[1:-len(_TEMPORARY_SUFFIX)].rpartition(".")
+    return target if dot and target else None
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write data to path so that readers see the old file or the whole new one, never a part."""
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
+    fd, temporary = temporary_file(path)
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
