@@ -68,6 +68,10 @@ def scene_options(allow_all: bool) -> Callable:
                          help="Turn the vehicle's rotation on or off (the handout's F5)."),
             click.option("--size", metavar="WxH", callback=parse_size,
                          help="Image size in pixels, e.g. 1920x1080. Default: the scene's."),
+            click.option("--samples", type=click.Choice(["1", "4", "16"]),
+                         help="Samples per pixel (anti-aliasing). Default: the scene's."),
+            click.option("--filter", "texture_filter", type=click.Choice(["nearest", "bilinear"]),
+                         help="Texture filtering. Default: the scene's."),
         ]
         for option in reversed(options):
             command = option(command)
@@ -77,11 +81,13 @@ def scene_options(allow_all: bool) -> Callable:
 
 
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
-                rotate: bool | None, size: tuple[int, int] | None) -> Scene:
+                rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
+                texture_filter: str | None = None) -> Scene:
     """Load the scene (or the default) and apply the command-line overrides."""
     with library_errors():
         scene = load_scene(scene_path)
-        return override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size)
+        return override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
+                        samples=int(samples) if samples else None, filter=texture_filter)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -102,8 +108,8 @@ def main() -> None:
 @click.option("--time", "t", type=float, default=0.0, show_default=True, callback=finite_float,
               help="Time in seconds: the vehicle has turned by rotation_speed × time.")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
-           rotate: bool | None, size: tuple[int, int] | None, output: Path | None,
-           t: float) -> None:
+           rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
+           texture_filter: str | None, output: Path | None, t: float) -> None:
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle.
@@ -112,7 +118,8 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     from rastercli.pipeline import Renderer, check_buffer_memory
 
     sheet = mode == "all"
-    scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size)
+    scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
+                        texture_filter)
     out = output if output is not None else Path(f"{scene.name}{PNG_SUFFIX}")
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",

@@ -21,7 +21,7 @@ from rastercli.fixedpoint import BAND_ROWS, guard_band_ndc
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import setup_triangles
 from rastercli.kernels.shade import P_AMBIENT, P_CAMERA, P_INTENSITY, P_LIGHT, P_SHININESS, \
-    PARAM_COUNT, shade, shade_depth
+    PARAM_COUNT, resolve, shade, shade_depth
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.mesh import Mesh, compute_tangents, read_obj
 from rastercli.scene import Scene
@@ -46,7 +46,12 @@ _MAPS_BY_MODE = {
 # Buffer bytes per pixel: depth (8), triangle id (4), the image (3), the caller's copy (3), and
 # room for PNG encoding.
 _BYTES_PER_PIXEL = 24
+# Stand-ins for the arrays a render does not use (kernels take arrays, never None).
 _NO_MAP = np.zeros((1, 1, 3), np.uint8)
+_NO_TANGENTS = np.zeros((0, 3), np.float32)
+_NO_HANDEDNESS = np.zeros(0, np.float32)
+_NO_ACCUMULATOR = np.zeros((0, 0, 3))
+_NO_COVERAGE = np.zeros((0, 0), np.int32)
 STAGES = ("vertex", "setup", "raster", "shade")
 
 
@@ -139,7 +144,7 @@ class Renderer:
         self.scene = scene
         self.width = scene.render.width
         self.height = scene.render.height
-        check_buffer_memory(self.width, self.height)
+        check_buffer_memory(self.width, self.height, images=1 + 8 * (scene.render.samples > 1))
         self.mode = MODE_TAGS[scene.shading.mode]
         self.maps = maps_needed(scene)
         self.mesh, self._tangents, self._handedness = self._load_mesh()
@@ -170,8 +175,10 @@ class Renderer:
         params[P_AMBIENT:P_AMBIENT + 3] = scene.shading.ambient
         params[P_CAMERA:P_CAMERA + 3] = camera.position
         self._params = params
-        self._background = np.rint(np.asarray(scene.render.background) * 255.0).astype(np.uint8)
+        self._background = np.asarray(scene.render.background, dtype=np.float64)
         self._cull = CULL_TAGS[scene.render.cull]
+        self._sample_offsets = scene.render.sample_offsets()
+        self._bilinear = scene.render.filter == "bilinear"
         self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
 
     def _scene_error(self, key: str, message: str) -> SceneError:
@@ -210,7 +217,8 @@ class Renderer:
         return self._run(t, count_coverage=False)[0]
 
     def render_frame(self, t: float = 0.0, count_coverage: bool = False) -> Frame:
-        """The frame at time t with copies of its depth and visibility buffers."""
+        """The frame at time t with copies of its depth and visibility buffers (those of the
+        last sample when supersampling)."""
         image, info, coverage = self._run(t, count_coverage)
         ids = self._triangle_ids
         mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
@@ -218,50 +226,63 @@ class Renderer:
                      coverage=coverage if count_coverage else None)
 
     def _run(self, t: float, count_coverage: bool):
-        """Run every stage; returns the image, the screen triangles' info and the coverage."""
-        timings = self.timings_ms
+        """Run every stage, once per sample; returns the image, the last pass's screen
+        triangles and the coverage of the last pass."""
         clock = time.perf_counter
+        spent = dict.fromkeys(STAGES, 0.0)
         start = clock()
         world = world_from_object(self.scene.vehicle, t)
         clip_from_object = world @ self._view_projection
         mesh = self.mesh
-        tangents = self._tangents if self._tangents is not None else np.zeros((0, 3), np.float32)
+        tangents = self._tangents if self._tangents is not None else _NO_TANGENTS
         transform_vertices(mesh.positions, mesh.normals, tangents, clip_from_object, world,
                            self._guard_x, self._guard_y, self._clip, self._world,
                            self._world_normals, self._world_tangents, self._outcodes)
-        after_vertex = clock()
-        edges, areas, info, zw, weights, band_start, band_triangles = setup_triangles(
-            mesh.triangles, self._clip, self._outcodes, self.width, self.height,
-            self._guard_x, self._guard_y, self._cull, BAND_ROWS)
-        after_setup = clock()
+        spent["vertex"] += clock() - start
         order = band_order(self._bands, numba.get_num_threads())
-        coverage = (np.zeros((self.height, self.width), np.int32) if count_coverage
-                    else np.zeros((0, 0), np.int32))
-        rasterize(order, band_start, band_triangles, edges, areas, info, zw, BAND_ROWS,
-                  self._depth, self._triangle_ids, coverage)
-        after_raster = clock()
         image = np.empty((self.height, self.width, 3), np.uint8)
+        offsets = self._sample_offsets
+        accumulator = (np.zeros((self.height, self.width, 3)) if len(offsets) > 1
+                       else _NO_ACCUMULATOR)
+        coverage = _NO_COVERAGE
+        for offset_x, offset_y in offsets:
+            before = clock()
+            edges, areas, info, zw, weights, band_start, band_triangles = setup_triangles(
+                mesh.triangles, self._clip, self._outcodes, self.width, self.height,
+                offset_x, offset_y, self._guard_x, self._guard_y, self._cull, BAND_ROWS)
+            after_setup = clock()
+            coverage = (np.zeros((self.height, self.width), np.int32) if count_coverage
+                        else _NO_COVERAGE)
+            rasterize(order, band_start, band_triangles, edges, areas, info, zw, BAND_ROWS,
+                      self._depth, self._triangle_ids, coverage)
+            after_raster = clock()
+            self._shade(order, edges, areas, info, zw, weights, image, accumulator)
+            spent["setup"] += after_setup - before
+            spent["raster"] += after_raster - after_setup
+            spent["shade"] += clock() - after_raster
+        if len(offsets) > 1:
+            before = clock()
+            resolve(accumulator, len(offsets), image)
+            spent["shade"] += clock() - before
+        self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
+        return image, info, coverage
+
+    def _shade(self, order, edges, areas, info, zw, weights, image, accumulator) -> None:
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             z_min = float(self._depth[covered].min()) if covered.any() else 0.0
             z_max = float(self._depth[covered].max()) if covered.any() else 0.0
             shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
-                        self._background, image)
-        else:
-            tex = self._textures
-            handedness = (self._handedness if self._handedness is not None
-                          else np.zeros(0, np.float32))
-            shade(order, BAND_ROWS, self._triangle_ids, edges, areas, info, zw, weights,
-                  mesh.triangles, self._world, self._world_normals, self._world_tangents,
-                  handedness, mesh.uvs, tex.get("diffuse", _NO_MAP), tex.get("normal", _NO_MAP),
-                  tex.get("specular", _NO_MAP), tex.get("gloss", _NO_MAP), self.mode,
-                  "normal" in tex, self._params, self._background, image)
-        end = clock()
-        timings["vertex"] = (after_vertex - start) * 1e3
-        timings["setup"] = (after_setup - after_vertex) * 1e3
-        timings["raster"] = (after_raster - after_setup) * 1e3
-        timings["shade"] = (end - after_raster) * 1e3
-        return image, info, coverage
+                        self._background, image, accumulator)
+            return
+        tex = self._textures
+        handedness = self._handedness if self._handedness is not None else _NO_HANDEDNESS
+        shade(order, BAND_ROWS, self._triangle_ids, edges, areas, info, zw, weights,
+              self.mesh.triangles, self._world, self._world_normals, self._world_tangents,
+              handedness, self.mesh.uvs, tex.get("diffuse", _NO_MAP), tex.get("normal", _NO_MAP),
+              tex.get("specular", _NO_MAP), tex.get("gloss", _NO_MAP), self.mode,
+              "normal" in tex, self._bilinear, self._params, self._background, image,
+              accumulator)
 
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:

@@ -27,6 +27,9 @@ MAX_IMAGE_SIDE = 16384
 MODES = ("observed-area", "diffuse", "specular", "combined", "depth")
 HANDOUT_MODES = ("observed-area", "diffuse", "specular", "combined")  # the F7 cycle
 CULL_MODES = ("back", "front", "none")
+SAMPLE_COUNTS = (1, 4, 16)
+SAMPLE_GRIDS = ("regular", "rotated")
+TEXTURE_FILTERS = ("nearest", "bilinear")
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
 
 Vec3 = tuple[float, float, float]
@@ -124,12 +127,35 @@ class RenderSettings:
     height: int = 480
     background: Vec3 = (0.392, 0.392, 0.392)  # the course's 100/255 gray
     cull: str = "back"
+    samples: int = 1  # per pixel, box-filtered; 1 is the render spec's pixel-centre sample
+    sample_grid: str = "regular"
+    filter: str = "nearest"  # texture sampling; nearest is the render spec's
 
     def __post_init__(self) -> None:
         _set(self, "width", _integer("render.width", self.width, 1, MAX_IMAGE_SIDE))
         _set(self, "height", _integer("render.height", self.height, 1, MAX_IMAGE_SIDE))
         _set(self, "background", _color("render.background", self.background))
         _set(self, "cull", _choice("render.cull", self.cull, CULL_MODES))
+        samples = _integer("render.samples", self.samples, 1, max(SAMPLE_COUNTS))
+        if samples not in SAMPLE_COUNTS:
+            raise SceneError("render.samples", f"must be 1, 4 or 16, got {samples}")
+        _set(self, "samples", samples)
+        _set(self, "sample_grid", _choice("render.sample_grid", self.sample_grid, SAMPLE_GRIDS))
+        _set(self, "filter", _choice("render.filter", self.filter, TEXTURE_FILTERS))
+
+    def sample_offsets(self) -> list[tuple[float, float]]:
+        """Sample positions relative to the pixel centre, in pixels.
+
+        regular: a k×k grid (k² = samples). rotated: k² samples each in a row and a column of
+        its own (a rotated grid: (i + (j + ½)/k)/k - ½ across, (j + (i + ½)/k)/k - ½ down).
+        """
+        k = math.isqrt(self.samples)
+        if self.samples == 1:
+            return [(0.0, 0.0)]
+        if self.sample_grid == "regular":
+            return [((i + 0.5) / k - 0.5, (j + 0.5) / k - 0.5) for j in range(k) for i in range(k)]
+        return [((i + (j + 0.5) / k) / k - 0.5, (j + (i + 0.5) / k) / k - 0.5)
+                for j in range(k) for i in range(k)]
 
 
 @dataclass(frozen=True)
@@ -366,9 +392,14 @@ def load_scene(path: str | Path | None = None) -> Scene:
 
 
 def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None = None,
-             rotate: bool | None = None, size: tuple[int, int] | None = None) -> Scene:
+             rotate: bool | None = None, size: tuple[int, int] | None = None,
+             samples: int | None = None, filter: str | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it."""
     shading, vehicle, render = scene.shading, scene.vehicle, scene.render
+    if samples is not None:
+        render = dataclasses.replace(render, samples=samples)
+    if filter is not None:
+        render = dataclasses.replace(render, filter=filter)
     if mode is not None:
         shading = dataclasses.replace(shading, mode=mode)
     if normal_map is not None:

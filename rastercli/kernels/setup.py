@@ -69,25 +69,27 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
 
 
 @njit(inline="always")
-def _snap(corner, width, height, s, k, zw):
-    """Screen position of a clip-space corner on the sub-pixel grid; stores its z/w and 1/w."""
+def _snap(corner, width, height, offset_x, offset_y, s, k, zw):
+    """Screen position of a clip-space corner on the sub-pixel grid, moved by minus the sample
+    offset (so that the pixel centre samples the offset point); stores its z/w and 1/w."""
     inv_w = 1.0 / corner[3]
-    x_screen = (corner[0] * inv_w + 1.0) * 0.5 * width
-    y_screen = (1.0 - corner[1] * inv_w) * 0.5 * height
+    x_screen = (corner[0] * inv_w + 1.0) * 0.5 * width - offset_x
+    y_screen = (1.0 - corner[1] * inv_w) * 0.5 * height - offset_y
     zw[s, 0, k] = corner[2] * inv_w
     zw[s, 1, k] = inv_w
     return np.int64(np.rint(x_screen * SUBPIXEL_ONE)), np.int64(np.rint(y_screen * SUBPIXEL_ONE))
 
 
 @njit(inline="always")
-def _setup_screen_triangle(corners, width, height, cull_mode, s, edges, areas, info, zw):
+def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode, s, edges, areas,
+                           info, zw):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen.
     """
-    x0_s, y0_s = _snap(corners[0], width, height, s, 0, zw)
-    x1_s, y1_s = _snap(corners[1], width, height, s, 1, zw)
-    x2_s, y2_s = _snap(corners[2], width, height, s, 2, zw)
+    x0_s, y0_s = _snap(corners[0], width, height, offset_x, offset_y, s, 0, zw)
+    x1_s, y1_s = _snap(corners[1], width, height, offset_x, offset_y, s, 1, zw)
+    x2_s, y2_s = _snap(corners[2], width, height, offset_x, offset_y, s, 2, zw)
     sx = (x0_s, x1_s, x2_s)
     sy = (y0_s, y1_s, y2_s)
     # Twice the signed area; positive for clockwise on screen (y down): a front face.
@@ -134,11 +136,12 @@ def _setup_screen_triangle(corners, width, height, cull_mode, s, edges, areas, i
 
 
 @njit(cache=True)
-def setup_triangles(triangles, clip, outcodes, width, height, guard_x, guard_y, cull_mode,
-                    band_rows):
+def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, guard_x, guard_y,
+                    cull_mode, band_rows):
     """Clip, cull, snap and bin every mesh triangle.
 
-    triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32. Returns, for S screen
+    triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
+    sample position relative to the pixel centre, in pixels (0, 0 for one sample). Returns, for S screen
     triangles:
       edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
         top-left bias (a sample is inside when E - bias >= 0 for all three edges);
@@ -183,8 +186,8 @@ def setup_triangles(triangles, clip, outcodes, width, height, guard_x, guard_y, 
             for k in range(3):
                 for q in range(4):
                     corners[k, q] = clip[triangles[f, k], q]
-            if _setup_screen_triangle(corners, width, height, cull_mode, count, edges, areas,
-                                      info, zw):
+            if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
+                                      count, edges, areas, info, zw):
                 info[count, 0] = f
                 info[count, 1] = -1
                 count += 1
@@ -206,8 +209,8 @@ def setup_triangles(triangles, clip, outcodes, width, height, guard_x, guard_y, 
                 corners[0, q] = polygon[0, q]
                 corners[1, q] = polygon[i, q]
                 corners[2, q] = polygon[i + 1, q]
-            if _setup_screen_triangle(corners, width, height, cull_mode, count, edges, areas,
-                                      info, zw):
+            if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
+                                      count, edges, areas, info, zw):
                 for q in range(3):
                     weights[clip_count, 0, q] = polygon_weights[0, q]
                     weights[clip_count, 1, q] = polygon_weights[i, q]

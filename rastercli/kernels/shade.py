@@ -24,14 +24,40 @@ _INV_PI = 1.0 / math.pi
 
 
 @njit(inline="always")
-def _texel(texture, u, v):
-    """Nearest texel with repeat wrapping, row 0 at the top, as floats in [0, 1]."""
+def _texel(texture, u, v, bilinear):
+    """The texture at (u, v) with repeat wrapping, row 0 at the top, as floats in [0, 1].
+
+    Nearest (the render spec's): texel (floor(u·W) mod W, floor(v·H) mod H). Bilinear: the four
+    texels around (u·W - ½, v·H - ½), weighted by distance, each wrapped.
+    """
     h = texture.shape[0]
     w = texture.shape[1]
-    col = np.int64(math.floor(u * w)) % w
-    row = np.int64(math.floor(v * h)) % h
-    return (texture[row, col, 0] / 255.0, texture[row, col, 1] / 255.0,
-            texture[row, col, 2] / 255.0)
+    if not bilinear:
+        col = np.int64(math.floor(u * w)) % w
+        row = np.int64(math.floor(v * h)) % h
+        return (texture[row, col, 0] / 255.0, texture[row, col, 1] / 255.0,
+                texture[row, col, 2] / 255.0)
+    x = u * w - 0.5
+    y = v * h - 0.5
+    x_floor = math.floor(x)
+    y_floor = math.floor(y)
+    fx = x - x_floor
+    fy = y - y_floor
+    c0 = np.int64(x_floor) % w
+    c1 = (c0 + 1) % w
+    r0 = np.int64(y_floor) % h
+    r1 = (r0 + 1) % h
+    w00 = (1.0 - fx) * (1.0 - fy)
+    w01 = fx * (1.0 - fy)
+    w10 = (1.0 - fx) * fy
+    w11 = fx * fy
+    red = (w00 * texture[r0, c0, 0] + w01 * texture[r0, c1, 0] + w10 * texture[r1, c0, 0]
+           + w11 * texture[r1, c1, 0]) / 255.0
+    green = (w00 * texture[r0, c0, 1] + w01 * texture[r0, c1, 1] + w10 * texture[r1, c0, 1]
+             + w11 * texture[r1, c1, 1]) / 255.0
+    blue = (w00 * texture[r0, c0, 2] + w01 * texture[r0, c1, 2] + w10 * texture[r1, c0, 2]
+            + w11 * texture[r1, c1, 2]) / 255.0
+    return red, green, blue
 
 
 @njit(cache=True)
@@ -65,17 +91,32 @@ def _to_byte(c):
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
 
 
+@njit(inline="always")
+def _store(image, accumulator, y, x, r, g, b):
+    """Write one sample: 8-bit into the image, or add it to the float accumulator (H, W, 3)
+    when supersampling (the accumulator is (0, 0, 3) otherwise)."""
+    if accumulator.shape[0] == 0:
+        image[y, x, 0] = _to_byte(r)
+        image[y, x, 1] = _to_byte(g)
+        image[y, x, 2] = _to_byte(b)
+    else:
+        accumulator[y, x, 0] += min(max(r, 0.0), 1.0)
+        accumulator[y, x, 1] += min(max(g, 0.0), 1.0)
+        accumulator[y, x, 2] += min(max(b, 0.0), 1.0)
+
+
 @njit(parallel=True, cache=True)
 def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, triangles,
           world, world_normals, world_tangents, handedness, uvs,
-          diffuse_map, normal_map, specular_map, gloss_map, mode, use_normal_map,
-          params, background, image):
-    """Write image (H, W, 3) uint8 from the visible triangle per pixel.
+          diffuse_map, normal_map, specular_map, gloss_map, mode, use_normal_map, bilinear,
+          params, background, image, accumulator):
+    """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
+    triangle per pixel.
 
     Vertex arrays are per mesh vertex: world (N, 3), world_normals (N, 3), world_tangents (N, 3)
     float64; handedness (N,) and uvs (N, 2) float32. Maps are (h, w, 3) uint8, any (1, 1, 3)
     where the mode does not read them. mode is a MODE_* tag (not depth), params is laid out as the
-    P_* constants say, background (3,) uint8.
+    P_* constants say, background (3,) float64 in [0, 1].
     """
     height, width = triangle_ids.shape
     lx, ly, lz = params[P_LIGHT], params[P_LIGHT + 1], params[P_LIGHT + 2]
@@ -91,9 +132,7 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
             for x in range(width):
                 s = triangle_ids[y, x]
                 if s < 0:
-                    image[y, x, 0] = background[0]
-                    image[y, x, 1] = background[1]
-                    image[y, x, 2] = background[2]
+                    _store(image, accumulator, y, x, background[0], background[1], background[2])
                     continue
                 # Screen barycentrics from the exact edge functions at the pixel centre, then
                 # perspective-correct weights: attr = sum(l·attr/w) / sum(l/w).
@@ -143,7 +182,7 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                     bx = sign * (ny * tz - nz * ty)
                     by = sign * (nz * tx - nx * tz)
                     bz = sign * (nx * ty - ny * tx)
-                    sr, sg, sb = _texel(normal_map, u, v)
+                    sr, sg, sb = _texel(normal_map, u, v, bilinear)
                     sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
                     mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
                                                 sr * ty + sg * by + sb * ny,
@@ -156,7 +195,7 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                 if mode == MODE_OBSERVED_AREA:
                     r = g = b = observed_area
                 if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
-                    dr, dg, db = _texel(diffuse_map, u, v)
+                    dr, dg, db = _texel(diffuse_map, u, v, bilinear)
                     scale = intensity * _INV_PI * observed_area
                     r += dr * scale
                     g += dg * scale
@@ -172,9 +211,9 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                     ry = ly - 2.0 * n_dot_l * ny
                     rz = lz - 2.0 * n_dot_l * nz
                     cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
-                    gloss, _, _ = _texel(gloss_map, u, v)
+                    gloss, _, _ = _texel(gloss_map, u, v, bilinear)
                     phong = cosine ** (gloss * shininess) * observed_area  # 0^0 = 1
-                    kr, kg, kb = _texel(specular_map, u, v)
+                    kr, kg, kb = _texel(specular_map, u, v, bilinear)
                     r += kr * phong
                     g += kg * phong
                     b += kb * phong
@@ -186,13 +225,12 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                 top = max(r, max(g, b))
                 if top > 1.0:
                     r, g, b = r / top, g / top, b / top
-                image[y, x, 0] = _to_byte(r)
-                image[y, x, 1] = _to_byte(g)
-                image[y, x, 2] = _to_byte(b)
+                _store(image, accumulator, y, x, r, g, b)
 
 
 @njit(parallel=True, cache=True)
-def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background, image):
+def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background, image,
+                accumulator):
     """Depth mode: covered pixels gray by (z - z_min)/(z_max - z_min), near dark."""
     height, width = triangle_ids.shape
     span = z_max - z_min
@@ -203,11 +241,18 @@ def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, backgr
         for y in range(row0, row1):
             for x in range(width):
                 if triangle_ids[y, x] < 0:
-                    image[y, x, 0] = background[0]
-                    image[y, x, 1] = background[1]
-                    image[y, x, 2] = background[2]
+                    _store(image, accumulator, y, x, background[0], background[1], background[2])
                 else:
-                    gray = _to_byte((depth[y, x] - z_min) * inv_span)
-                    image[y, x, 0] = gray
-                    image[y, x, 1] = gray
-                    image[y, x, 2] = gray
+                    gray = (depth[y, x] - z_min) * inv_span
+                    _store(image, accumulator, y, x, gray, gray, gray)
+
+
+@njit(parallel=True, cache=True)
+def resolve(accumulator, samples, image):
+    """Box filter: the mean of the accumulated samples, rounded to 8 bits."""
+    height, width = image.shape[:2]
+    inv = 1.0 / samples
+    for y in prange(height):
+        for x in range(width):
+            for c in range(3):
+                image[y, x, c] = _to_byte(accumulator[y, x, c] * inv)

@@ -1,0 +1,78 @@
+"""Quality settings: supersampling and bilinear filtering, with exact expectations."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rastercli import Renderer, SceneError
+from rastercli.scene import Light, RenderSettings, Textures
+from tests.conftest import screen_to_view, tiny_scene, write_obj, write_png
+
+
+def half_plane(tmp_path, edge_x):
+    """A white (observed area 1) quad from x = 0 to edge_x over the whole 16×16 screen."""
+    positions = screen_to_view([(0, 0), (edge_x, 0), (edge_x, 16), (0, 16)], 16, 1.0)
+    return write_obj(tmp_path / "half.obj", positions, [[0, 1, 2], [0, 2, 3]],
+                     normals=[[0, 0, -1]] * 4)
+
+
+def with_render(scene, **changes):
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **changes))
+
+
+@pytest.mark.parametrize("grid", ["regular", "rotated"])
+def test_four_samples_average_an_edge_through_a_pixel_centre(tmp_path, grid):
+    scene = tiny_scene(half_plane(tmp_path, 7.5), cull="none")
+    single = Renderer(scene).render()
+    # Column 7's centre lies on the quad's right edge, which does not own it (top-left rule).
+    assert (single[:, :7] == 255).all() and (single[:, 7:] == 0).all()
+    image = Renderer(with_render(scene, samples=4, sample_grid=grid)).render()
+    # Two of the four samples of column 7 lie left of x = 7.5: half white, rounded to even.
+    assert (image[:, :7] == 255).all() and (image[:, 8:] == 0).all()
+    assert (image[:, 7] == 128).all()
+
+
+def test_sixteen_samples_measure_coverage_in_sixteenths(tmp_path):
+    scene = with_render(tiny_scene(half_plane(tmp_path, 7.3), cull="none"), samples=16)
+    image = Renderer(scene).render()
+    # A 4×4 grid at x offsets 0.125, 0.375, ...: one column of samples (x = 7.125) is covered.
+    assert (image[:, 7] == round(255 * 4 / 16)).all()
+
+
+def test_sample_positions():
+    regular = RenderSettings(samples=4).sample_offsets()
+    assert sorted(regular) == [(-0.25, -0.25), (-0.25, 0.25), (0.25, -0.25), (0.25, 0.25)]
+    rotated = RenderSettings(samples=16, sample_grid="rotated").sample_offsets()
+    xs, ys = zip(*rotated)
+    assert len(set(xs)) == 16 and len(set(ys)) == 16  # every sample has its own row and column
+    assert all(-0.5 < v < 0.5 for v in xs + ys)
+    assert RenderSettings().sample_offsets() == [(0.0, 0.0)]
+
+
+def test_only_1_4_16_samples():
+    with pytest.raises(SceneError, match="render.samples: must be 1, 4 or 16, got 2"):
+        RenderSettings(samples=2)
+
+
+def test_bilinear_filtering_blends_the_neighbouring_texels(tmp_path):
+    # u runs 0 → 1 across the 8-pixel-wide screen over a 2×1 map of black and white: nearest
+    # shows two halves, bilinear a ramp that wraps at the edges (repeat).
+    size = 8
+    corners = [(0.0, 0.0), (16.0, 0.0), (0.0, 16.0)]
+    positions = screen_to_view(corners, size, 1.0)
+    uvs = np.asarray(corners) / size
+    mesh = write_obj(tmp_path / "ramp.obj", positions, [[0, 1, 2]], uvs, [[0, 0, -1]] * 3)
+    texture = write_png(tmp_path / "bw.png", [[[0, 0, 0], [255, 255, 255]]])
+    scene = tiny_scene(mesh, size=size, mode="diffuse", textures=Textures(diffuse=texture))
+    scene = dataclasses.replace(scene, light=Light(direction=(0, 0, 1), intensity=math.pi))
+    nearest = Renderer(scene).render()[0, :, 0]
+    assert nearest.tolist() == [0, 0, 0, 0, 255, 255, 255, 255]
+    bilinear = Renderer(with_render(scene, filter="bilinear")).render()[0, :, 0]
+    # Pixel x samples u = (x + 0.5)/8, i.e. texel coordinate 2u - 0.5.
+    t = 2 * (np.arange(size) + 0.5) / size - 0.5
+    frac = t - np.floor(t)
+    left = np.where(np.floor(t).astype(int) % 2 == 0, 0.0, 255.0)
+    expected = np.rint(left + (255.0 - 2 * left) * frac)
+    np.testing.assert_array_equal(bilinear, expected)
