@@ -75,7 +75,8 @@ CABIN_TOP = smooth_polyline([-10.0, -9.5, -7.5, -5.5, -4.5, -2.0, 0.3, 1.0, 2.8,
 
 
 def side_bulge(y):
-    """How far the body sides swell beyond HALF_WIDTH at height y (a function of y alone)."""
+    """How far the body sides swell beyond the plan half-width at height y (a function of y alone,
+    so that the sides' normals do not depend on how the section's points are spread)."""
     return 0.25 - 0.07 * (y + 0.9) ** 2
 
 
@@ -108,7 +109,7 @@ def arch_bottom(x, bottom):
 
 
 def cabin_section(x):
-    """Cabin cross-section at x: bottom, top, bottom half-width, top-corner radius, corner centre z."""
+    """Cabin section at x: bottom, top, bottom half-width, top-corner radius and centre z."""
     top = float(CABIN_TOP(x))
     radius = min(0.9, 0.4 * (top - CABIN_BOTTOM))
     alpha = np.arctan(TUMBLEHOME)
@@ -343,7 +344,17 @@ def rounded_rect(half_p, half_q, radius, per_corner=4):
 
 
 def circle(radius, count):
+    """Counter-clockwise regular count-gon."""
     return arc((0.0, 0.0), radius, 0.0, 2 * np.pi, count + 1)[:-1]
+
+
+def loop_at(half_section, x):
+    """A loft's closed cross-section at station x as (M, 3) points, and its edge labels.
+
+    half_section(x) gives the right half in (z, y) and its labels (see mirrored_loop).
+    """
+    loop, labels = mirrored_loop(*half_section(x))
+    return np.stack([np.full(len(loop), x), loop[:, 1], loop[:, 0]], axis=1), labels
 
 
 def mirrored_loop(right_half, labels):
@@ -358,6 +369,7 @@ def mirrored_loop(right_half, labels):
 
 
 def segment(start, stop, count):
+    """count evenly spaced points on a straight line, both ends included."""
     return np.linspace(start, stop, count)
 
 
@@ -367,16 +379,18 @@ def join(*pieces):
 
 
 # --- Box mapping for the body and cabin -------------------------------------------------------
-def box_uvs(label, corners, normal, islands, ends):
-    """UVs of a quad from its label (bottom / side / top) and, with ends, its normal's main axis.
+def box_uvs(label, corners, normal, islands, end_x=np.inf):
+    """UVs of a quad from its label (bottom / side / top) and its normal's main axis.
 
-    islands maps 'side', 'top', 'bottom' to island names; with ends, faces that look mostly along x
-    use the front or rear island. Sides project onto (x, y), tops onto (x, -z), bottoms onto (x, z).
+    islands maps 'side', 'top', 'bottom' to island names; faces beyond |x| = end_x that look
+    mostly along x use the front or rear island. Sides project onto (x, y), tops onto (x, -z),
+    bottoms onto (x, z).
     """
     nx, ny, nz = np.abs(normal)
+    end = abs(corners[:, 0].mean()) > end_x
     if label == "bottom":
         island, ab = ISLANDS[islands["bottom"]], corners[:, [0, 2]]
-    elif ends and ((label == "side" and nx > nz) or (label == "top" and nx > ny)):
+    elif end and ((label == "side" and nx > nz) or (label == "top" and nx > ny)):
         front = normal[0] > 0.0
         island = ISLANDS["front" if front else "rear"]
         ab = np.stack([-corners[:, 2] if front else corners[:, 2], corners[:, 1]], axis=1)
@@ -433,12 +447,6 @@ def body_half_section(x):
     return half, labels
 
 
-def body_loop(x):
-    """The body's closed cross-section at x as (M, 3) points, and its edge labels."""
-    loop, labels = mirrored_loop(*body_half_section(x))
-    return np.stack([np.full(len(loop), x), loop[:, 1], loop[:, 0]], axis=1), labels
-
-
 def body(mesh):
     """The lower body: a loft along x with rounded ends, wheel arches and flat n-gon end caps.
 
@@ -447,14 +455,16 @@ def body(mesh):
     """
     mesh.begin("body")
     xs = body_stations()
-    grid = np.array([body_loop(x)[0] for x in xs])
-    labels = body_loop(xs[0])[1]
+    grid = np.array([loop_at(body_half_section, x)[0] for x in xs])
+    labels = loop_at(body_half_section, xs[0])[1]
     step = 1e-4
-    along_x = np.array([body_loop(x + step)[0] - body_loop(x - step)[0] for x in xs])
+    along_x = np.array([loop_at(body_half_section, x + step)[0]
+                        - loop_at(body_half_section, x - step)[0] for x in xs])
     islands = {"side": "body_side", "top": "body_top", "bottom": "bottom"}
     assert all(body_section(x)[0] - arch_bottom(x, body_section(x)[1]) > TOP_RADIUS + BOTTOM_RADIUS
                for x in xs)
-    grid_surface(mesh, grid, lambda i, j, c, n: box_uvs(labels[j], c, n, islands, True),
+    end_x = max(AXLES_X) + ARCH_R + 0.5  # the nose and the tail, beyond the arches
+    grid_surface(mesh, grid, lambda i, j, c, n: box_uvs(labels[j], c, n, islands, end_x),
                  wrap_j=True, d_i=along_x)
     cap(mesh, grid[-1], (1.0, 0.0, 0.0), "front", 5)
     cap(mesh, grid[0], (-1.0, 0.0, 0.0), "rear", 5)
@@ -466,10 +476,10 @@ def cabin_half_section(x):
     alpha = np.arctan(TUMBLEHOME)
     corner = arc((centre_z, top - radius), radius, alpha, np.pi / 2, 7)
     half = join(segment((0.0, bottom), (width, bottom), 4),
-                segment((width, bottom), corner[0], 6),
+                segment((width, bottom), corner[0], 2),
                 corner,
                 segment(corner[-1], (0.0, top), 6))
-    labels = ["bottom"] * 3 + ["side"] * 8 + ["top"] * 8
+    labels = ["bottom"] * 3 + ["side"] * 4 + ["top"] * 8
     return half, labels
 
 
@@ -477,15 +487,14 @@ def cabin(mesh):
     """The greenhouse: windscreen, roof and fastback rear window on one loft, sunk into the body."""
     mesh.begin("cabin")
     xs = np.linspace(CABIN_X[0], CABIN_X[1], 51)
-    sections = [mirrored_loop(*cabin_half_section(x)) for x in xs]
-    labels = sections[0][1]
-    grid = np.array([[(x, y, z) for z, y in loop] for x, (loop, _) in zip(xs, sections)])
+    grid = np.array([loop_at(cabin_half_section, x)[0] for x in xs])
+    labels = loop_at(cabin_half_section, xs[0])[1]
     islands = {"side": "cabin_side", "top": "cabin_top", "bottom": "bottom"}
     m = grid.shape[1]
-    grid_surface(mesh, grid, lambda i, j, c, n: box_uvs(labels[j], c, n, islands, False),
+    grid_surface(mesh, grid, lambda i, j, c, n: box_uvs(labels[j], c, n, islands),
                  wrap_j=True, creases=(3, m - 3))
-    cap(mesh, grid[-1], (1.0, 0.0, 0.0), "bottom", 12)  # both ends are inside the body
-    cap(mesh, grid[0], (-1.0, 0.0, 0.0), "bottom", 12)
+    cap(mesh, grid[-1], (1.0, 0.0, 0.0), "bottom", 7)  # both ends are inside the body
+    cap(mesh, grid[0], (-1.0, 0.0, 0.0), "bottom", 7)
 
 
 def wheel(mesh, name, axle_x, mirrored):
@@ -495,9 +504,9 @@ def wheel(mesh, name, axle_x, mirrored):
     count = 48
     angles = 2 * np.pi * np.arange(count + 1) / count
     centre = np.array([axle_x, WHEEL_Y, WHEEL_Z])
-    cos, sin = np.cos(angles[:-1]), np.sin(angles[:-1])
-    grid = centre + np.stack([profile[None, :, 0] * cos[:, None], profile[None, :, 0] * sin[:, None],
-                              np.broadcast_to(profile[:, 1], (count, len(profile)))], axis=2)
+    radius, height = profile[None, :, 0], profile[None, :, 1]
+    cos, sin = np.cos(angles[:-1, None]), np.sin(angles[:-1, None])
+    grid = centre + np.stack(np.broadcast_arrays(radius * cos, radius * sin, height), axis=2)
     rim, tire = ISLANDS["rim"], ISLANDS["tire"]
 
     def face_uvs(i, j, corners, normal):
@@ -521,6 +530,7 @@ def headlight(mesh, mirrored):
 
 
 def tail_light(mesh, mirrored):
+    """A red lens on the flat tail, upper outer corner."""
     mesh.begin("tail_light_left" if mirrored else "tail_light_right", mirrored)
     prism(mesh, rounded_rect(0.85, 0.36, 0.15), ((-HALF_LENGTH, 0.45, 3.45), (0, 0, 1), (0, 1, 0)),
           0.06, -0.2, ("tail_lens", "trim", "dark"))
@@ -528,7 +538,8 @@ def tail_light(mesh, mirrored):
 
 def bumpers(mesh):
     """Chrome bars across the nose and the tail, with n-gon ends."""
-    for name, x, y in (("bumper_front", HALF_LENGTH + 0.15, -2.2), ("bumper_rear", -HALF_LENGTH - 0.15, -2.0)):
+    for name, x, y in (("bumper_front", HALF_LENGTH + 0.15, -2.2),
+                       ("bumper_rear", -HALF_LENGTH - 0.15, -2.0)):
         mesh.begin(name)
         prism(mesh, rounded_rect(0.32, 0.25, 0.15), ((x, y, 0.0), (1, 0, 0), (0, 1, 0)),
               4.6, -4.6, ("chrome", "chrome", "chrome"))
@@ -565,9 +576,18 @@ def spoiler(mesh):
         prism(mesh, rounded_rect(0.06, 0.3, 0.02, 2), ((-12.7, 1.5, 3.0), (0, 0, 1), (1, 0, 0)),
               1.6, 0.0, ("trim", "trim", "trim"), smooth=False)
         mesh.begin("spoiler_plate_left" if mirrored else "spoiler_plate_right", mirrored)
-        plate = np.array([(-14.15, 2.7), (-11.2, 2.9), (-11.2, 3.3), (-14.15, 3.75)])
+        plate = np.array([(-14.0, 2.85), (-11.45, 2.9), (-11.45, 3.3), (-14.0, 3.55)])
         prism(mesh, plate, ((0.0, 0.0, 4.75), (1, 0, 0), (0, 1, 0)), 0.1, 0.0,
               ("paint", "paint", "paint"), smooth=False)
+
+
+def diffuser(mesh, mirrored):
+    """Two triangular strakes under the tail, either side of the exhaust."""
+    mesh.begin("diffuser_left" if mirrored else "diffuser_right", mirrored)
+    fin = np.array([(-14.35, -2.6), (-14.35, -3.1), (-12.3, -2.95)])
+    for z in (1.0, 3.4):
+        prism(mesh, fin, ((0.0, 0.0, z), (1, 0, 0), (0, 1, 0)), 0.04, -0.04,
+              ("trim", "trim", "trim"), smooth=False)
 
 
 def antenna(mesh):
@@ -590,6 +610,7 @@ def build_mesh():
         tail_light(mesh, mirrored)
         mirror(mesh, mirrored)
         exhaust(mesh, mirrored)
+        diffuser(mesh, mirrored)
     bumpers(mesh)
     spoiler(mesh)
     antenna(mesh)
@@ -707,8 +728,8 @@ class Layer:
         self.height += height * smoothstep(-sdf / bevel)
 
     def rivet(self, centre, radius, height=0.05):
-        d = np.hypot(self.a - centre[0], self.b - centre[1]) / radius
-        self.height += height * np.where(d < 1.0, 0.5 + 0.5 * np.cos(np.pi * np.minimum(d, 1.0)), 0.0)
+        d = np.minimum(np.hypot(self.a - centre[0], self.b - centre[1]) / radius, 1.0)
+        self.height += height * (0.5 + 0.5 * np.cos(np.pi * d))
 
     def vary_gloss(self, amount):
         self.gloss = np.clip(self.gloss + amount * self.noise, 0.0, 1.0)
@@ -747,8 +768,8 @@ def paint_body_side(layer):
         layer.paint(flare, TRIM)
         layer.plateau(flare, 0.04, 0.08)
         for angle in np.linspace(0.15, np.pi - 0.15, 11):
-            layer.rivet((axle + (ARCH_R + 0.25) * np.cos(angle), WHEEL_Y + (ARCH_R + 0.25) * np.sin(angle)),
-                        0.11)
+            ring = ARCH_R + 0.25
+            layer.rivet((axle + ring * np.cos(angle), WHEEL_Y + ring * np.sin(angle)), 0.11)
     for k in range(3):
         slot = box_sdf(a - 0.25 * (b + 1.1), b, (4.9, -1.45 + 0.35 * k), (0.35, 0.08), 0.06)
         layer.paint(slot, HOLE)
@@ -787,8 +808,7 @@ def paint_cabin_top(layer):
     z = np.abs(b)
     edge = np.vectorize(cabin_top_edge)(a[0])[None, :]
     layer.vary_gloss(0.04)
-    for stripe in (0.9,):
-        layer.paint(np.abs(z - stripe) - 0.32, STRIPE)
+    layer.paint(np.abs(z - 0.9) - 0.32, STRIPE)
     windscreen = np.maximum.reduce([z - (edge - 0.3), 1.05 - a, a - 4.7])
     rear_window = np.maximum.reduce([z - (edge - 0.35), -9.3 - a, a + 4.7])
     for glass in (windscreen, rear_window):
@@ -797,7 +817,7 @@ def paint_cabin_top(layer):
         layer.groove(glass - 0.12, 0.08, 0.03)
     for k in range(1, 9):  # demister lines
         line = np.maximum(np.abs(a + 4.8 + 0.5 * k) - 0.02, z - (edge - 0.6))
-        layer.paint(line, Material((0.25, 0.12, 0.05), 0.5, 0.7))
+        layer.paint(line, Material((0.1, 0.06, 0.04), 0.5, 0.7))
     for side in (-1.0, 1.0):  # wipers at rest
         wiper = box_sdf(a - 0.18 * (b - side * 1.5), b, (4.3, side * 1.5 - 1.1), (0.05, 1.6), 0.04)
         layer.paint(wiper, TRIM)
@@ -893,8 +913,8 @@ def paint_tire(layer):
     layer.paint(grooves, HOLE)
     outer = STRIP_LENGTH - s  # length from the outer bead, up the visible sidewall
     layer.plateau(np.abs(outer - 0.1) - 0.03, 0.03, 0.03)  # rib along the rim
-    lettering = np.maximum(np.abs((angle * 24 / (2 * np.pi)) % 1.0 - 0.5) * 2 * np.pi * 1.85 / 24 - 0.1,
-                           np.abs(outer - 0.3) - 0.07)
+    letter = np.abs((angle * 24 / (2 * np.pi)) % 1.0 - 0.5) * 2 * np.pi * 1.85 / 24  # 24 blocks
+    lettering = np.maximum(letter - 0.1, np.abs(outer - 0.3) - 0.07)
     layer.plateau(lettering, 0.03, 0.03)
     layer.paint(lettering, Material((0.35, 0.35, 0.35), 0.06, 0.2))
 
