@@ -1,15 +1,19 @@
 """Image metrics: how far an image is from a reference (the golden-image machinery).
 
 Differences are in 1/255 steps of the 8-bit channels. PSNR is over all channels of all pixels;
-identical images have PSNR = inf.
+identical images have PSNR = inf. The mean FLIP error (NVIDIA's perceptual metric, through the
+optional `flip-evaluator` package, imported only when asked for) is 0 for identical images and
+grows towards 1 with how visible the difference is.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from rastercli.errors import RastercliError
 
 
 @dataclass(frozen=True)
@@ -55,3 +59,94 @@ def heat_map(expected: np.ndarray, actual: np.ndarray) -> np.ndarray:
                      np.clip(3 * level - 2, 0, 1)], axis=-1)
     heat[delta > 0] = np.maximum(heat[delta > 0], (0.25, 0.0, 0.0))  # any difference shows
     return np.rint(heat * 255).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    """When a comparison passes; each is named as `rastercli compare`'s option."""
+
+    tolerance: int  # in 1/255: a pixel is over it when any channel differs by more
+    max_over: float  # the largest share of pixels over the tolerance
+    min_psnr: float  # dB
+    max_flip: float  # the largest mean FLIP error
+
+
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """Every metric of `actual` against `expected`, and which thresholds they break."""
+
+    difference: ImageDifference
+    mean_flip: float
+    flip_map: np.ndarray  # (H, W, 3) uint8: the per-pixel FLIP error through the magma colour map
+    thresholds: Thresholds
+
+    def failed(self) -> list[str]:
+        """The names of the thresholds that fail (fields of Thresholds)."""
+        limits, difference = self.thresholds, self.difference
+        failing = {"max_over": difference.share_over_tolerance > limits.max_over,
+                   "min_psnr": difference.psnr_db < limits.min_psnr,
+                   "max_flip": self.mean_flip > limits.max_flip}
+        return [name for name, fails in failing.items() if fails]
+
+    @property
+    def passed(self) -> bool:
+        return not self.failed()
+
+    def summary(self) -> str:
+        """One line: every metric, then PASS or FAIL and the thresholds crossed."""
+        limits = self.thresholds
+        crossed = {"max_over": f"above max-over {limits.max_over:g}",
+                   "min_psnr": f"below min-psnr {limits.min_psnr:g} dB",
+                   "max_flip": f"above max-flip {limits.max_flip:g}"}
+        failed = self.failed()
+        verdict = "FAIL: " + ", ".join(crossed[name] for name in failed) if failed else "PASS"
+        return f"{self.difference.summary()}, mean FLIP {self.mean_flip:.4f}: {verdict}"
+
+    def as_dict(self) -> dict:
+        """The metrics, thresholds and verdict as plain JSON values (infinite PSNR is None)."""
+        difference = self.difference
+        return {
+            "metrics": {
+                "max_difference": difference.max_difference,
+                "share_over_tolerance": difference.share_over_tolerance,
+                "rmse": difference.rmse,
+                "psnr_db": difference.psnr_db if math.isfinite(difference.psnr_db) else None,
+                "mean_flip": self.mean_flip,
+            },
+            "thresholds": asdict(self.thresholds),
+            "failed": self.failed(),
+            "verdict": "PASS" if self.passed else "FAIL",
+        }
+
+
+def flip_error(expected: np.ndarray, actual: np.ndarray) -> tuple[float, np.ndarray]:
+    """The mean FLIP error of `actual` against `expected`, and its map as an (H, W, 3) uint8
+    picture in the magma colour map (near black where the images agree).
+
+    Both are (H, W, 3) uint8 sRGB images of one size. LDR-FLIP as its authors define it
+    (`flip-evaluator`, default viewing conditions of 67 pixels per degree): it takes sRGB values in
+    [0, 1] and linearises them itself. Raises RastercliError when the package is not installed.
+    """
+    try:
+        import flip_evaluator
+    except ImportError:
+        raise RastercliError("the FLIP metric needs the flip-evaluator package: "
+                             "pip install 'rastercli[compare]'") from None
+    error_map, mean, _parameters = flip_evaluator.evaluate(
+        expected.astype(np.float32) / 255.0, actual.astype(np.float32) / 255.0, "LDR",
+        inputsRGB=True, applyMagma=True)
+    picture = np.rint(np.clip(error_map, 0.0, 1.0) * 255.0).astype(np.uint8)
+    return float(mean), picture
+
+
+def mean_flip(expected: np.ndarray, actual: np.ndarray) -> float:
+    """The mean FLIP error alone (see `flip_error`)."""
+    return flip_error(expected, actual)[0]
+
+
+def compare_images(expected: np.ndarray, actual: np.ndarray,
+                   thresholds: Thresholds) -> Comparison:
+    """Every metric of two (H, W, 3) uint8 images of one size, judged against `thresholds`."""
+    mean_flip, flip_map = flip_error(expected, actual)
+    return Comparison(difference(expected, actual, thresholds.tolerance), mean_flip, flip_map,
+                      thresholds)
