@@ -159,3 +159,133 @@ def init(folder: Path, force: bool) -> None:
     click.echo(f"wrote {targets[0]} and {len(assets)} vehicle files; "
                f"render it with: rastercli render {targets[0]}")
 
+
+@main.command()
+@click.argument("scene_path", metavar="[SCENE]", required=False,
+                type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--frames", type=click.IntRange(2, 10000), default=60, show_default=True,
+              help="Frames timed per configuration (each at a distinct time, 1/30 s apart).")
+@click.option("--error-frames", type=click.IntRange(1, 1000), default=8, show_default=True,
+              help="Frames whose error against the ground truth is measured.")
+@click.option("--size", metavar="WxH", callback=parse_size, help="Image size. Default: the scene's.")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write every number (and the machine, threads, versions) as JSON.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write time against error as a PNG, the Pareto front marked (needs matplotlib).")
+@click.option("--scaling", is_flag=True,
+              help="Also time against triangle count (subdivided to about 1M) and resolution.")
+@click.option("--startup", is_flag=True,
+              help="Also time whole processes: a cold render, warm renders, the import floor.")
+def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[int, int] | None,
+          json_path: Path | None, plot_path: Path | None, scaling: bool, startup: bool) -> None:
+    """Measure speed against error for SCENE (default: the embedded scene).
+
+    For 1, 4 and 16 samples per pixel with nearest and bilinear filtering: the median and
+    minimum ms per frame (steady state) and the error against a ground truth of 64 samples,
+    bilinear, float64 (RMSE, PSNR, mean FLIP when flip-evaluator is installed); then the time
+    per stage and per shading mode of the default configuration.
+    """
+    from rastercli.bench import format_table, run_bench, write_json, write_plot
+    from rastercli.output import check_writable
+
+    scene = build_scene(scene_path, None, None, None, size)
+    with library_errors():
+        for path in (json_path, plot_path):
+            if path is not None:
+                check_writable(path)
+        result = run_bench(scene, frames=frames, error_frames=error_frames, scaling=scaling,
+                           startup=startup, progress=lambda line: click.echo(line, err=True))
+        click.echo(format_table(result))
+        if json_path is not None:
+            write_json(result, json_path)
+            click.echo(f"wrote {json_path}")
+        if plot_path is not None:
+            write_plot(result, plot_path)
+            click.echo(f"wrote {plot_path}")
+
+
+@main.command()
+@click.argument("expected_path", metavar="EXPECTED",
+                type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument("actual_path", metavar="ACTUAL",
+                type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--diff", "diff_path", metavar="DIFF.png", type=click.Path(path_type=Path),
+              help="Write a heat map of the difference: black where equal, then dark red through "
+                   "yellow to white at 64/255 and more. With --json also the FLIP error map "
+                   "(magma colours) beside it, as DIFF.flip.png.")
+@click.option("--tolerance", type=click.IntRange(0, 255), default=2, show_default=True,
+              help="A pixel is over the tolerance when any channel differs by more (in 1/255).")
+@click.option("--max-over", type=click.FloatRange(0.0, 1.0), default=0.001, show_default=True,
+              callback=finite_float,
+              help="Fail when a larger share of the pixels (0…1) is over the tolerance.")
+@click.option("--min-psnr", type=click.FloatRange(min=0.0), default=36.0, show_default=True,
+              callback=finite_float, help="Fail when the PSNR (dB, over every channel) is lower.")
+@click.option("--max-flip", type=click.FloatRange(0.0, 1.0), default=0.02, show_default=True,
+              callback=finite_float,
+              help="Fail when the mean FLIP error (NVIDIA ꟻLIP, 0…1) is higher.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print every metric, the thresholds and the verdict as JSON (PSNR null when "
+                   "the images are identical).")
+def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tolerance: int,
+            max_over: float, min_psnr: float, max_flip: float, as_json: bool) -> None:
+    """Compare the image ACTUAL with the reference EXPECTED, as a golden-image check in CI.
+
+    Prints one line: the worst channel difference, the share of pixels over the tolerance, RMSE,
+    PSNR, the mean FLIP error, and PASS or FAIL with the thresholds that failed. Images of any
+    mode are compared as 8-bit RGB (alpha is dropped). FLIP needs the flip-evaluator package
+    (pip install 'rastercli[compare]').
+
+    Exit status: 0 when every threshold holds, 1 when one fails, 2 on usage errors (a missing or
+    unreadable file, different sizes). Other errors (flip-evaluator missing, DIFF.png not
+    written) exit 1 with one line on stderr.
+    """
+    import json
+
+    from rastercli.compare import Thresholds, compare_images, heat_map
+    from rastercli.errors import AssetError
+    from rastercli.output import PNG_SUFFIX, check_writable, write_png
+    from rastercli.textures import load_texture
+
+    flip_path = None
+    if diff_path is not None:
+        if diff_path.suffix.lower() != PNG_SUFFIX:
+            raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(diff_path)!r}",
+                                     param_hint="'--diff'")
+        flip_path = diff_path.with_suffix(f".flip{PNG_SUFFIX}") if as_json else None
+        try:
+            for path in (diff_path, flip_path or diff_path):
+                check_writable(path)
+        except RastercliError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--diff'") from None
+    images = []
+    for path, hint in ((expected_path, "'EXPECTED'"), (actual_path, "'ACTUAL'")):
+        try:
+            images.append(load_texture(path))
+        except AssetError as exc:
+            raise click.BadParameter(str(exc), param_hint=hint) from None
+    expected, actual = images
+    if expected.shape != actual.shape:
+        (expected_height, expected_width), (actual_height, actual_width) = \
+            expected.shape[:2], actual.shape[:2]
+        raise click.UsageError(f"the images differ in size: {str(expected_path)!r} is "
+                               f"{expected_width}×{expected_height}, {str(actual_path)!r} is "
+                               f"{actual_width}×{actual_height}")
+
+    with library_errors():
+        comparison = compare_images(expected, actual,
+                                    Thresholds(tolerance, max_over, min_psnr, max_flip))
+        if diff_path is not None:
+            write_png(diff_path, heat_map(expected, actual))
+        if flip_path is not None:
+            write_png(flip_path, comparison.flip_map)
+    if as_json:
+        height, width = expected.shape[:2]
+        report = {"expected": str(expected_path), "actual": str(actual_path),
+                  "width": width, "height": height, **comparison.as_dict(),
+                  "diff": None if diff_path is None else str(diff_path),
+                  "flip_map": None if flip_path is None else str(flip_path)}
+        click.echo(json.dumps(report, indent=2, allow_nan=False))
+    else:
+        click.echo(f"{actual_path}: {comparison.summary()}")
+    if not comparison.passed:
+        click.get_current_context().exit(1)

@@ -140,14 +140,20 @@ class Renderer:
     Raises SceneError, MeshError or RenderError (all RastercliError) for bad input.
     """
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, mesh: Mesh | None = None):
+        """mesh: a mesh to render instead of reading scene.vehicle.mesh (for benchmarks)."""
         self.scene = scene
         self.width = scene.render.width
         self.height = scene.render.height
         check_buffer_memory(self.width, self.height, images=1 + 8 * (scene.render.samples > 1))
         self.mode = MODE_TAGS[scene.shading.mode]
         self.maps = maps_needed(scene)
-        self.mesh, self._tangents, self._handedness = self._load_mesh()
+        if mesh is None:
+            self.mesh, self._tangents, self._handedness = self._load_mesh()
+        else:
+            self.mesh, self._tangents, self._handedness = mesh, None, None
+            if "normal" in self.maps:
+                self._tangents, self._handedness = compute_tangents(mesh)
         self._textures = {kind: self._load_texture(kind) for kind in self.maps}
         self.timings_ms: dict[str, float] = {}
 

@@ -27,7 +27,7 @@ MAX_IMAGE_SIDE = 16384
 MODES = ("observed-area", "diffuse", "specular", "combined", "depth")
 HANDOUT_MODES = ("observed-area", "diffuse", "specular", "combined")  # the F7 cycle
 CULL_MODES = ("back", "front", "none")
-SAMPLE_COUNTS = (1, 4, 16)
+SAMPLE_COUNTS = (1, 4, 16, 64)  # 64 (8×8) is for reference renders, such as the bench's
 SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear")
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
@@ -138,7 +138,7 @@ class RenderSettings:
         _set(self, "cull", _choice("render.cull", self.cull, CULL_MODES))
         samples = _integer("render.samples", self.samples, 1, max(SAMPLE_COUNTS))
         if samples not in SAMPLE_COUNTS:
-            raise SceneError("render.samples", f"must be 1, 4 or 16, got {samples}")
+            raise SceneError("render.samples", f"must be 1, 4, 16 or 64, got {samples}")
         _set(self, "samples", samples)
         _set(self, "sample_grid", _choice("render.sample_grid", self.sample_grid, SAMPLE_GRIDS))
         _set(self, "filter", _choice("render.filter", self.filter, TEXTURE_FILTERS))

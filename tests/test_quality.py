@@ -51,8 +51,8 @@ def test_sample_positions():
     assert RenderSettings().sample_offsets() == [(0.0, 0.0)]
 
 
-def test_only_1_4_16_samples():
-    with pytest.raises(SceneError, match="render.samples: must be 1, 4 or 16, got 2"):
+def test_only_square_sample_counts():
+    with pytest.raises(SceneError, match="render.samples: must be 1, 4, 16 or 64, got 2"):
         RenderSettings(samples=2)
 
 

@@ -1,0 +1,374 @@
+"""Speed against error: `rastercli bench`.
+
+Times are steady state: the renderer is built and its kernels compiled before the clock runs, and
+every timed frame is at a distinct time (the vehicle turns), so no two frames are the same work.
+Errors are against a ground truth of the same scene at the same times: 64 samples per pixel
+(8×8), bilinear filtering, the whole pipeline in float64.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from rastercli.compare import difference
+from rastercli.mesh import Mesh
+from rastercli.pipeline import STAGES, Renderer
+from rastercli.scene import MODES, Scene, override
+
+TRUTH_SAMPLES = 64
+TRUTH_FILTER = "bilinear"
+FRAME_STEP_S = 1.0 / 30.0  # timed frames are 1/30 s apart: a turntable at 30 fps
+
+
+@dataclass(frozen=True)
+class Configuration:
+    samples: int
+    filter: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.samples}spp-{self.filter}"
+
+
+CONFIGURATIONS = tuple(Configuration(samples, texture_filter)
+                       for texture_filter in ("nearest", "bilinear") for samples in (1, 4, 16))
+DEFAULT_CONFIGURATION = Configuration(1, "nearest")
+
+
+def _times(frames: int) -> list[float]:
+    return [i * FRAME_STEP_S for i in range(frames)]
+
+
+def time_frames(render: Callable[[float], object], times: list[float]) -> list[float]:
+    """Milliseconds per frame for each time, after one untimed warm-up frame."""
+    render(times[0])
+    spent = []
+    for t in times:
+        start = time.perf_counter()
+        render(t)
+        spent.append((time.perf_counter() - start) * 1e3)
+    return spent
+
+
+def _summary(ms: list[float]) -> dict:
+    return {"median_ms": statistics.median(ms), "min_ms": min(ms), "frames": len(ms)}
+
+
+def _mean_flip(expected: np.ndarray, actual: np.ndarray) -> float | None:
+    try:
+        from rastercli.compare import mean_flip
+    except ImportError:
+        return None
+    try:
+        return float(mean_flip(expected, actual))
+    except Exception:  # FLIP is optional: its absence must not stop a benchmark
+        return None
+
+
+def configured(scene: Scene, configuration: Configuration) -> Scene:
+    return override(scene, samples=configuration.samples, filter=configuration.filter)
+
+
+def measure_configurations(scene: Scene, frames: int, error_frames: int,
+                           progress: Callable[[str], None]) -> tuple[list[dict], dict]:
+    """Time every configuration over `frames` frames and measure its error on `error_frames`
+    of them against the ground truth. Returns the rows and the ground truth's own cost."""
+    times = _times(frames)
+    error_times = times[:: max(1, frames // max(1, error_frames))][:error_frames]
+    progress(f"ground truth: {TRUTH_SAMPLES} samples, {TRUTH_FILTER}, {len(error_times)} frames")
+    truth_renderer = Renderer(override(scene, samples=TRUTH_SAMPLES, filter=TRUTH_FILTER))
+    start = time.perf_counter()
+    truths = [truth_renderer.render(t) for t in error_times]
+    truth_ms = (time.perf_counter() - start) * 1e3 / len(error_times)
+    rows = []
+    for configuration in CONFIGURATIONS:
+        progress(f"configuration {configuration.name}")
+        renderer = Renderer(configured(scene, configuration))
+        row = {"name": configuration.name, "samples": configuration.samples,
+               "filter": configuration.filter, "precision": "float64",
+               **_summary(time_frames(renderer.render, times))}
+        errors = []
+        for truth, t in zip(truths, error_times):
+            image = renderer.render(t)
+            errors.append((difference(truth, image), _mean_flip(truth, image)))
+        row["rmse"] = statistics.fmean(e.rmse for e, _ in errors)
+        mse = statistics.fmean(e.rmse ** 2 for e, _ in errors)
+        row["psnr_db"] = math.inf if mse == 0 else 10 * math.log10(255.0 ** 2 / mse)
+        flips = [f for _, f in errors if f is not None]
+        row["mean_flip"] = statistics.fmean(flips) if len(flips) == len(errors) else None
+        rows.append(row)
+    return rows, {"samples": TRUTH_SAMPLES, "filter": TRUTH_FILTER, "precision": "float64",
+                  "ms_per_frame": truth_ms, "frames": len(error_times)}
+
+
+def measure_stages_and_modes(scene: Scene, frames: int) -> tuple[dict, dict]:
+    """Per-stage medians (default configuration) and per-mode medians of whole frames."""
+    times = _times(frames)
+    renderer = Renderer(configured(scene, DEFAULT_CONFIGURATION))
+    per_stage: dict[str, list[float]] = {stage: [] for stage in STAGES}
+
+    def render_and_record(t: float) -> None:
+        renderer.render(t)
+        for stage in STAGES:
+            per_stage[stage].append(renderer.timings_ms[stage])
+
+    render_and_record(times[0])
+    for values in per_stage.values():
+        values.clear()
+    for t in times:
+        render_and_record(t)
+    stages = {stage: statistics.median(values) for stage, values in per_stage.items()}
+    modes = {}
+    for mode in MODES:
+        mode_renderer = Renderer(override(configured(scene, DEFAULT_CONFIGURATION), mode=mode))
+        modes[mode] = _summary(time_frames(mode_renderer.render, times))
+    return stages, modes
+
+
+def subdivide(mesh: Mesh) -> Mesh:
+    """Each triangle into four at its edge midpoints (attributes interpolated, normals
+    renormalized); shared edges get one midpoint each, so the surface stays watertight."""
+    tri = mesh.triangles.astype(np.int64)
+    edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    keys = np.sort(edges, axis=1)
+    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    mid = mesh.vertex_count + inverse.reshape(3, -1).T  # midpoints of edges 01, 12, 20
+    a, b = unique[:, 0], unique[:, 1]
+
+    def extend(values: np.ndarray) -> np.ndarray:
+        return np.concatenate([values, (values[a] + values[b]) * 0.5]).astype(np.float32)
+
+    normals = extend(mesh.normals)
+    lengths = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.where(lengths > 0, normals / np.where(lengths > 0, lengths, 1), 0)
+    v0, v1, v2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    m01, m12, m20 = mid[:, 0], mid[:, 1], mid[:, 2]
+    triangles = np.concatenate([np.stack([v0, m01, m20], 1), np.stack([m01, v1, m12], 1),
+                                np.stack([m20, m12, v2], 1), np.stack([m01, m12, m20], 1)])
+    return Mesh(positions=extend(mesh.positions), uvs=extend(mesh.uvs),
+                normals=np.ascontiguousarray(normals, dtype=np.float32),
+                triangles=np.ascontiguousarray(triangles, dtype=np.int32), source=mesh.source)
+
+
+def measure_scaling(scene: Scene, frames: int, progress: Callable[[str], None],
+                    max_triangles: int = 1_000_000) -> dict:
+    """ms per frame against triangle count (subdividing to about max_triangles) and against
+    resolution (640×480 to 3840×2160), default configuration."""
+    times = _times(frames)
+    base = Renderer(configured(scene, DEFAULT_CONFIGURATION))
+    mesh = base.mesh
+    by_triangles = []
+    while True:
+        progress(f"scaling: {mesh.triangle_count} triangles")
+        renderer = Renderer(configured(scene, DEFAULT_CONFIGURATION), mesh=mesh)
+        by_triangles.append({"triangles": mesh.triangle_count,
+                             **_summary(time_frames(renderer.render, times))})
+        if mesh.triangle_count * 4 > max_triangles * 1.3:
+            break
+        mesh = subdivide(mesh)
+    by_resolution = []
+    for width, height in ((640, 480), (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160)):
+        progress(f"scaling: {width}×{height}")
+        renderer = Renderer(override(configured(scene, DEFAULT_CONFIGURATION), size=(width, height)))
+        by_resolution.append({"width": width, "height": height, "pixels": width * height,
+                              **_summary(time_frames(renderer.render, times))})
+    return {"by_triangles": by_triangles, "by_resolution": by_resolution}
+
+
+def _wall(command: list[str], env: dict, cwd: Path) -> float:
+    start = time.perf_counter()
+    subprocess.run(command, check=True, capture_output=True, env=env, cwd=cwd)
+    return time.perf_counter() - start
+
+
+def measure_startup(runs: int = 5) -> dict:
+    """Whole-process wall times: a cold `rastercli render` (an empty numba cache), warm ones,
+    and the floor of importing numpy, numba and Pillow."""
+    with tempfile.TemporaryDirectory() as folder:
+        work = Path(folder)
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(work / "numba-cache"))
+        render = [sys.executable, "-m", "rastercli", "render", "-o", str(work / "frame.png")]
+        cold = _wall(render, env, work)
+        warm = [_wall(render, env, work) for _ in range(runs)]
+        floor = [_wall([sys.executable, "-c", "import numpy, numba, PIL"], env, work)
+                 for _ in range(runs)]
+    return {"cold_render_s": cold, "warm_render_s": statistics.median(warm),
+            "import_floor_s": statistics.median(floor),
+            "warm_over_floor": statistics.median(warm) / statistics.median(floor)}
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict:
+    import llvmlite
+    import numba
+
+    import rastercli
+
+    return {"cpu": _cpu_model(), "cores": os.cpu_count(), "threads": numba.get_num_threads(),
+            "threading_layer": _threading_layer(), "platform": platform.platform(),
+            "python": platform.python_version(), "numpy": np.__version__,
+            "numba": numba.__version__, "llvmlite": llvmlite.__version__,
+            "rastercli": rastercli.__version__}
+
+
+def _threading_layer() -> str:
+    import numba
+
+    try:
+        return numba.threading_layer()
+    except ValueError:  # no parallel kernel has run yet
+        return "not yet chosen"
+
+
+def run_bench(scene: Scene, frames: int = 60, error_frames: int = 8, scaling: bool = False,
+              startup: bool = False, progress: Callable[[str], None] = lambda _: None) -> dict:
+    """Every measurement of `rastercli bench`, as one JSON-ready dict."""
+    configurations, truth = measure_configurations(scene, frames, error_frames, progress)
+    progress("stages and modes")
+    stages, modes = measure_stages_and_modes(scene, frames)
+    result = {
+        "scene": {"name": scene.name, "width": scene.render.width, "height": scene.render.height,
+                  "triangles": Renderer(scene).mesh.triangle_count},
+        "machine": machine(),
+        "ground_truth": truth,
+        "configurations": configurations,
+        "stages_ms": stages,
+        "modes": modes,
+    }
+    if scaling:
+        result["scaling"] = measure_scaling(scene, max(5, frames // 3), progress)
+    if startup:
+        progress("start-up")
+        result["startup"] = measure_startup()
+    return result
+
+
+def pareto_front(rows: list[dict], error_key: str) -> list[str]:
+    """Names of the configurations no other one beats in both time and error."""
+    front = []
+    for row in rows:
+        dominated = any(other["median_ms"] <= row["median_ms"] and other[error_key] <= row[error_key]
+                        and (other["median_ms"], other[error_key]) != (row["median_ms"], row[error_key])
+                        for other in rows)
+        if not dominated:
+            front.append(row["name"])
+    return front
+
+
+def _error_key(rows: list[dict]) -> str:
+    return "mean_flip" if all(r.get("mean_flip") is not None for r in rows) else "rmse"
+
+
+def format_table(result: dict) -> str:
+    rows = result["configurations"]
+    key = _error_key(rows)
+    front = set(pareto_front(rows, key))
+    scene = result["scene"]
+    lines = [f"{scene['name']}: {scene['width']}×{scene['height']}, {scene['triangles']} "
+             f"triangles, {result['machine']['threads']} threads "
+             f"({result['machine']['threading_layer']})",
+             f"{'configuration':18} {'median ms':>10} {'min ms':>8} {'RMSE/255':>9} "
+             f"{'PSNR dB':>8} {'mean FLIP':>10}  Pareto"]
+    for row in rows:
+        flip = f"{row['mean_flip']:.4f}" if row.get("mean_flip") is not None else "—"
+        lines.append(f"{row['name']:18} {row['median_ms']:10.2f} {row['min_ms']:8.2f} "
+                     f"{row['rmse']:9.3f} {row['psnr_db']:8.2f} {flip:>10}  "
+                     f"{'*' if row['name'] in front else ''}")
+    truth = result["ground_truth"]
+    lines.append(f"ground truth: {truth['samples']} samples, {truth['filter']}, "
+                 f"{truth['ms_per_frame']:.1f} ms per frame")
+    lines.append("stages (ms, median): " + ", ".join(f"{k} {v:.2f}"
+                                                      for k, v in result["stages_ms"].items()))
+    lines.append("modes (ms, median): " + ", ".join(f"{k} {v['median_ms']:.2f}"
+                                                     for k, v in result["modes"].items()))
+    if "llvmpipe" in result:
+        gl = result["llvmpipe"]
+        lines.append(f"llvmpipe: {gl['median_ms']:.2f} ms against rastercli "
+                     f"{gl['rastercli_median_ms']:.2f} ms: ratio {gl['ratio']:.2f}")
+    scaling = result.get("scaling")
+    if scaling:
+        lines.append("by triangles: " + ", ".join(f"{r['triangles']}: {r['median_ms']:.1f} ms"
+                                                  for r in scaling["by_triangles"]))
+        lines.append("by resolution: " + ", ".join(f"{r['width']}×{r['height']}: "
+                                                   f"{r['median_ms']:.1f} ms"
+                                                   for r in scaling["by_resolution"]))
+    startup = result.get("startup")
+    if startup:
+        lines.append(f"start-up: cold {startup['cold_render_s']:.2f} s, warm "
+                     f"{startup['warm_render_s']:.2f} s, import floor "
+                     f"{startup['import_floor_s']:.2f} s (warm = "
+                     f"{startup['warm_over_floor']:.2f}× floor)")
+    return "\n".join(lines)
+
+
+def write_json(result: dict, path: Path) -> None:
+    from rastercli.output import atomic_write_bytes
+
+    atomic_write_bytes(path, (json.dumps(result, indent=2, allow_nan=True) + "\n").encode())
+
+
+def write_plot(result: dict, path: Path) -> None:
+    """Time against error, one point per configuration, the Pareto front joined."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        from rastercli.errors import RastercliError
+
+        raise RastercliError("--plot needs matplotlib: pip install 'rastercli[bench]'") from None
+    import io
+
+    rows = result["configurations"]
+    key = _error_key(rows)
+    front = pareto_front(rows, key)
+    figure, axes = plt.subplots(figsize=(7, 4.5), dpi=110)
+    for row in rows:
+        marker = "o" if row["filter"] == "nearest" else "s"
+        axes.scatter(row["median_ms"], row[key], marker=marker, s=50,
+                     color="tab:red" if row["name"] in front else "tab:blue", zorder=3)
+        axes.annotate(row["name"], (row["median_ms"], row[key]), textcoords="offset points",
+                      xytext=(6, 4), fontsize=8)
+    on_front = sorted((r for r in rows if r["name"] in front), key=lambda r: r["median_ms"])
+    axes.plot([r["median_ms"] for r in on_front], [r[key] for r in on_front], color="tab:red",
+              linewidth=1, label="Pareto front")
+    axes.set_xscale("log")
+    axes.set_xlabel("median ms per frame (log)")
+    axes.set_ylabel("mean FLIP against ground truth" if key == "mean_flip"
+                    else "RMSE against ground truth (1/255)")
+    scene = result["scene"]
+    axes.set_title(f"rastercli: speed against error ({scene['name']}, {scene['width']}×"
+                   f"{scene['height']}, {result['machine']['threads']} threads)", fontsize=10)
+    axes.grid(True, which="both", alpha=0.3)
+    axes.legend()
+    figure.tight_layout()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png")
+    plt.close(figure)
+    from rastercli.output import atomic_write_bytes
+
+    atomic_write_bytes(path, buffer.getvalue())
+
