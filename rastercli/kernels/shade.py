@@ -20,8 +20,6 @@ P_AMBIENT = 5  # 3
 P_CAMERA = 8  # 3: camera position in world space
 PARAM_COUNT = 11
 
-_INV_PI = 1.0 / math.pi
-
 
 @njit(inline="always")
 def _texel(texture, u, v, bilinear):
@@ -195,11 +193,11 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                 if mode == MODE_OBSERVED_AREA:
                     r = g = b = observed_area
                 if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
+                    # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
                     dr, dg, db = _texel(diffuse_map, u, v, bilinear)
-                    scale = intensity * _INV_PI * observed_area
-                    r += dr * scale
-                    g += dg * scale
-                    b += db * scale
+                    r += intensity * dr / math.pi * observed_area
+                    g += intensity * dg / math.pi * observed_area
+                    b += intensity * db / math.pi * observed_area
                 if needs_view:
                     # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
                     vx = w0 * world[i0, 0] + w1 * world[i1, 0] + w2 * world[i2, 0] - params[P_CAMERA]
@@ -212,11 +210,11 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                     rz = lz - 2.0 * n_dot_l * nz
                     cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
                     gloss, _, _ = _texel(gloss_map, u, v, bilinear)
-                    phong = cosine ** (gloss * shininess) * observed_area  # 0^0 = 1
+                    phong = cosine ** (gloss * shininess)  # 0^0 = 1
                     kr, kg, kb = _texel(specular_map, u, v, bilinear)
-                    r += kr * phong
-                    g += kg * phong
-                    b += kb * phong
+                    r += kr * phong * observed_area
+                    g += kg * phong * observed_area
+                    b += kb * phong * observed_area
                 if mode == MODE_COMBINED:
                     r += params[P_AMBIENT]
                     g += params[P_AMBIENT + 1]
