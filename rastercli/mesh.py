@@ -76,20 +76,35 @@ def _parse_floats(path: str, rows: list[list[str]], line_numbers: list[int], kin
     return values.reshape(-1, keep)
 
 
-def _parse_faces(path: str, faces: list[list[str]], line_numbers: list[int],
-                 counts_before: np.ndarray, totals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Face tokens to corner index arrays.
+def _face_indices_fast(tokens: list[str]) -> np.ndarray | None:
+    """(C, 3) raw v/vt/vn indices (0 where absent) when every corner has the same form and
+    parses cleanly; None otherwise, and the checked path finds what is wrong."""
+    slashes = tokens[0].count("/")
+    if slashes > 2 or any(token.count("/") != slashes for token in tokens):
+        return None
+    parts = "/".join(tokens).split("/")
+    table = np.array(parts, dtype=object).reshape(len(tokens), slashes + 1)
+    raw = np.zeros((len(tokens), 3), dtype=np.int64)
+    try:
+        for k in range(slashes + 1):
+            column = table[:, k]
+            if k == 0 or (column != "").all():
+                raw[:, k] = column.astype(np.int64)
+            elif (column == "").all():
+                continue
+            else:
+                return None
+    except (ValueError, OverflowError):
+        return None
+    if (raw[:, 0] == 0).any():
+        return None
+    return raw
 
-    Returns (corners (C, 3) int64 of 0-based (v, vt, vn) with -1 where absent, corner counts per
-    face). Positive indices may name any element of the file; negative ones count back from the
-    last one defined before the face.
-    """
-    sizes = np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces))
-    short = np.flatnonzero(sizes < 3)
-    if short.size:
-        i = int(short[0])
-        raise MeshError(path, f"a face needs at least 3 vertices, got {sizes[i]}", line_numbers[i])
-    raw = np.zeros((int(sizes.sum()), 3), dtype=np.int64)
+
+def _face_indices_checked(path: str, faces: list[list[str]], line_numbers: list[int],
+                          corners: int) -> np.ndarray:
+    """The same as _face_indices_fast, token by token, raising MeshError at the first bad one."""
+    raw = np.zeros((corners, 3), dtype=np.int64)
     corner = 0
     for face, line in zip(faces, line_numbers):
         for token in face:
@@ -106,6 +121,25 @@ def _parse_faces(path: str, faces: list[list[str]], line_numbers: list[int],
             if raw[corner, 0] == 0:
                 raise MeshError(path, f"face vertex {token!r} has no position index", line)
             corner += 1
+    return raw
+
+
+def _parse_faces(path: str, faces: list[list[str]], line_numbers: list[int],
+                 counts_before: np.ndarray, totals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Face tokens to corner index arrays.
+
+    Returns (corners (C, 3) int64 of 0-based (v, vt, vn) with -1 where absent, corner counts per
+    face). Positive indices may name any element of the file; negative ones count back from the
+    last one defined before the face.
+    """
+    sizes = np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces))
+    short = np.flatnonzero(sizes < 3)
+    if short.size:
+        i = int(short[0])
+        raise MeshError(path, f"a face needs at least 3 vertices, got {sizes[i]}", line_numbers[i])
+    raw = _face_indices_fast([token for face in faces for token in face])
+    if raw is None:
+        raw = _face_indices_checked(path, faces, line_numbers, int(sizes.sum()))
     corner_lines = np.repeat(np.asarray(line_numbers, dtype=np.int64), sizes)
     before = np.repeat(counts_before, sizes, axis=0)  # (C, 3): v, vt, vn defined before the face
     # 1-based indices count from the start, negative ones back from the last defined so far.

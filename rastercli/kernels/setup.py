@@ -21,7 +21,7 @@ MAX_FAN = 6
 PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
     """Signed distance to a clip plane in homogeneous space; inside is >= 0."""
     if plane == NEAR:
@@ -35,7 +35,7 @@ def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
     return guard_y * w + y
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon, out_weights):
     """Clip a convex polygon against one plane; returns the new vertex count.
 

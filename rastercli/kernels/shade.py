@@ -58,7 +58,7 @@ def _texel(texture, u, v, bilinear):
     return red, green, blue
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _normalize(x, y, z):
     """(unit vector, True), or the input and False when its length is about zero."""
     length = math.sqrt(x * x + y * y + z * z)
@@ -68,7 +68,7 @@ def _normalize(x, y, z):
     return x * inv, y * inv, z * inv, True
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _perpendicular(nx, ny, nz):
     """A unit vector perpendicular to unit n, as mesh.compute_tangents picks it: the axis of
     n's smallest |component| (the first on ties), rejected against n."""
@@ -83,7 +83,7 @@ def _perpendicular(nx, ny, nz):
     return px, py, pz
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _to_byte(c):
     """round(clamp(c, 0, 1) · 255)."""
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
