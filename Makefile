@@ -14,7 +14,7 @@ $(BIN)/python:
 # The test install is editable (tests and numba's cache use the source tree); it is redone when
 # pyproject.toml changes.
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,distributed]'
 	touch $@
 
 # The demo installs the package as a user would (`pip install .`, not editable), so it also shows

@@ -9,12 +9,14 @@ from __future__ import annotations
 import contextlib
 import math
 import shutil
+import sys
 import time
 from pathlib import Path
 from typing import Callable, Iterator
 
 import click
 
+from rastercli.animate import DEFAULT_CRF
 from rastercli.errors import RastercliError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
@@ -202,6 +204,192 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
         if plot_path is not None:
             write_plot(result, plot_path)
             click.echo(f"wrote {plot_path}")
+
+
+def positive_finite(ctx: click.Context | None, param: click.Parameter | None,
+                    value: float | None) -> float | None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise click.BadParameter(f"must be a number > 0, got {value:g}")
+    return value
+
+
+class _Progress:
+    """The progress bar on stderr when it is a terminal (and not --quiet); otherwise nothing."""
+
+    def __init__(self, quiet: bool):
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.bar = None
+
+    def start(self, kept: int, total: int) -> None:
+        if self.enabled:
+            from rastercli.animate import ProgressBar
+
+            self.bar = ProgressBar(sys.stderr, total, kept)
+
+    def frame(self, frame: int) -> None:
+        if self.bar is not None:
+            self.bar.update()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+@contextlib.contextmanager
+def _interruptible(progress: _Progress, what_remains: Callable[[], str]) -> Iterator[None]:
+    """Ctrl-C: end the progress line, say what remains, exit 130 (the shell's 128 + SIGINT)."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        progress.close()
+        click.echo(f"interrupted: {what_remains()}", err=True)
+        raise click.exceptions.Exit(130) from None
+    finally:
+        progress.close()
+
+
+@main.command()
+@scene_options(allow_all=False)
+@click.option("--seconds", type=float, required=True, callback=positive_finite,
+              help="Length of the whole sequence: round(seconds × fps) frames, frame i at "
+                   "t = i / fps.")
+@click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
+              help="Frames per second.")
+@click.option("-o", "--output", metavar="OUT",
+              help="An .mp4 file (H.264, yuv420p; odd widths and heights are padded to even by "
+                   "repeating the last column or row); a folder, or a path ending in /, for "
+                   "frame_0000.png, frame_0001.png, …; or a PNG pattern with #### or "
+                   "{frame:04d} for the frame number, e.g. renders/car_####.png. "
+                   "Default: <scene name>.mp4 in the current folder.")
+@click.option("--frames", "frame_range", metavar="START:END[:STEP]",
+              help="Render only these frames of the sequence, END excluded. Numbers are global, "
+                   "so runs of 0:90 and 90:180 make the same files as one run.")
+@click.option("--resume", is_flag=True,
+              help="Keep the frame files that already exist and decode; render the rest "
+                   "(PNG frames only).")
+@click.option("--crf", type=click.IntRange(0, 51),
+              help=f"H.264 quality, 0 (lossless) … 51 (worst); MP4 only.  "
+                   f"[default: {DEFAULT_CRF}]")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Render on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 "
+                   "(needs rastercli[distributed]; workers must see the scene's files at the "
+                   "same paths).")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
+            rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
+            texture_filter: str | None, seconds: float, fps: float,
+            output: str | None, frame_range: str | None, resume: bool, crf: int | None,
+            scheduler: str | None, quiet: bool) -> None:
+    """Render SCENE over time into an MP4 or a sequence of PNG frames.
+
+    Frame i is exactly `rastercli render --time i/fps`. Every frame file is written whole or not
+    at all, and an MP4 is moved into place only when complete: Ctrl-C (exit 130) or a crash
+    leaves complete frames only, and --resume finishes the sequence. A progress bar shows on a
+    terminal; a one-line summary ends every run.
+
+    Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
+    """
+    from rastercli.animate import FrameFiles, VideoFile, animate as run_animation, \
+        check_output, parse_output, plan_frames
+
+    scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter)
+    try:
+        plan = plan_frames(seconds, fps)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--seconds'") from None
+    if frame_range is not None:
+        try:
+            plan = plan_frames(seconds, fps, frame_range)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc).removeprefix("--frames: "),
+                                     param_hint="'--frames'") from None
+    try:
+        target = parse_output(output, scene.name)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+    if isinstance(target, VideoFile) and resume:
+        raise click.BadParameter("needs PNG frames: an MP4 is written whole or not at all",
+                                 param_hint="'--resume'")
+    if isinstance(target, FrameFiles) and crf is not None:
+        raise click.BadParameter("applies to MP4 output only", param_hint="'--crf'")
+    if scheduler is not None and not scheduler.strip():
+        raise click.BadParameter("must be a scheduler address like tcp://host:8786",
+                                 param_hint="'--scheduler'")
+    try:
+        check_output(target)
+    except RastercliError as exc:
+        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+
+    progress = _Progress(quiet)
+    written = []
+
+    def remains() -> str:
+        if isinstance(target, VideoFile):
+            return f"{target} was not written"
+        return (f"{len(written)} new frames written to {target}; "
+                f"run again with --resume to finish")
+
+    def frame_done(frame: int) -> None:
+        written.append(frame)
+        progress.frame(frame)
+
+    with _interruptible(progress, remains), library_errors():
+        result = run_animation(scene, plan, target, resume=resume,
+                               crf=DEFAULT_CRF if crf is None else crf, scheduler=scheduler,
+                               on_start=progress.start, on_frame=frame_done)
+    count = len(plan.frames)
+    kept = f", {result.kept} kept from before" if result.kept else ""
+    rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
+    where = f" on {scheduler}" if scheduler else ""
+    click.echo(f"wrote {target} ({count} frame{'s' if count != 1 else ''}{kept}, "
+               f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps) "
+               f"in {result.seconds:.2f} s{rate}{where}")
+
+
+@main.command()
+@click.argument("frames", metavar="FRAMES")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+              help="The .mp4 to write. Default: <folder name>.mp4 in the current folder.")
+@click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
+              help="Frames per second.")
+@click.option("--crf", type=click.IntRange(0, 51), default=DEFAULT_CRF, show_default=True,
+              help="H.264 quality, 0 (lossless) … 51 (worst).")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) -> None:
+    """Join a finished PNG sequence into an H.264 MP4.
+
+    FRAMES is a folder of frame_0000.png, frame_0001.png, … (what `animate -o FOLDER/` writes)
+    or a pattern such as renders/car_####.png. The numbers must be consecutive; odd widths and
+    heights are padded to even by repeating the last column or row.
+    """
+    from rastercli.animate import FrameFiles, VideoFile, check_output, encode_frames, \
+        parse_output
+
+    try:
+        files = parse_output(frames, "frames")
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="FRAMES") from None
+    if not isinstance(files, FrameFiles):
+        raise click.BadParameter(f"must be a folder of PNG frames or a pattern with ####, "
+                                 f"got {frames!r}", param_hint="FRAMES")
+    if not files.folder.is_dir():
+        raise click.BadParameter(f"folder {str(files.folder)!r} does not exist",
+                                 param_hint="FRAMES")
+    out = output if output is not None else Path(f"{files.folder.resolve().name}.mp4")
+    if out.suffix.lower() != ".mp4":
+        raise click.BadParameter(f"must end in .mp4, got {str(out)!r}",
+                                 param_hint="'-o' / '--output'")
+    try:
+        check_output(VideoFile(out))
+    except RastercliError as exc:
+        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+    progress = _Progress(quiet)
+    with _interruptible(progress, lambda: f"{out} was not written"), library_errors():
+        result = encode_frames(files, out, fps, crf, on_start=progress.start,
+                               on_frame=progress.frame)
+    click.echo(f"wrote {out} ({result.frames} frames, {result.width}×{result.height}, "
+               f"{fps:g} fps) in {result.seconds:.2f} s")
 
 
 @main.command()

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import struct
 import tempfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +14,13 @@ from PIL import Image, ImageDraw, ImageFont
 from rastercli.errors import RastercliError
 
 PNG_SUFFIX = ".png"
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_COLOR_RGB = 2
+_PNG_FILTER_UP = 2
 _TEMPORARY_SUFFIX = ".tmp"
+# The process's umask, for the permissions of new files; os.umask can only read it by setting it.
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
 
 
 def check_writable(path: Path) -> None:
@@ -34,6 +42,7 @@ def temporary_file(path: Path) -> tuple[int, Path]:
     """
     folder = path.parent if str(path.parent) else Path(".")
     fd, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=_TEMPORARY_SUFFIX)
+    os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp's 0600 would make the finished file private
     return fd, Path(temporary)
 
 
@@ -64,6 +73,28 @@ def encode_png(image: np.ndarray, compress_level: int = 6) -> bytes:
     buffer = io.BytesIO()
     Image.fromarray(image, "RGB").save(buffer, format="PNG", compress_level=compress_level)
     return buffer.getvalue()
+
+
+def encode_png_fast(image: np.ndarray) -> bytes:
+    """PNG bytes of an (H, W, 3) uint8 image, for sequences: every row Up-filtered, zlib level 1.
+
+    Three to four times faster than Pillow at level 1, which tries five filters on every row, for
+    files a few per cent larger; numpy and zlib run without the GIL, so encoding overlaps with
+    rendering. Every PNG decoder reads these (PNG spec, 9.2 "Filter types for filter method 0").
+    """
+    height, width, _ = image.shape
+    rows = np.ascontiguousarray(image, dtype=np.uint8).reshape(height, width * 3)
+    filtered = np.empty((height, width * 3 + 1), np.uint8)
+    filtered[:, 0] = _PNG_FILTER_UP
+    filtered[0, 1:] = rows[0]  # the row above the first is zeros
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
+    header = struct.pack(">IIBBBBB", width, height, 8, _PNG_COLOR_RGB, 0, 0, 0)
+    return b"".join((_PNG_SIGNATURE, _png_chunk(b"IHDR", header),
+                     _png_chunk(b"IDAT", zlib.compress(filtered, 1)), _png_chunk(b"IEND", b"")))
+
+
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
 def write_png(path: Path, image: np.ndarray, compress_level: int = 6) -> None:
