@@ -44,10 +44,38 @@ def _sized(scene: Scene, width: int, height: int) -> Scene:
     return dataclasses.replace(scene, render=render)
 
 
+def _cpu_jiffies() -> tuple[int, int]:
+    """(busy, total) clock ticks of all CPUs since boot, from /proc/stat; (0, 0) elsewhere."""
+    try:
+        with open("/proc/stat") as stat:
+            values = [int(v) for v in stat.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return sum(values) - values[3] - values[4], sum(values)  # less idle and iowait
+
+
+class _OthersLoad:
+    """The share of the machine's CPU time that other processes used over a stretch: the noise
+    of a shared machine, put on record beside the timings."""
+
+    def __enter__(self):
+        self._busy, self._total = _cpu_jiffies()
+        self._own = sum(os.times()[:2])
+        return self
+
+    def __exit__(self, *exc):
+        busy, total = _cpu_jiffies()
+        own_ticks = (sum(os.times()[:2]) - self._own) * os.sysconf("SC_CLK_TCK")
+        span = total - self._total
+        self.share = max(0.0, (busy - self._busy - own_ticks) / span) if span > 0 else float("nan")
+        return False
+
+
 def time_against_gl(scene: Scene, frames: int = 60, warmup: int = 5,
                     gl_outputs: tuple[str, ...] = ("unorm8", "float")) -> dict:
     """Median and minimum ms per frame of rastercli's Renderer.render and of each GL output,
-    alternated frame by frame at distinct times t = 0.0137·i (after `warmup` frames each)."""
+    alternated frame by frame at distinct times t = 0.0137·i (after `warmup` frames each), and
+    the share of CPU time other processes took meanwhile (0 on a quiet machine)."""
     renderers = {"rastercli": rastercli.Renderer(scene).render}
     gl = {}
     for output in gl_outputs:
@@ -59,13 +87,14 @@ def time_against_gl(scene: Scene, frames: int = 60, warmup: int = 5,
             renderers[name](-1.0 - 0.1 * i)
     samples: dict[str, list[float]] = {name: [] for name in names}
     clock = time.perf_counter
-    for i in range(frames):
-        t = 0.0137 * i
-        order = names if i % 2 == 0 else names[::-1]
-        for name in order:
-            start = clock()
-            renderers[name](t)
-            samples[name].append((clock() - start) * 1e3)
+    with _OthersLoad() as others:
+        for i in range(frames):
+            t = 0.0137 * i
+            order = names if i % 2 == 0 else names[::-1]
+            for name in order:
+                start = clock()
+                renderers[name](t)
+                samples[name].append((clock() - start) * 1e3)
     for renderer in gl.values():
         renderer.release()
     result = {
@@ -73,6 +102,7 @@ def time_against_gl(scene: Scene, frames: int = 60, warmup: int = 5,
         "frames": frames,
         "median_ms": {name: statistics.median(v) for name, v in samples.items()},
         "min_ms": {name: min(v) for name, v in samples.items()},
+        "other_processes_cpu_share": others.share,
     }
     result["ratio_rastercli_over_gl"] = {
         name: result["median_ms"]["rastercli"] / result["median_ms"][name]
@@ -105,7 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         run = time_against_gl(_sized(scene, width, height), frames=args.frames)
         runs.append(run)
         med, low = run["median_ms"], run["min_ms"]
-        print(f"{width}x{height}:")
+        print(f"{width}x{height} (other processes used {100 * run['other_processes_cpu_share']:.0f} % "
+              f"of the CPUs meanwhile):")
         for name in med:
             ratio = run["ratio_rastercli_over_gl"].get(name)
             extra = f"   rastercli / {name} = {ratio:.2f}" if ratio else ""
