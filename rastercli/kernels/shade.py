@@ -210,7 +210,12 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                     rz = lz - 2.0 * n_dot_l * nz
                     cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
                     gloss, _, _ = _texel(gloss_map, u, v, bilinear)
-                    phong = cosine ** (gloss * shininess)  # 0^0 = 1
+                    exponent = gloss * shininess
+                    # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
+                    if cosine > 0.0:
+                        phong = cosine ** exponent
+                    else:
+                        phong = 1.0 if exponent == 0.0 else 0.0
                     kr, kg, kb = _texel(specular_map, u, v, bilinear)
                     r += kr * phong * observed_area
                     g += kg * phong * observed_area
