@@ -8,6 +8,7 @@ the normal map needs none.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,16 +157,35 @@ def _parse_faces(path: str, faces: list[list[str]], line_numbers: list[int],
     return resolved, sizes
 
 
-def read_obj(path: str | Path) -> Mesh:
-    """Read an OBJ file (render spec, "OBJ, as read"). Raises MeshError naming file and line."""
-    shown = str(path)
-    try:
-        text = Path(path).read_bytes().decode("latin-1")
-    except OSError as exc:
-        raise MeshError(shown, f"cannot read: {exc.strerror or exc}") from None
+_KINDS = ("v", "vt", "vn", "f")
+_STATEMENTS = {kind: re.compile(rf"^[ \t]*{kind}[ \t]+([^\n#]*)", re.MULTILINE) for kind in _KINDS}
+_ANY_STATEMENT = re.compile(r"^[ \t]*(?:v|vt|vn|f)(?=[ \t#]|$)", re.MULTILINE)
 
-    rows: dict[str, list[list[str]]] = {"v": [], "vt": [], "vn": [], "f": []}
-    lines: dict[str, list[int]] = {"v": [], "vt": [], "vn": [], "f": []}
+Statements = tuple[dict[str, list[list[str]]], dict[str, list[int]], list[tuple[int, int, int]]]
+
+
+def _statements_fast(text: str) -> Statements | None:
+    """The v, vt, vn and f statements found by regular expressions, for well-formed files.
+
+    None where a careful line-by-line pass is needed: a statement without arguments, negative
+    indices (which count back from the face's own line). Line numbers are left as 0: an error
+    found later is reported by the careful pass instead.
+    """
+    rows = {kind: [rest.split() for rest in pattern.findall(text)]
+            for kind, pattern in _STATEMENTS.items()}
+    if sum(len(r) for r in rows.values()) != len(_ANY_STATEMENT.findall(text)):
+        return None
+    if any("-" in token for face in rows["f"] for token in face):
+        return None
+    lines = {kind: [0] * len(r) for kind, r in rows.items()}
+    return rows, lines, [(0, 0, 0)] * len(rows["f"])
+
+
+def _statements_careful(text: str) -> Statements:
+    """The v, vt, vn and f statements line by line, with line numbers and, for every face, how
+    many of each were defined before it."""
+    rows: dict[str, list[list[str]]] = {kind: [] for kind in _KINDS}
+    lines: dict[str, list[int]] = {kind: [] for kind in _KINDS}
     counts_before: list[tuple[int, int, int]] = []
     for number, line in enumerate(text.splitlines(), start=1):
         tokens = line.split("#", 1)[0].split()
@@ -178,7 +198,29 @@ def read_obj(path: str | Path) -> Mesh:
                 counts_before.append((len(rows["v"]), len(rows["vt"]), len(rows["vn"])))
             rows[keyword].append(tokens[1:])
             lines[keyword].append(number)
+    return rows, lines, counts_before
 
+
+def read_obj(path: str | Path) -> Mesh:
+    """Read an OBJ file (render spec, "OBJ, as read"). Raises MeshError naming file and line."""
+    shown = str(path)
+    try:
+        text = Path(path).read_bytes().decode("latin-1")
+    except OSError as exc:
+        raise MeshError(shown, f"cannot read: {exc.strerror or exc}") from None
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    fast = _statements_fast(text)
+    if fast is not None:
+        try:
+            return _build_mesh(shown, *fast)
+        except MeshError:
+            pass  # the careful pass names the line
+    return _build_mesh(shown, *_statements_careful(text))
+
+
+def _build_mesh(shown: str, rows: dict[str, list[list[str]]], lines: dict[str, list[int]],
+                counts_before: list[tuple[int, int, int]]) -> Mesh:
     positions = _parse_floats(shown, rows["v"], lines["v"], "v", 3, 7, keep=3)
     uvs = _parse_floats(shown, rows["vt"], lines["vt"], "vt", 1, 3, keep=2)
     normals = _parse_floats(shown, rows["vn"], lines["vn"], "vn", 3, 3, keep=3)

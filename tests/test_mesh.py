@@ -165,3 +165,25 @@ def test_a_large_obj_reads_into_the_expected_counts(tmp_path):
     assert path.stat().st_size > 900_000
     mesh = read_obj(path)
     assert mesh.vertex_count == (n + 1) ** 2 and mesh.triangle_count == 2 * n * n
+
+
+def test_the_fast_and_the_careful_pass_read_the_same_mesh(tmp_path):
+    from rastercli.mesh import _build_mesh, _statements_careful, _statements_fast
+    from rastercli.scene import EMBEDDED_MESH
+    from tests.models import write_blob
+
+    for path in (EMBEDDED_MESH, write_blob(tmp_path / "blob.obj", rings=12, segments=16)):
+        text = path.read_text(encoding="latin-1")
+        fast = _statements_fast(text)
+        assert fast is not None
+        a, b = _build_mesh(str(path), *fast), _build_mesh(str(path), *_statements_careful(text))
+        for name in ("positions", "uvs", "normals", "triangles"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+@pytest.mark.parametrize("text", ["v 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n",
+                                  "v 0 0 0\rv 1 0 0\rv 0 1 0\rf 1 2 3\r"])
+def test_windows_and_old_mac_line_endings(tmp_path, text):
+    path = tmp_path / "crlf.obj"
+    path.write_bytes(text.encode())
+    assert read_obj(path).triangle_count == 1
