@@ -22,6 +22,7 @@ import queue
 import re
 import string
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -43,14 +44,20 @@ from rastercli.scene import Scene
 VIDEO_SUFFIX = ".mp4"
 DEFAULT_FRAME_NAME = "frame_####.png"
 DEFAULT_CRF = 18  # x264's scale: 0 lossless … 51 worst; 18 is visually lossless for most content
-# x264's "fast" preset: a quarter less CPU than the default "medium" at 640×480, for a few per cent
-# more bytes at the same CRF. The encoder shares the cores with the renderer.
-X264_PRESET = "fast"
+# x264's "veryfast" preset: at 640×480, 3.6 ms of CPU per frame against 5.0 for the default
+# "medium" (the encoder shares the cores with the renderer), and the default turntable came out
+# no larger than with "fast" at the same CRF (487 against 498 KiB).
+X264_PRESET = "veryfast"
 # RGB → Y'CbCr with the BT.709 matrix in limited range, 4:2:0, and the stream says so: players that
 # would guess BT.601 for an untagged small video show the same colours as those that guess BT.709.
 _VIDEO_FILTERS = ("scale=out_color_matrix=bt709:out_range=tv,format=yuv420p,"
                   "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
 _PNG_THREADS = 2
+# Encoder threads and ffmpeg run at this niceness (Linux, where it is per thread): they fill the
+# cores that the renderer leaves idle (its serial setup stage) instead of stretching its parallel
+# kernels, whose static split waits for the slowest thread. A full queue makes the renderer wait,
+# and then they have the cores to themselves.
+_HELPER_NICENESS = 10
 _MAX_CHUNK_FRAMES = 8  # frames per Dask task, at most
 
 
@@ -270,9 +277,31 @@ def decode_png(data: bytes) -> np.ndarray:
 
 # --- Writers ------------------------------------------------------------------------------------
 
+def _yielding_kernel_threads() -> None:
+    """Have numba's OpenMP threads sleep between parallel kernels instead of spinning.
+
+    Spinning threads hold both cores, so the encoder threads beside them stretch every kernel,
+    whose static split waits for its slowest thread (measured: 5 ms frames became 10–25 ms).
+    libgomp reads this when it loads, at the first parallel kernel; a value already set wins.
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+def _lower_priority(thread_id: int | None = None) -> None:
+    """Give a thread (default: the calling one) or a new process _HELPER_NICENESS, on Linux."""
+    if sys.platform.startswith("linux"):
+        try:
+            os.setpriority(os.PRIO_PROCESS, thread_id or threading.get_native_id(),
+                           _HELPER_NICENESS)
+        except OSError:
+            pass
+
+
 class FrameFileWriter:
-    """Writes frames as PNG files in a small thread pool, so that the caller renders the next
-    frame meanwhile. `on_frame(frame)` is called in the caller's thread once a file is complete.
+    """Writes frames as PNG files in a small thread pool of low priority, so that the caller
+    renders the next frame meanwhile. `on_frame(frame)` is called in the caller's thread once a
+    file is complete. Files are only ever written by the pool: a Ctrl-C in the caller's thread
+    cannot stop one half-way.
 
     As a context manager: on an exception (Ctrl-C included) the frames not yet started are
     dropped and those being written are finished, so only whole files remain.
@@ -281,7 +310,8 @@ class FrameFileWriter:
     def __init__(self, files: FrameFiles, on_frame: Callable[[int], None] | None = None):
         self.files = files
         self._on_frame = on_frame
-        self._pool = ThreadPoolExecutor(_PNG_THREADS, thread_name_prefix="png-writer")
+        self._pool = ThreadPoolExecutor(_PNG_THREADS, thread_name_prefix="png-writer",
+                                        initializer=_lower_priority)
         self._pending: collections.deque[tuple[int, Future]] = collections.deque()
 
     def add_image(self, frame: int, image: np.ndarray) -> None:
@@ -378,18 +408,25 @@ class VideoWriter:
         # ffmpeg's messages go to an unnamed file (nothing to clean up after a crash); its own
         # session keeps a terminal's Ctrl-C away from it, so that this process decides what stays.
         self._log = tempfile.TemporaryFile()
+        self._process: subprocess.Popen | None = None
         try:
             self._process = subprocess.Popen(command, stdin=subprocess.PIPE,
                                              stdout=subprocess.DEVNULL, stderr=self._log,
                                              start_new_session=True)
-        except OSError as exc:
+            _lower_priority(self._process.pid)  # before it starts its encoding threads
+            self._queue: queue.Queue[bytes | None] = queue.Queue(maxsize=2)
+            self._feed_error: OSError | None = None
+            self._feeder = threading.Thread(target=self._feed, name="ffmpeg-feeder", daemon=True)
+            self._feeder.start()
+        except BaseException as exc:  # Ctrl-C included: leave no process and no temporary
+            if self._process is not None:
+                self._process.kill()
+                self._process.wait()
             self._log.close()
             self._temporary.unlink(missing_ok=True)
-            raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
-        self._queue: queue.Queue[bytes | None] = queue.Queue(maxsize=2)
-        self._feed_error: OSError | None = None
-        self._feeder = threading.Thread(target=self._feed, name="ffmpeg-feeder", daemon=True)
-        self._feeder.start()
+            if isinstance(exc, OSError):
+                raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
+            raise
 
     def _feed(self) -> None:
         stdin = self._process.stdin
@@ -507,6 +544,7 @@ _WORKER_LOCK = threading.Lock()
 def _worker_renderer(scene: Scene) -> Renderer:
     renderer = _WORKER_RENDERERS.get(scene)
     if renderer is None:
+        _yielding_kernel_threads()
         renderer = Renderer(scene)
         _WORKER_RENDERERS[scene] = renderer
         while len(_WORKER_RENDERERS) > _WORKER_RENDERERS_KEPT:
@@ -610,6 +648,7 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     started = time.perf_counter()
     if resume and isinstance(target, VideoFile):
         raise ValueError("--resume needs PNG frames: an MP4 is written whole or not at all")
+    _yielding_kernel_threads()
     renderer = Renderer(scene)  # loads and checks every asset before anything is written
     width, height = scene.render.width, scene.render.height
     frames = list(plan.frames)
@@ -630,11 +669,8 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     if on_start is not None:
         on_start(kept, len(plan.frames))
     if frames:
-        if isinstance(target, FrameFiles):
-            writer: Writer = FrameFileWriter(target, on_frame)
-        else:
-            writer = VideoWriter(target.path, width, height, plan.fps, crf, on_frame)
-        with writer:
+        with (FrameFileWriter(target, on_frame) if isinstance(target, FrameFiles) else
+              VideoWriter(target.path, width, height, plan.fps, crf, on_frame)) as writer:
             if scheduler is None:
                 render_frames(renderer, plan, frames, writer)
             else:
