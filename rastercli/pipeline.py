@@ -7,6 +7,7 @@ allocates its buffers once; every `render(t)` after that only runs the kernels.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass
@@ -46,10 +47,20 @@ _MAPS_BY_MODE = {
 # Buffer bytes per pixel: depth (8), triangle id (4), the image (3), the caller's copy (3), and
 # room for PNG encoding.
 _BYTES_PER_PIXEL = 24
+
+
+def read_only(array: np.ndarray) -> np.ndarray:
+    """A read-only view. Every array a kernel only reads is passed read-only: numba types
+    read-only and writable arrays apart, and one signature per kernel means one compilation."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
 # Stand-ins for the arrays a render does not use (kernels take arrays, never None).
-_NO_MAP = np.zeros((1, 1, 3), np.uint8)
-_NO_TANGENTS = np.zeros((0, 3), np.float32)
-_NO_HANDEDNESS = np.zeros(0, np.float32)
+_NO_MAP = read_only(np.zeros((1, 1, 3), np.uint8))
+_NO_TANGENTS = read_only(np.zeros((0, 3), np.float32))
+_NO_HANDEDNESS = read_only(np.zeros(0, np.float32))
 _NO_ACCUMULATOR = np.zeros((0, 0, 3))
 _NO_COVERAGE = np.zeros((0, 0), np.int32)
 STAGES = ("vertex", "setup", "raster", "shade")
@@ -70,27 +81,25 @@ def _file_key(path: Path) -> tuple[str, int, int]:
 
 # Meshes, tangents and maps are cached by (path, mtime, size): renderers of one scene in several
 # modes (a contact sheet, animation workers) share one read-only copy.
+def _read_only_mesh(mesh: Mesh) -> Mesh:
+    return dataclasses.replace(mesh, positions=read_only(mesh.positions), uvs=read_only(mesh.uvs),
+                               normals=read_only(mesh.normals), triangles=read_only(mesh.triangles))
+
+
 @functools.lru_cache(maxsize=8)
 def _cached_mesh(key: tuple[str, int, int]) -> Mesh:
-    mesh = read_obj(key[0])
-    for array in (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles):
-        array.flags.writeable = False
-    return mesh
+    return _read_only_mesh(read_obj(key[0]))
 
 
 @functools.lru_cache(maxsize=8)
 def _cached_tangents(key: tuple[str, int, int]) -> tuple[np.ndarray, np.ndarray]:
     tangents, handedness = compute_tangents(_cached_mesh(key))
-    tangents.flags.writeable = False
-    handedness.flags.writeable = False
-    return tangents, handedness
+    return read_only(tangents), read_only(handedness)
 
 
 @functools.lru_cache(maxsize=16)
 def _cached_texture(key: tuple[str, int, int]) -> np.ndarray:
-    pixels = load_texture(key[0])
-    pixels.flags.writeable = False
-    return pixels
+    return read_only(load_texture(key[0]))
 
 
 def _available_memory() -> int | None:
@@ -151,9 +160,9 @@ class Renderer:
         if mesh is None:
             self.mesh, self._tangents, self._handedness = self._load_mesh()
         else:
-            self.mesh, self._tangents, self._handedness = mesh, None, None
+            self.mesh, self._tangents, self._handedness = _read_only_mesh(mesh), None, None
             if "normal" in self.maps:
-                self._tangents, self._handedness = compute_tangents(mesh)
+                self._tangents, self._handedness = map(read_only, compute_tangents(mesh))
         self._textures = {kind: self._load_texture(kind) for kind in self.maps}
         self.timings_ms: dict[str, float] = {}
 
@@ -180,8 +189,8 @@ class Renderer:
         params[P_SHININESS] = scene.shading.shininess
         params[P_AMBIENT:P_AMBIENT + 3] = scene.shading.ambient
         params[P_CAMERA:P_CAMERA + 3] = camera.position
-        self._params = params
-        self._background = np.asarray(scene.render.background, dtype=np.float64)
+        self._params = read_only(params)
+        self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
         self._sample_offsets = scene.render.sample_offsets()
         self._bilinear = scene.render.filter == "bilinear"
