@@ -75,7 +75,11 @@ def time_against_gl(scene: Scene, frames: int = 60, warmup: int = 5,
                     gl_outputs: tuple[str, ...] = ("unorm8", "float")) -> dict:
     """Median and minimum ms per frame of rastercli's Renderer.render and of each GL output,
     alternated frame by frame at distinct times t = 0.0137·i (after `warmup` frames each), and
-    the share of CPU time other processes took meanwhile (0 on a quiet machine)."""
+    the share of CPU time other processes took meanwhile (0 on a quiet machine).
+
+    llvmpipe reads LP_NUM_THREADS when the process's first GL context is made: a caller other
+    than this script's main sets it before then (unset, llvmpipe uses one thread per CPU, which
+    is 2 here as well)."""
     renderers = {"rastercli": rastercli.Renderer(scene).render}
     gl = {}
     for output in gl_outputs:
