@@ -64,6 +64,9 @@ _NO_HANDEDNESS = read_only(np.zeros(0, np.float32))
 _NO_ACCUMULATOR = np.zeros((0, 0, 3))
 _NO_COVERAGE = np.zeros((0, 0), np.int32)
 STAGES = ("vertex", "setup", "raster", "shade")
+# Triangle setup runs over this many index ranges per thread, so one slow range does not hold up
+# the frame; the output does not depend on it.
+SETUP_CHUNKS_PER_THREAD = 4
 
 
 def maps_needed(scene: Scene) -> tuple[str, ...]:
@@ -264,7 +267,8 @@ class Renderer:
             before = clock()
             edges, areas, info, zw, weights, band_start, band_triangles = setup_triangles(
                 mesh.triangles, self._clip, self._outcodes, self.width, self.height,
-                offset_x, offset_y, self._guard_x, self._guard_y, self._cull, BAND_ROWS)
+                offset_x, offset_y, self._guard_x, self._guard_y, self._cull, BAND_ROWS,
+                SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
             after_setup = clock()
             coverage = (np.zeros((self.height, self.width), np.int32) if count_coverage
                         else _NO_COVERAGE)

@@ -182,3 +182,24 @@ def test_band_order_partitions_every_band(threads):
 
     order = band_order(31, threads)
     assert sorted(order.tolist()) == list(range(31))
+
+
+@pytest.mark.parametrize("chunks_per_thread", [1, 13])
+def test_the_setup_chunking_changes_no_pixel(monkeypatch, tmp_path, chunks_per_thread):
+    from rastercli import pipeline
+    from rastercli.scene import Camera, RenderSettings, Scene, Vehicle
+    from tests.models import write_blob
+
+    mesh = write_blob(tmp_path / "blob.obj", rings=24, segments=32)
+    # The camera inside the blob: clipped triangles, and triangles in many bands.
+    scene = Scene(render=RenderSettings(width=96, height=72, cull="none"),
+                  camera=Camera(position=(2.0, 1.0, 46.0), target=(-3.0, 0.0, 50.0), fov=70.0),
+                  vehicle=Vehicle(mesh=mesh, textures=Textures()))
+    scene = dataclasses.replace(scene, shading=dataclasses.replace(scene.shading, mode="depth"))
+    reference = Renderer(scene).render_frame(count_coverage=True)
+    monkeypatch.setattr(pipeline, "SETUP_CHUNKS_PER_THREAD", chunks_per_thread)
+    frame = Renderer(scene).render_frame(count_coverage=True)
+    np.testing.assert_array_equal(frame.image, reference.image)
+    np.testing.assert_array_equal(frame.triangle_ids, reference.triangle_ids)
+    np.testing.assert_array_equal(frame.coverage, reference.coverage)
+    assert (reference.triangle_ids >= 0).mean() > 0.5

@@ -1,7 +1,8 @@
 """Triangle setup: clip, cull, snap to the sub-pixel grid, edge equations, and binning into bands.
 
-Serial on purpose: it is a small share of a frame, and emitting screen triangles in index order
-(a clipped triangle's fan in its own order) is what lets every band keep depth ties in index order.
+One parallel loop over contiguous chunks of triangle indices: each chunk writes its own slots, and the band
+lists are laid out chunk after chunk, so every band still sees its screen triangles in index order
+(a clipped triangle's fan in its own order), which is what keeps depth ties in index order.
 
 A screen triangle remembers the mesh triangle it came from (`info[s, 0]`). A clipped one also has a
 row in `weights`: the barycentric weights of its three corners with respect to that mesh triangle,
@@ -9,7 +10,7 @@ in clip space, so the shader interpolates the mesh's own vertex attributes.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from rastercli.fixedpoint import SUBPIXEL_BITS, SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, NEAR, RIGHT, TOP
@@ -135,14 +136,15 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode
     return True
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, guard_x, guard_y,
-                    cull_mode, band_rows):
+                    cull_mode, band_rows, chunks):
     """Clip, cull, snap and bin every mesh triangle.
 
     triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
-    sample position relative to the pixel centre, in pixels (0, 0 for one sample). Returns, for S screen
-    triangles:
+    sample position relative to the pixel centre, in pixels (0, 0 for one sample). The triangles
+    are set up in `chunks` contiguous index ranges in parallel, each into its own slots, so the
+    slot arrays below have unused slots between chunks; only the band lists index them. Returns:
       edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
         top-left bias (a sample is inside when E - bias >= 0 for all three edges);
       areas (S,) int64: twice the area, > 0;
@@ -150,89 +152,116 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
       zw (S, 2, 3) float64: z/w and 1/w of the corners;
       weights (R, 3, 3) float64: corner k's weights of the mesh triangle's vertices;
       band_start (B + 1,) int64 and band_triangles (sum,) int32: the screen triangles touching
-        each band of rows, in index order.
+        each band of rows, in index order (chunk order is index order).
     """
     m = triangles.shape[0]
-    capacity = 0
-    clip_capacity = 0
-    for f in range(m):
-        a, b, c = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-        if outcodes[a] & outcodes[b] & outcodes[c]:
-            continue
-        if (outcodes[a] | outcodes[b] | outcodes[c]) & CLIP_PLANES:
-            capacity += MAX_FAN
-            clip_capacity += MAX_FAN
-        else:
-            capacity += 1
-    edges = np.empty((capacity, 3, 4), np.int64)
-    areas = np.empty(capacity, np.int64)
-    info = np.empty((capacity, 6), np.int32)
-    zw = np.empty((capacity, 2, 3), np.float64)
-    weights = np.empty((clip_capacity, 3, 3), np.float64)
+    chunks = max(1, min(chunks, m))
+    bounds = np.empty(chunks + 1, np.int64)
+    for c in range(chunks + 1):
+        bounds[c] = (c * m) // chunks
+    # The most screen triangles (and clipped ones) each chunk can produce. This pass and the
+    # binning below are cheap and stay serial: under contention every parallel region costs a
+    # barrier, so the frame has as few as it can.
+    slots = np.zeros(chunks + 1, np.int64)
+    clip_slots = np.zeros(chunks + 1, np.int64)
+    for c in range(chunks):
+        capacity = 0
+        clip_capacity = 0
+        for f in range(bounds[c], bounds[c + 1]):
+            a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+            if outcodes[a] & outcodes[b] & outcodes[d]:
+                continue
+            if (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES:
+                capacity += MAX_FAN
+                clip_capacity += MAX_FAN
+            else:
+                capacity += 1
+        slots[c + 1] = capacity
+        clip_slots[c + 1] = clip_capacity
+    for c in range(chunks):
+        slots[c + 1] += slots[c]
+        clip_slots[c + 1] += clip_slots[c]
+    edges = np.empty((slots[chunks], 3, 4), np.int64)
+    areas = np.empty(slots[chunks], np.int64)
+    info = np.empty((slots[chunks], 6), np.int32)
+    zw = np.empty((slots[chunks], 2, 3), np.float64)
+    weights = np.empty((clip_slots[chunks], 3, 3), np.float64)
+    used = np.zeros(chunks, np.int64)
 
-    corners = np.empty((3, 4), np.float64)
-    polygon = np.empty((MAX_POLYGON, 4), np.float64)
-    polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
-    scratch = np.empty((MAX_POLYGON, 4), np.float64)
-    scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
-    count = 0
-    clip_count = 0
-    for f in range(m):
-        a, b, c = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-        if outcodes[a] & outcodes[b] & outcodes[c]:
-            continue  # wholly outside one plane
-        planes = (outcodes[a] | outcodes[b] | outcodes[c]) & CLIP_PLANES
-        if planes == 0:
+    for c in prange(chunks):
+        corners = np.empty((3, 4), np.float64)
+        polygon = np.empty((MAX_POLYGON, 4), np.float64)
+        polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
+        scratch = np.empty((MAX_POLYGON, 4), np.float64)
+        scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
+        count = slots[c]
+        clip_count = clip_slots[c]
+        for f in range(bounds[c], bounds[c + 1]):
+            a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+            if outcodes[a] & outcodes[b] & outcodes[d]:
+                continue  # wholly outside one plane
+            planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
+            if planes == 0:
+                for k in range(3):
+                    for q in range(4):
+                        corners[k, q] = clip[triangles[f, k], q]
+                if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
+                                          count, edges, areas, info, zw):
+                    info[count, 0] = f
+                    info[count, 1] = -1
+                    count += 1
+                continue
+            n = 3
             for k in range(3):
                 for q in range(4):
-                    corners[k, q] = clip[triangles[f, k], q]
-            if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
-                                      count, edges, areas, info, zw):
-                info[count, 0] = f
-                info[count, 1] = -1
-                count += 1
-            continue
-        n = 3
-        for k in range(3):
-            for q in range(4):
-                polygon[k, q] = clip[triangles[f, k], q]
-            for q in range(3):
-                polygon_weights[k, q] = 1.0 if q == k else 0.0
-        for plane in PLANE_ORDER:
-            if planes & plane and n >= 3:
-                n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
-                                  scratch, scratch_weights)
-                polygon[:n] = scratch[:n]
-                polygon_weights[:n] = scratch_weights[:n]
-        for i in range(1, n - 1):
-            for q in range(4):
-                corners[0, q] = polygon[0, q]
-                corners[1, q] = polygon[i, q]
-                corners[2, q] = polygon[i + 1, q]
-            if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
-                                      count, edges, areas, info, zw):
+                    polygon[k, q] = clip[triangles[f, k], q]
                 for q in range(3):
-                    weights[clip_count, 0, q] = polygon_weights[0, q]
-                    weights[clip_count, 1, q] = polygon_weights[i, q]
-                    weights[clip_count, 2, q] = polygon_weights[i + 1, q]
-                info[count, 0] = f
-                info[count, 1] = clip_count
-                clip_count += 1
-                count += 1
+                    polygon_weights[k, q] = 1.0 if q == k else 0.0
+            for plane in PLANE_ORDER:
+                if planes & plane and n >= 3:
+                    n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
+                                      scratch, scratch_weights)
+                    polygon[:n] = scratch[:n]
+                    polygon_weights[:n] = scratch_weights[:n]
+            for i in range(1, n - 1):
+                for q in range(4):
+                    corners[0, q] = polygon[0, q]
+                    corners[1, q] = polygon[i, q]
+                    corners[2, q] = polygon[i + 1, q]
+                if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
+                                          count, edges, areas, info, zw):
+                    for q in range(3):
+                        weights[clip_count, 0, q] = polygon_weights[0, q]
+                        weights[clip_count, 1, q] = polygon_weights[i, q]
+                        weights[clip_count, 2, q] = polygon_weights[i + 1, q]
+                    info[count, 0] = f
+                    info[count, 1] = clip_count
+                    clip_count += 1
+                    count += 1
+        used[c] = count - slots[c]
 
-    # Bin into bands of rows: count, prefix sum, fill in index order.
+    # Bin into bands of rows: count per chunk and band, lay the lists out band by band (chunks
+    # in order within a band), then fill; index order holds within every band.
     bands = (height + band_rows - 1) // band_rows
+    per_chunk = np.zeros((chunks, bands), np.int64)
+    for c in range(chunks):
+        for s in range(slots[c], slots[c] + used[c]):
+            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+                per_chunk[c, band] += 1
     band_start = np.zeros(bands + 1, np.int64)
-    for s in range(count):
-        for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
-            band_start[band + 1] += 1
+    fill_start = np.empty((chunks, bands), np.int64)
+    running = 0
     for band in range(bands):
-        band_start[band + 1] += band_start[band]
-    fill = band_start[:-1].copy()
-    band_triangles = np.empty(band_start[bands], np.int32)
-    for s in range(count):
-        for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
-            band_triangles[fill[band]] = s
-            fill[band] += 1
-    return (edges[:count], areas[:count], info[:count], zw[:count], weights[:clip_count],
-            band_start, band_triangles)
+        band_start[band] = running
+        for c in range(chunks):
+            fill_start[c, band] = running
+            running += per_chunk[c, band]
+    band_start[bands] = running
+    band_triangles = np.empty(running, np.int32)
+    for c in range(chunks):
+        fill = fill_start[c].copy()
+        for s in range(slots[c], slots[c] + used[c]):
+            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+                band_triangles[fill[band]] = s
+                fill[band] += 1
+    return edges, areas, info, zw, weights, band_start, band_triangles
