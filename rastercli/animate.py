@@ -126,7 +126,7 @@ class VideoFile:
 
 @dataclass(frozen=True)
 class FrameFiles:
-    """One PNG file per frame: folder / (prefix + the frame number, zero-padded to digits + suffix)."""
+    """One PNG file per frame, named prefix + the frame number zero-padded to `digits` + suffix."""
 
     folder: Path
     prefix: str
@@ -525,9 +525,13 @@ def _render(renderer: Renderer, t: float) -> np.ndarray:
     try:
         return renderer.render(t)
     except SystemError as exc:
-        # Ctrl-C while numba's dispatcher unboxes the arguments surfaces as "returned a result
-        # with an exception set", caused by the KeyboardInterrupt: raise that instead.
-        if isinstance(exc.__cause__, KeyboardInterrupt):
+        # Ctrl-C while numba calls back into Python (unboxing arguments, unpickling constants)
+        # surfaces as a chain of "returned a result with an exception set" caused by the
+        # KeyboardInterrupt: raise that instead.
+        cause: BaseException | None = exc
+        while isinstance(cause, SystemError):
+            cause = cause.__cause__
+        if isinstance(cause, KeyboardInterrupt):
             raise KeyboardInterrupt from None
         raise
 
@@ -578,7 +582,8 @@ def render_frames_on_cluster(scene: Scene, plan: FramePlan, frames: list[int], w
     try:
         client = Client(address, timeout="20s", set_as_default=False)
     except (OSError, ValueError) as exc:
-        raise RastercliError(f"cannot connect to the Dask scheduler at {address!r}: {exc}") from None
+        raise RastercliError(f"cannot connect to the Dask scheduler at {address!r}: "
+                             f"{exc}") from None
     futures: dict = {}  # distributed futures in flight → their chunk's index
     try:
         threads = max(1, sum(client.nthreads().values()))
