@@ -53,10 +53,10 @@ X264_PRESET = "veryfast"
 _VIDEO_FILTERS = ("scale=out_color_matrix=bt709:out_range=tv,format=yuv420p,"
                   "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
 _PNG_THREADS = 2
-# Encoder threads and ffmpeg run at this niceness (Linux, where it is per thread): they fill the
-# cores that the renderer leaves idle (its serial setup stage) instead of stretching its parallel
-# kernels, whose static split waits for the slowest thread. A full queue makes the renderer wait,
-# and then they have the cores to themselves.
+# Encoder threads and ffmpeg run at this niceness (Linux, where it is per thread): they take the
+# time the renderer leaves a core idle (its serial passes, the Python between kernels) instead of
+# stretching its parallel kernels, whose static split waits for the slowest thread. A full queue
+# makes the renderer wait, and then they have the cores to themselves.
 _HELPER_NICENESS = 10
 _MAX_CHUNK_FRAMES = 8  # frames per Dask task, at most
 
@@ -276,16 +276,6 @@ def decode_png(data: bytes) -> np.ndarray:
 
 
 # --- Writers ------------------------------------------------------------------------------------
-
-def _yielding_kernel_threads() -> None:
-    """Have numba's OpenMP threads sleep between parallel kernels instead of spinning.
-
-    Spinning threads hold both cores, so the encoder threads beside them stretch every kernel,
-    whose static split waits for its slowest thread (measured: 5 ms frames became 10–25 ms).
-    libgomp reads this when it loads, at the first parallel kernel; a value already set wins.
-    """
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
 
 def _lower_priority(thread_id: int | None = None) -> None:
     """Give a thread (default: the calling one) or a new process _HELPER_NICENESS, on Linux."""
@@ -548,7 +538,6 @@ _WORKER_LOCK = threading.Lock()
 def _worker_renderer(scene: Scene) -> Renderer:
     renderer = _WORKER_RENDERERS.get(scene)
     if renderer is None:
-        _yielding_kernel_threads()
         renderer = Renderer(scene)
         _WORKER_RENDERERS[scene] = renderer
         while len(_WORKER_RENDERERS) > _WORKER_RENDERERS_KEPT:
@@ -653,7 +642,6 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     started = time.perf_counter()
     if resume and isinstance(target, VideoFile):
         raise ValueError("--resume needs PNG frames: an MP4 is written whole or not at all")
-    _yielding_kernel_threads()
     renderer = Renderer(scene)  # loads and checks every asset before anything is written
     width, height = scene.render.width, scene.render.height
     frames = list(plan.frames)
