@@ -516,7 +516,7 @@ def maps() -> Textures:
 
 coordinates = st.one_of(st.floats(-3, 3), st.sampled_from([0.0, 0.1, -0.1, 1e-30, 1e6, -1e6,
                                                             1e30, -1e30, 2.5, -2.5]))
-# Depths stay below 1e15: test_far_vertices_clipped_at_the_near_plane_render is the bug beyond.
+# Depths stay below 1e15: beyond, see test_a_ground_triangle_to_the_horizon_is_cut_where_the_...
 depths = st.one_of(st.floats(-2, 8), st.sampled_from([0.0, 0.1, 0.1000001, 99.9, 100.0, 150.0,
                                                       1e-30, 1e12, -1e12]))
 
@@ -542,19 +542,19 @@ def random_meshes(draw):
     return positions, np.array(triangles), uvs, normals
 
 
-_WARM = set()
-
-
-def warm_up(scene) -> None:
-    """Render one plain triangle with the scene's settings first, so that compiling (or loading
-    from numba's cache) a kernel variant is not timed as a hang."""
-    key = (scene.shading.mode, scene.shading.normal_map, scene.render.filter)
-    if key not in _WARM:
-        path = write_obj(new_file(b"", ".obj"), screen_to_view([(0, 0), (4, 0), (0, 4)], 4, 2.0),
-                         [[0, 1, 2]], uvs=[[0, 0]] * 3, normals=[[0, 0, -1]] * 3)
-        vehicle = dataclasses.replace(scene.vehicle, mesh=path)
-        Renderer(dataclasses.replace(scene, vehicle=vehicle)).render_frame(count_coverage=True)
-        _WARM.add(key)
+@pytest.fixture(scope="module")
+def warm_kernels():
+    """Compile (or load from numba's cache) every kernel variant these tests use before
+    hypothesis times anything: after a kernel changes, that takes seconds."""
+    path = write_obj(new_file(b"", ".obj"), screen_to_view([(0, 0), (4, 0), (0, 4)], 4, 2.0),
+                     [[0, 1, 2]], uvs=[[0, 0]] * 3, normals=[[0, 0, -1]] * 3)
+    for mode in ("observed-area", "diffuse", "combined", "depth"):
+        for bilinear in (False, True):
+            scene = tiny_scene(path, size=4, mode=mode, textures=maps(),
+                               normal_map=mode == "combined")
+            scene = dataclasses.replace(scene, render=dataclasses.replace(
+                scene.render, filter="bilinear" if bilinear else "nearest"))
+            Renderer(scene).render_frame(count_coverage=True)
 
 
 def check_frame(scene, result, positions, triangles) -> None:
@@ -580,7 +580,8 @@ def check_frame(scene, result, positions, triangles) -> None:
 @fuzz(150)
 @given(random_meshes(), st.sampled_from(["observed-area", "combined", "depth"]),
        st.sampled_from(["none", "back"]), st.booleans(), st.integers(4, 12))
-def test_random_meshes_render_with_finite_consistent_buffers(mesh, mode, cull, bilinear, size):
+def test_random_meshes_render_with_finite_consistent_buffers(warm_kernels, mesh, mode, cull,
+                                                             bilinear, size):
     positions, triangles, uvs, normals = mesh
     path = write_obj(new_file(b"", ".obj"), positions, triangles, uvs=uvs, normals=normals)
     scene = tiny_scene(path, size=size, mode=mode, cull=cull, textures=maps(),
@@ -592,7 +593,6 @@ def test_random_meshes_render_with_finite_consistent_buffers(mesh, mode, cull, b
     read_back = read_obj(path)
     positions, triangles = read_back.positions.astype(np.float64), read_back.triangles
     renderer = Renderer(scene)
-    warm_up(scene)
     with no_hang():
         result = renderer.render_frame(count_coverage=True)
     check_frame(scene, result, positions, triangles)
@@ -600,31 +600,42 @@ def test_random_meshes_render_with_finite_consistent_buffers(mesh, mode, cull, b
     assert result.image.tobytes() == again.image.tobytes()
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: a triangle from behind the near plane to "
-                   "a vertex ≥ ~1e16 units away raises ZeroDivisionError in setup_triangles: "
-                   "kernels/setup._clip_polygon interpolates from the (huge) inside vertex, t rounds to 1, "
-                   "the new vertex lands on the outside one with w = 0, and _snap divides by it")
+@pytest.mark.xfail(strict=True, reason="rastercli bug: a ground triangle from behind the near "
+                   "plane to a vertex ≥ ~1e15 units away is clipped in the wrong place or lost: "
+                   "kernels/setup._clip_polygon interpolates from the inside (far) vertex, "
+                   "inside + t·(outside - inside) with t ≈ 1, so the new vertex's w is the far "
+                   "vertex's w minus nearly itself, quantized to its ulp (0.125 at 1e15: the near "
+                   "cut moves; 0 from 1e16 on: 1/w = inf, the triangle vanishes, or before "
+                   "d934a7f raised ZeroDivisionError)")
 @fuzz(50)
-@given(st.floats(1e16, 1e300), st.floats(-10.0, 0.09))
+@given(st.floats(1e6, 1e38), st.floats(-10.0, 0.0))  # within float32: see the float32 test
 @example(distance=1e17, behind=0.0)
-def test_far_vertices_clipped_at_the_near_plane_render(distance, behind):
-    # A ground triangle from the camera's feet (or behind them) to near the horizon.
-    positions = [[-1.0, -1.0, behind], [1.0, -1.0, behind], [0.0, -1.0, distance]]
+@example(distance=1e15, behind=-1.0)
+def test_a_ground_triangle_to_the_horizon_is_cut_where_the_near_plane_is(warm_kernels, distance,
+                                                                        behind):
+    # The ground y = -h from behind the camera to `distance` ahead, 90° camera, near 0.1: it
+    # covers exactly the rows between the horizon (row N/2) and the near cut (row
+    # (1 + h/near)/2·N, here 35.84), across the whole width.
+    size, height = 64, 0.012
+    positions = [[-1.0, -height, behind], [1.0, -height, behind], [0.0, -height, distance]]
     path = write_obj(new_file(b"", ".obj"), positions, [[0, 1, 2]])
-    scene = tiny_scene(path, size=8)
-    result = Renderer(scene).render_frame(count_coverage=True)
+    scene = tiny_scene(path, size=size, far=1e300)
+    with no_hang():
+        result = Renderer(scene).render_frame(count_coverage=True)
     read_back = read_obj(path)
     check_frame(scene, result, read_back.positions.astype(np.float64), read_back.triangles)
+    near_cut = (1 + height / scene.camera.near) / 2 * size
+    horizon = (1 + height / distance) / 2 * size
+    centres = np.arange(size) + 0.5
+    rows = (centres > horizon) & (centres < near_cut)
+    assert rows.sum() == 4
+    np.testing.assert_array_equal(result.coverage, np.repeat(rows[:, None], size, axis=1))
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: a uv of magnitude ≥ 2^63 / map width "
-                   "makes the float → int64 texel conversion in kernels/shade._texel undefined "
-                   "(LLVM fptosi out of range); with the bilinear filter the texel index then "
-                   "reads outside the map (colours no texel has), a memory-safety hole")
 @fuzz(30)
 @given(st.floats(1e19, 3e38), st.booleans())
 @example(magnitude=1e19, bilinear=True)
-def test_huge_uvs_sample_texels_of_the_map(magnitude, bilinear):
+def test_huge_uvs_sample_texels_of_the_map(warm_kernels, magnitude, bilinear):
     positions = screen_to_view([(0, 0), (16, 0), (0, 16)], 8, 2.0)
     uvs = [[magnitude, -magnitude], [magnitude, magnitude], [-magnitude, magnitude]]
     path = write_obj(new_file(b"", ".obj"), positions, [[0, 1, 2]], uvs=uvs,
@@ -673,7 +684,7 @@ def screen_partitions(draw):
 
 @fuzz(120)
 @given(screen_partitions(), st.integers(0, 2**32 - 1))
-def test_a_random_triangulation_covers_its_hull_exactly_once(partition, seed):
+def test_a_random_triangulation_covers_its_hull_exactly_once(warm_kernels, partition, seed):
     size, points, triangles = partition
     if len(triangles) == 0:
         return
