@@ -74,6 +74,12 @@ def _parse_floats(path: str, rows: list[list[str]], line_numbers: list[int], kin
     if not np.isfinite(values).all():
         i = int(np.flatnonzero(~np.isfinite(values))[0]) // keep
         raise MeshError(path, f"'{kind}': numbers must be finite", line_numbers[i])
+    # The mesh is stored in float32: a number beyond its range would become inf.
+    too_large = np.abs(values) > np.finfo(np.float32).max
+    if too_large.any():
+        i = int(np.flatnonzero(too_large)[0])
+        raise MeshError(path, f"'{kind}': {values[i]:g} is beyond the float32 range (±3.4e38)",
+                        line_numbers[i // keep])
     return values.reshape(-1, keep)
 
 
@@ -119,6 +125,8 @@ def _face_indices_checked(path: str, faces: list[list[str]], line_numbers: list[
             except ValueError:
                 raise MeshError(path, f"face vertex {token!r} is not of the form v, v/vt, v//vn "
                                       f"or v/vt/vn", line) from None
+            except OverflowError:
+                raise MeshError(path, f"face vertex {token!r}: index out of range", line) from None
             if raw[corner, 0] == 0:
                 raise MeshError(path, f"face vertex {token!r} has no position index", line)
             corner += 1
@@ -187,7 +195,9 @@ def _statements_careful(text: str) -> Statements:
     rows: dict[str, list[list[str]]] = {kind: [] for kind in _KINDS}
     lines: dict[str, list[int]] = {kind: [] for kind in _KINDS}
     counts_before: list[tuple[int, int, int]] = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    # Lines end at \n only (read_obj has turned \r\n and \r into \n): numbers as an editor,
+    # grep -n and wc -l count them, where str.splitlines would also break at \v, \f and \x85.
+    for number, line in enumerate(text.split("\n"), start=1):
         tokens = line.split("#", 1)[0].split()
         if not tokens:
             continue

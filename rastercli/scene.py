@@ -112,6 +112,8 @@ def _choice(key: str, value: Any, choices: tuple[str, ...]) -> str:
 def _path(key: str, value: Any) -> Path:
     if not isinstance(value, (str, Path)) or not str(value):
         raise SceneError(key, f"must be a file path, got {_show(value)}")
+    if "\x00" in str(value):
+        raise SceneError(key, "must be a file path without NUL characters")
     return Path(value)
 
 
@@ -175,11 +177,15 @@ class Camera:
         fov = _number("camera.fov", self.fov)
         if not 0.0 < fov < 180.0:
             raise SceneError("camera.fov", f"must be in (0, 180), got {_show(self.fov)}")
+        if math.tan(math.radians(fov) / 2.0) == 0.0:
+            raise SceneError("camera.fov", f"is too small to project, got {_show(self.fov)}")
         _set(self, "fov", fov)
         _set(self, "near", _positive("camera.near", self.near))
         far = _number("camera.far", self.far)
         if not far > self.near:
             raise SceneError("camera.far", f"must be > camera.near ({self.near}), got {_show(self.far)}")
+        if not math.isfinite(far * self.near / (far - self.near)):
+            raise SceneError("camera.far", f"camera.near × camera.far overflows, got {_show(self.far)}")
         _set(self, "far", far)
         forward = [t - p for t, p in zip(self.look_at, self.position)]
         length = math.sqrt(sum(c * c for c in forward))
@@ -260,8 +266,12 @@ class Light:
 
     @property
     def unit_direction(self) -> Vec3:
-        length = math.sqrt(sum(c * c for c in self.direction))
-        return tuple(c / length for c in self.direction)  # type: ignore[return-value]
+        # Scaled by the largest component first, so that neither a tiny nor a huge direction
+        # under- or overflows on the way to length 1.
+        largest = max(abs(c) for c in self.direction)
+        scaled = [c / largest for c in self.direction]
+        length = math.sqrt(sum(c * c for c in scaled))
+        return tuple(c / length for c in scaled)  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)

@@ -12,9 +12,9 @@ RASTERCLI_FUZZ_EXAMPLES=N runs N cases per test with fresh random seeds (and kee
 .hypothesis/ to replay), e.g. `RASTERCLI_FUZZ_EXAMPLES=100000 .venv/bin/python -m pytest
 tests/test_fuzz.py`.
 
-Known bugs have a test of their own, marked xfail(strict=True) with the minimal input hypothesis
-found as an explicit example; the general tests keep clear of those inputs, so they still guard
-everything else meanwhile.
+Each bug fuzzing found has a test of its own, with the minimal input hypothesis found as an
+explicit example (they were fixed, and these tests keep them fixed); the general strategies keep
+clear of those inputs.
 """
 
 from __future__ import annotations
@@ -262,10 +262,6 @@ def _bad_statement_line(text: str) -> int:
 EXOTIC_WHITESPACE = ["\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x1f", "\x85", "\xa0", "\t"]
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: read_obj numbers lines with "
-                   "str.splitlines, which also breaks at \\v, \\f, \\x1c-\\x1e and \\x85 (NEL in "
-                   "latin-1): after one of them, the line an error names is off by one from the "
-                   "line an editor, grep -n or wc -l shows")
 @fuzz(200)
 @given(st.lists(st.tuples(st.sampled_from(["v 0 0 0", "vt 0 1", "# note", "g part", ""]),
                           st.sampled_from([""] + EXOTIC_WHITESPACE)).map("".join), max_size=6))
@@ -278,9 +274,6 @@ def test_an_error_names_the_line_an_editor_shows(lines):
     assert isinstance(error, MeshError) and error.line == _bad_statement_line(text)
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: a face index beyond int64 raises "
-                   "OverflowError ('Python int too large to convert to C long') from "
-                   "mesh._parse_faces instead of a MeshError naming the line")
 @fuzz(100)
 @given(obj_texts(max_index=10**30))
 @example("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9223372036854775808\n")
@@ -288,8 +281,6 @@ def test_face_indices_beyond_int64_raise_mesh_error(text):
     read_or_mesh_error(encode(text))
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: a v/vt/vn number finite in float64 but "
-                   "beyond float32 (|x| > 3.4e38) is read without error and stored as inf")
 @pytest.mark.filterwarnings("ignore:overflow encountered in cast")
 @fuzz(100)
 @given(obj_texts(max_magnitude=1.7e308))
@@ -461,9 +452,6 @@ def test_parse_scene_builds_a_scene_or_raises_scene_error(doc):
     assert isinstance(scene, Scene)
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: a path with a NUL character "
-                   "(TOML \\u0000) in vehicle.mesh raises ValueError('embedded null byte') from "
-                   "Path.resolve in scene._build_vehicle instead of a SceneError naming the key")
 @fuzz(50)
 @given(st.text(min_size=1, max_size=5).map(lambda s: s + "\x00"))
 @example("a\x00b")
@@ -471,12 +459,6 @@ def test_a_nul_in_a_mesh_path_is_a_scene_error(name):
     load_or_scene_error(to_toml({"vehicle": {"mesh": name}}).encode("utf-8"))
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: scenes that load without error can "
-                   "still not be rendered: a light direction with every component below ~1e-162 "
-                   "has length 0 in Light.unit_direction (ZeroDivisionError), one above ~1e154 "
-                   "has length inf (unit direction (0, 0, 0): no light); a fov below ~1e-321 "
-                   "degrees gives tan = 0 (ZeroDivisionError in clip_from_view); near·far above "
-                   "~1.8e308 gives an infinite projection")
 @fuzz(300)
 @given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=3, max_size=3),
        st.floats(0.0, 180.0, exclude_min=True, exclude_max=True),
@@ -600,13 +582,6 @@ def test_random_meshes_render_with_finite_consistent_buffers(warm_kernels, mesh,
     assert result.image.tobytes() == again.image.tobytes()
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: a ground triangle from behind the near "
-                   "plane to a vertex ≥ ~1e15 units away is clipped in the wrong place or lost: "
-                   "kernels/setup._clip_polygon interpolates from the inside (far) vertex, "
-                   "inside + t·(outside - inside) with t ≈ 1, so the new vertex's w is the far "
-                   "vertex's w minus nearly itself, quantized to its ulp (0.125 at 1e15: the near "
-                   "cut moves; 0 from 1e16 on: 1/w = inf, the triangle vanishes, or before "
-                   "d934a7f raised ZeroDivisionError)")
 @fuzz(50)
 @given(st.floats(1e6, 1e38), st.floats(-10.0, 0.0))  # within float32: see the float32 test
 @example(distance=1e17, behind=0.0)

@@ -417,9 +417,6 @@ def test_a_one_by_one_map_is_its_texel_everywhere():
     assert (Renderer(s).render() == GEN.ONE_TEXEL).all()
 
 
-@pytest.mark.xfail(strict=True, reason="rastercli bug: an attribute that is the same integer at "
-                   "all three corners interpolates to 1 - 2^-53 on some pixels (weights summing "
-                   "to just under 1), so u = 1 samples the last texel, not texel 0")
 def test_uv_exactly_an_integer_samples_texel_zero():
     s = scene("textures/constant.toml")
     result = frame(s)

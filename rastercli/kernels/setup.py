@@ -40,8 +40,8 @@ def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
 def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon, out_weights):
     """Clip a convex polygon against one plane; returns the new vertex count.
 
-    The intersection is always computed from the inside vertex towards the outside one, so two
-    triangles sharing an edge produce bit-identical clip vertices on it (no cracks).
+    The intersection is computed from the same endpoint whichever triangle the edge belongs to,
+    so two triangles sharing an edge produce bit-identical clip vertices on it (no cracks).
     """
     out = 0
     for i in range(count):
@@ -57,7 +57,12 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
                 out_weights[out, c] = weights[i, c]
             out += 1
         if (di >= 0.0) != (dj >= 0.0):
-            a, b, da, db = (i, j, di, dj) if di >= 0.0 else (j, i, dj, di)
+            # From the endpoint nearer the plane (t small, so a far endpoint's magnitude cannot
+            # swamp the point), the inside one on a tie: the same for both triangles on an edge.
+            if abs(di) < abs(dj) or (abs(di) == abs(dj) and di >= 0.0):
+                a, b, da, db = i, j, di, dj
+            else:
+                a, b, da, db = j, i, dj, di
             t = da / (da - db)
             for c in range(4):
                 out_polygon[out, c] = polygon[a, c] + t * (polygon[b, c] - polygon[a, c])
@@ -86,8 +91,13 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode
                            info, zw):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
 
-    Returns False when it covers no pixel centre: zero area, culled, or outside the screen.
+    Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
+    for corners no projection can place (not finite, or w <= 0 where rounding defeated clipping).
     """
+    for k in range(3):
+        if not (corners[k, 3] > 0.0 and np.isfinite(corners[k, 0]) and np.isfinite(corners[k, 1])
+                and np.isfinite(corners[k, 2]) and np.isfinite(corners[k, 3])):
+            return False
     x0_s, y0_s = _snap(corners[0], width, height, offset_x, offset_y, s, 0, zw)
     x1_s, y1_s = _snap(corners[1], width, height, offset_x, offset_y, s, 1, zw)
     x2_s, y2_s = _snap(corners[2], width, height, offset_x, offset_y, s, 2, zw)

@@ -22,6 +22,16 @@ PARAM_COUNT = 11
 
 
 @njit(inline="always")
+def _wrap(index, size):
+    """An integral float index modulo size, as an int in [0, size). The float remainder is exact
+    for every finite integral float, so huge texture coordinates wrap like small ones, and the
+    texel is never out of bounds (where an int64 conversion first would overflow)."""
+    wrapped = index % size if math.isfinite(index) else 0.0
+    result = np.int64(wrapped)
+    return result if 0 <= result < size else 0
+
+
+@njit(inline="always")
 def _texel(texture, u, v, bilinear):
     """The texture at (u, v) with repeat wrapping, row 0 at the top, as floats in [0, 1].
 
@@ -31,19 +41,19 @@ def _texel(texture, u, v, bilinear):
     h = texture.shape[0]
     w = texture.shape[1]
     if not bilinear:
-        col = np.int64(math.floor(u * w)) % w
-        row = np.int64(math.floor(v * h)) % h
+        col = _wrap(np.floor(u * w), w)
+        row = _wrap(np.floor(v * h), h)
         return (texture[row, col, 0] / 255.0, texture[row, col, 1] / 255.0,
                 texture[row, col, 2] / 255.0)
     x = u * w - 0.5
     y = v * h - 0.5
-    x_floor = math.floor(x)
-    y_floor = math.floor(y)
+    x_floor = np.floor(x)
+    y_floor = np.floor(y)
     fx = x - x_floor
     fy = y - y_floor
-    c0 = np.int64(x_floor) % w
+    c0 = _wrap(x_floor, w)
     c1 = (c0 + 1) % w
-    r0 = np.int64(y_floor) % h
+    r0 = _wrap(y_floor, h)
     r1 = (r0 + 1) % h
     w00 = (1.0 - fx) * (1.0 - fy)
     w01 = fx * (1.0 - fy)
@@ -166,8 +176,11 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
 
                 u = v = 0.0
                 if needs_uv:
-                    u = w0 * uvs[i0, 0] + w1 * uvs[i1, 0] + w2 * uvs[i2, 0]
-                    v = w0 * uvs[i0, 1] + w1 * uvs[i1, 1] + w2 * uvs[i2, 1]
+                    # a0 + w1(a1 - a0) + w2(a2 - a0): a uv the same at all three corners stays
+                    # exactly that (weights summing to 1 - 2^-53 would turn u = 1 into 0.999…).
+                    u0, v0 = np.float64(uvs[i0, 0]), np.float64(uvs[i0, 1])
+                    u = u0 + w1 * (uvs[i1, 0] - u0) + w2 * (uvs[i2, 0] - u0)
+                    v = v0 + w1 * (uvs[i1, 1] - v0) + w2 * (uvs[i2, 1] - v0)
                 if mapped:
                     tx = w0 * world_tangents[i0, 0] + w1 * world_tangents[i1, 0] + w2 * world_tangents[i2, 0]
                     ty = w0 * world_tangents[i0, 1] + w1 * world_tangents[i1, 1] + w2 * world_tangents[i2, 1]
