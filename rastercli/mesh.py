@@ -215,9 +215,15 @@ def read_obj(path: str | Path) -> Mesh:
     """Read an OBJ file (render spec, "OBJ, as read"). Raises MeshError naming file and line."""
     shown = str(path)
     try:
-        text = Path(path).read_bytes().decode("latin-1")
+        data = Path(path).read_bytes()
     except OSError as exc:
         raise MeshError(shown, f"cannot read: {exc.strerror or exc}") from None
+    return parse_obj(data, shown)
+
+
+def parse_obj(data: bytes, shown: str) -> Mesh:
+    """An OBJ file's bytes to a Mesh; `shown` names the file in errors."""
+    text = data.decode("latin-1")
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
     fast = _statements_fast(text)

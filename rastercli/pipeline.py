@@ -7,8 +7,9 @@ allocates its buffers once; every `render(t)` after that only runs the kernels.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
-import functools
+import hashlib
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,9 +25,9 @@ from rastercli.kernels.setup import setup_triangles
 from rastercli.kernels.shade import P_AMBIENT, P_CAMERA, P_INTENSITY, P_LIGHT, P_SHININESS, \
     PARAM_COUNT, resolve, shade, shade_depth
 from rastercli.kernels.vertex import transform_vertices
-from rastercli.mesh import Mesh, compute_tangents, read_obj
+from rastercli.mesh import Mesh, compute_tangents, parse_obj
 from rastercli.scene import Scene
-from rastercli.textures import load_texture
+from rastercli.textures import decode_texture
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
 MODE_TAGS = {
@@ -77,32 +78,35 @@ def maps_needed(scene: Scene) -> tuple[str, ...]:
     return kinds
 
 
-def _file_key(path: Path) -> tuple[str, int, int]:
-    stat = path.stat()
-    return str(path.resolve()), stat.st_mtime_ns, stat.st_size
+class _ContentCache:
+    """The last few values built from files, keyed by the files' contents (a file rewritten in
+    place within the file system's timestamp resolution is still seen as new). Renderers of one
+    scene in several modes, and animation workers, share one read-only copy."""
+
+    def __init__(self, size: int):
+        self._size = size
+        self._items: collections.OrderedDict[bytes, object] = collections.OrderedDict()
+
+    def get(self, data: bytes, build):
+        key = hashlib.blake2b(data, digest_size=16).digest()
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key]
+        value = build()
+        self._items[key] = value
+        while len(self._items) > self._size:
+            self._items.popitem(last=False)
+        return value
 
 
-# Meshes, tangents and maps are cached by (path, mtime, size): renderers of one scene in several
-# modes (a contact sheet, animation workers) share one read-only copy.
+_MESHES = _ContentCache(8)
+_TANGENTS = _ContentCache(8)
+_TEXTURES = _ContentCache(16)
+
+
 def _read_only_mesh(mesh: Mesh) -> Mesh:
     return dataclasses.replace(mesh, positions=read_only(mesh.positions), uvs=read_only(mesh.uvs),
                                normals=read_only(mesh.normals), triangles=read_only(mesh.triangles))
-
-
-@functools.lru_cache(maxsize=8)
-def _cached_mesh(key: tuple[str, int, int]) -> Mesh:
-    return _read_only_mesh(read_obj(key[0]))
-
-
-@functools.lru_cache(maxsize=8)
-def _cached_tangents(key: tuple[str, int, int]) -> tuple[np.ndarray, np.ndarray]:
-    tangents, handedness = compute_tangents(_cached_mesh(key))
-    return read_only(tangents), read_only(handedness)
-
-
-@functools.lru_cache(maxsize=16)
-def _cached_texture(key: tuple[str, int, int]) -> np.ndarray:
-    return read_only(load_texture(key[0]))
 
 
 def _available_memory() -> int | None:
@@ -202,16 +206,20 @@ class Renderer:
     def _scene_error(self, key: str, message: str) -> SceneError:
         return SceneError(key, message, self.scene.source)
 
-    def _load_mesh(self):
-        path = Path(self.scene.vehicle.mesh)
+    def _read(self, key: str, path: Path) -> bytes:
         try:
-            key = _file_key(path)
-        except OSError as exc:
-            raise self._scene_error("vehicle.mesh", f"cannot read {str(path)!r}: "
-                                                    f"{exc.strerror or exc}") from None
-        mesh = _cached_mesh(key)
+            return Path(path).read_bytes()
+        except (OSError, ValueError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            raise self._scene_error(key, f"cannot read {str(path)!r}: {reason}") from None
+
+    def _load_mesh(self):
+        data = self._read("vehicle.mesh", self.scene.vehicle.mesh)
+        shown = str(self.scene.vehicle.mesh)
+        mesh = _MESHES.get(data, lambda: _read_only_mesh(parse_obj(data, shown)))
         if "normal" in self.maps:
-            tangents, handedness = _cached_tangents(key)
+            tangents, handedness = _TANGENTS.get(
+                data, lambda: tuple(map(read_only, compute_tangents(mesh))))
             return mesh, tangents, handedness
         return mesh, None, None
 
@@ -223,10 +231,9 @@ class Renderer:
             raise self._scene_error(key, f"is needed by shading.mode = "
                                          f"{self.scene.shading.mode!r} {why}".rstrip()
                                          + ", but the scene names no image")
+        data = self._read(key, path)
         try:
-            return _cached_texture(_file_key(Path(path)))
-        except OSError as exc:
-            raise self._scene_error(key, f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+            return _TEXTURES.get(data, lambda: read_only(decode_texture(data, path)))
         except AssetError as exc:
             raise self._scene_error(key, str(exc)) from None
 

@@ -7,6 +7,7 @@ rather than clipped. Sampling itself is done per pixel by the shading kernel
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -35,15 +36,22 @@ def load_texture(path: str | Path) -> np.ndarray:
     Raises AssetError with the reason when the file is missing or Pillow cannot read it.
     """
     try:
-        with Image.open(path) as image:
-            image.load()
-            pixels = _to_rgb_uint8(image)
+        data = Path(path).read_bytes()
     except FileNotFoundError:
         raise AssetError(f"cannot open {str(path)!r}: no such file") from None
+    except OSError as exc:
+        raise AssetError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    return decode_texture(data, path)
+
+
+def decode_texture(data: bytes, path: str | Path) -> np.ndarray:
+    """An image file's bytes as load_texture returns them; `path` names it in errors."""
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            image.load()
+            pixels = _to_rgb_uint8(image)
     except UnidentifiedImageError:
         raise AssetError(f"cannot read {str(path)!r}: not an image Pillow can read") from None
-    except (OSError, ValueError, SyntaxError) as exc:
-        raise AssetError(f"cannot read {str(path)!r}: {exc}") from None
-    except Image.DecompressionBombError as exc:
+    except (OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
         raise AssetError(f"cannot read {str(path)!r}: {exc}") from None
     return np.ascontiguousarray(pixels)

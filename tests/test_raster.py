@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import os
 
 import numpy as np
 import pytest
@@ -203,3 +204,20 @@ def test_the_setup_chunking_changes_no_pixel(monkeypatch, tmp_path, chunks_per_t
     np.testing.assert_array_equal(frame.triangle_ids, reference.triangle_ids)
     np.testing.assert_array_equal(frame.coverage, reference.coverage)
     assert (reference.triangle_ids >= 0).mean() > 0.5
+
+
+def test_a_mesh_rewritten_in_place_is_read_again(tmp_path):
+    # Rewritten at once with the same size, within the file system's timestamp resolution: a
+    # cache keyed by path, mtime and size would serve the old mesh.
+    path = tmp_path / "m.obj"
+    path.write_text("v -0.8 0.8 -1\nv -0.2 0.8 -1\nv -0.8 0.2 -1\nf 1 2 3\n")  # left half
+    first = Renderer(tiny_scene(path))
+    stamp = path.stat()
+    path.write_text("v +0.2 0.8 -1\nv +0.8 0.8 -1\nv +0.2 0.2 -1\nf 1 2 3\n")  # right half
+    os.utime(path, ns=(stamp.st_atime_ns, stamp.st_mtime_ns))  # as a rewrite in the same tick
+    assert (path.stat().st_size, path.stat().st_mtime_ns) == (stamp.st_size, stamp.st_mtime_ns)
+    second = Renderer(tiny_scene(path))
+    left = first.render_frame(count_coverage=True).coverage
+    right = second.render_frame(count_coverage=True).coverage
+    assert left[:, :8].sum() > 0 and left[:, 8:].sum() == 0
+    assert right[:, 8:].sum() > 0 and right[:, :8].sum() == 0
