@@ -66,15 +66,6 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def encode_png(image: np.ndarray, compress_level: int = 6) -> bytes:
-    """PNG bytes of an (H, W, 3) uint8 image."""
-    import io
-
-    buffer = io.BytesIO()
-    Image.fromarray(image, "RGB").save(buffer, format="PNG", compress_level=compress_level)
-    return buffer.getvalue()
-
-
 def encode_png_fast(image: np.ndarray) -> bytes:
     """PNG bytes of an (H, W, 3) uint8 image, for sequences: every row Up-filtered, zlib level 1.
 
@@ -97,9 +88,11 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
-def write_png(path: Path, image: np.ndarray, compress_level: int = 6) -> None:
+def write_png(path: Path, image: np.ndarray) -> None:
+    """Write an (H, W, 3) uint8 image whole or not at all, encoded as animation frames are, so
+    that `rastercli render --time t` and the frame at t of `rastercli animate` are one file."""
     try:
-        atomic_write_bytes(path, encode_png(image, compress_level))
+        atomic_write_bytes(path, encode_png_fast(image))
     except OSError as exc:
         raise RastercliError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
 

@@ -192,7 +192,8 @@ def test_png_frames_are_single_renders(scenes, tmp_path, name):
             single = tmp_path / f"single_{i}.png"
             result = run_cli("render", scenes[name], "--time", repr(i / FPS), "-o", single)
             assert result.exit_code == 0, result.output
-            np.testing.assert_array_equal(frame, read(single))
+            # Byte-identical files, not only pixels: both commands encode alike.
+            assert single.read_bytes() == (tmp_path / "frames" / f"frame_{i:04d}.png").read_bytes()
     assert not np.array_equal(read(tmp_path / "frames" / "frame_0000.png"),
                               read(tmp_path / "frames" / "frame_0005.png"))
 
