@@ -242,9 +242,25 @@ def _threading_layer() -> str:
         return "not yet chosen"
 
 
+def read_llvmpipe(path: Path) -> dict:
+    """The JSON of `tests/gl_timing.py --json` (rastercli and OpenGL on Mesa's llvmpipe timed
+    alternately in one run, which a test helper does: GL is no dependency of rastercli)."""
+    from rastercli.errors import RastercliError
+
+    try:
+        document = json.loads(Path(path).read_text())
+        for run in document["runs"]:
+            run["median_ms"]["rastercli"], run["median_ms"]["gl-unorm8"], run["size"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RastercliError(f"{path}: not the JSON of tests/gl_timing.py --json ({exc})") from None
+    return document
+
+
 def run_bench(scene: Scene, frames: int = 60, error_frames: int = 8, scaling: bool = False,
-              startup: bool = False, progress: Callable[[str], None] = lambda _: None) -> dict:
+              startup: bool = False, llvmpipe: Path | None = None,
+              progress: Callable[[str], None] = lambda _: None) -> dict:
     """Every measurement of `rastercli bench`, as one JSON-ready dict."""
+    gl = read_llvmpipe(llvmpipe) if llvmpipe is not None else None
     configurations, truth = measure_configurations(scene, frames, error_frames, progress)
     progress("stages and modes")
     stages, modes = measure_stages_and_modes(scene, frames)
@@ -262,6 +278,8 @@ def run_bench(scene: Scene, frames: int = 60, error_frames: int = 8, scaling: bo
     if startup:
         progress("start-up")
         result["startup"] = measure_startup()
+    if gl is not None:
+        result["llvmpipe"] = gl
     return result
 
 
@@ -303,10 +321,12 @@ def format_table(result: dict) -> str:
                                                       for k, v in result["stages_ms"].items()))
     lines.append("modes (ms, median): " + ", ".join(f"{k} {v['median_ms']:.2f}"
                                                      for k, v in result["modes"].items()))
-    if "llvmpipe" in result:
-        gl = result["llvmpipe"]
-        lines.append(f"llvmpipe: {gl['median_ms']:.2f} ms against rastercli "
-                     f"{gl['rastercli_median_ms']:.2f} ms: ratio {gl['ratio']:.2f}")
+    for run in result.get("llvmpipe", {}).get("runs", []):
+        median = run["median_ms"]
+        width, height = run["size"]
+        lines.append(f"llvmpipe at {width}×{height} (alternated frame by frame): rastercli "
+                     f"{median['rastercli']:.2f} ms, GL {median['gl-unorm8']:.2f} ms: ratio "
+                     f"{run['ratio_rastercli_over_gl']['gl-unorm8']:.2f}")
     scaling = result.get("scaling")
     if scaling:
         lines.append("by triangles: " + ", ".join(f"{r['triangles']}: {r['median_ms']:.1f} ms"

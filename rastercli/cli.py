@@ -178,8 +178,13 @@ def init(folder: Path, force: bool) -> None:
               help="Also time against triangle count (subdivided to about 1M) and resolution.")
 @click.option("--startup", is_flag=True,
               help="Also time whole processes: a cold render, warm renders, the import floor.")
+@click.option("--llvmpipe", "llvmpipe_path", type=click.Path(exists=True, dir_okay=False,
+                                                             path_type=Path),
+              help="Add the OpenGL (Mesa llvmpipe) comparison written by "
+                   "`python tests/gl_timing.py --json FILE` to the table and the JSON.")
 def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[int, int] | None,
-          json_path: Path | None, plot_path: Path | None, scaling: bool, startup: bool) -> None:
+          json_path: Path | None, plot_path: Path | None, scaling: bool, startup: bool,
+          llvmpipe_path: Path | None) -> None:
     """Measure speed against error for SCENE (default: the embedded scene).
 
     For 1, 4 and 16 samples per pixel with nearest and bilinear filtering: the median and
@@ -196,7 +201,8 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
             if path is not None:
                 check_writable(path)
         result = run_bench(scene, frames=frames, error_frames=error_frames, scaling=scaling,
-                           startup=startup, progress=lambda line: click.echo(line, err=True))
+                           startup=startup, llvmpipe=llvmpipe_path,
+                           progress=lambda line: click.echo(line, err=True))
         click.echo(format_table(result))
         if json_path is not None:
             write_json(result, json_path)

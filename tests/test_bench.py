@@ -72,3 +72,22 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     assert "1spp-nearest" in result.output and "wrote out.json" in result.output
     document = json.loads((tmp_path / "out.json").read_text())
     assert len(document["configurations"]) == 6
+
+
+def test_the_llvmpipe_comparison_is_carried_into_the_json(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    gl = {"machine": {"gl": "llvmpipe"}, "runs": [
+        {"size": [640, 480], "frames": 60, "median_ms": {"rastercli": 4.0, "gl-unorm8": 8.0},
+         "min_ms": {"rastercli": 3.5, "gl-unorm8": 7.0},
+         "ratio_rastercli_over_gl": {"gl-unorm8": 0.5}}]}
+    (tmp_path / "gl.json").write_text(json.dumps(gl))
+    result = CliRunner().invoke(main, ["bench", "--frames", "2", "--error-frames", "1",
+                                       "--size", "32x24", "--llvmpipe", "gl.json",
+                                       "--json", "out.json"])
+    assert result.exit_code == 0, result.output
+    assert "llvmpipe at 640×480 (alternated frame by frame): rastercli 4.00 ms, GL 8.00 ms: " \
+           "ratio 0.50" in result.output
+    assert json.loads((tmp_path / "out.json").read_text())["llvmpipe"] == gl
+    (tmp_path / "bad.json").write_text("{}")
+    result = CliRunner().invoke(main, ["bench", "--frames", "2", "--llvmpipe", "bad.json"])
+    assert result.exit_code == 1 and "not the JSON of tests/gl_timing.py --json" in result.output

@@ -12,7 +12,7 @@ from numba import njit, prange
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
               depth, triangle_ids, coverage):
     """Fill depth (H, W) float64 with z/w and triangle_ids (H, W) int32 with screen triangles.

@@ -146,7 +146,7 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode
     return True
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, guard_x, guard_y,
                     cull_mode, band_rows, chunks):
     """Clip, cull, snap and bin every mesh triangle.

@@ -113,7 +113,7 @@ def _store(image, accumulator, y, x, r, g, b):
         accumulator[y, x, 2] += min(max(b, 0.0), 1.0)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, triangles,
           world, world_normals, world_tangents, handedness, uvs,
           diffuse_map, normal_map, specular_map, gloss_map, mode, use_normal_map, bilinear,
@@ -244,7 +244,7 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                 _store(image, accumulator, y, x, r, g, b)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background, image,
                 accumulator):
     """Depth mode: covered pixels gray by (z - z_min)/(z_max - z_min), near dark."""
@@ -263,7 +263,7 @@ def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, backgr
                     _store(image, accumulator, y, x, gray, gray, gray)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def resolve(accumulator, samples, image):
     """Box filter: the mean of the accumulated samples, rounded to 8 bits."""
     height, width = image.shape[:2]

@@ -8,7 +8,7 @@ from numba import njit, prange
 from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def transform_vertices(positions, normals, tangents, clip_from_object, world_from_object,
                        guard_x, guard_y, clip, world, world_normals, world_tangents, outcodes):
     """Transform every vertex (row vectors: p · M).
