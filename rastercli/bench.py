@@ -176,7 +176,7 @@ def measure_scaling(scene: Scene, frames: int, progress: Callable[[str], None],
         renderer = Renderer(configured(scene, DEFAULT_CONFIGURATION), mesh=mesh)
         by_triangles.append({"triangles": mesh.triangle_count,
                              **_summary(time_frames(renderer.render, times))})
-        if mesh.triangle_count * 4 > max_triangles * 1.3:
+        if mesh.triangle_count * 4 > max_triangles * 1.6:
             break
         mesh = subdivide(mesh)
     by_resolution = []

@@ -22,7 +22,7 @@ MAX_FAN = 6
 PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
     """Signed distance to a clip plane in homogeneous space; inside is >= 0."""
     if plane == NEAR:
@@ -36,7 +36,7 @@ def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
     return guard_y * w + y
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon, out_weights):
     """Clip a convex polygon against one plane; returns the new vertex count.
 
@@ -74,16 +74,15 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
 
 
 
-@njit(inline="always")
-def _snap(corner, width, height, offset_x, offset_y, s, k, zw):
-    """Screen position of a clip-space corner on the sub-pixel grid, moved by minus the sample
-    offset (so that the pixel centre samples the offset point); stores its z/w and 1/w."""
-    inv_w = 1.0 / corner[3]
-    x_screen = (corner[0] * inv_w + 1.0) * 0.5 * width - offset_x
-    y_screen = (1.0 - corner[1] * inv_w) * 0.5 * height - offset_y
-    zw[s, 0, k] = corner[2] * inv_w
-    zw[s, 1, k] = inv_w
-    return np.int64(np.rint(x_screen * SUBPIXEL_ONE)), np.int64(np.rint(y_screen * SUBPIXEL_ONE))
+@njit(cache=True)
+def _snap(x, y, z, w, width, height, offset_x, offset_y):
+    """A clip-space corner on the screen's sub-pixel grid, moved by minus the sample offset (so
+    that the pixel centre samples the offset point): (x, y) in sub-pixel units, z/w and 1/w."""
+    inv_w = 1.0 / w
+    x_screen = (x * inv_w + 1.0) * 0.5 * width - offset_x
+    y_screen = (1.0 - y * inv_w) * 0.5 * height - offset_y
+    return (np.int64(np.rint(x_screen * SUBPIXEL_ONE)), np.int64(np.rint(y_screen * SUBPIXEL_ONE)),
+            z * inv_w, inv_w)
 
 
 @njit(inline="always")
@@ -98,9 +97,12 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode
         if not (corners[k, 3] > 0.0 and np.isfinite(corners[k, 0]) and np.isfinite(corners[k, 1])
                 and np.isfinite(corners[k, 2]) and np.isfinite(corners[k, 3])):
             return False
-    x0_s, y0_s = _snap(corners[0], width, height, offset_x, offset_y, s, 0, zw)
-    x1_s, y1_s = _snap(corners[1], width, height, offset_x, offset_y, s, 1, zw)
-    x2_s, y2_s = _snap(corners[2], width, height, offset_x, offset_y, s, 2, zw)
+    x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[0, 0], corners[0, 1], corners[0, 2],
+                                                 corners[0, 3], width, height, offset_x, offset_y)
+    x1_s, y1_s, zw[s, 0, 1], zw[s, 1, 1] = _snap(corners[1, 0], corners[1, 1], corners[1, 2],
+                                                 corners[1, 3], width, height, offset_x, offset_y)
+    x2_s, y2_s, zw[s, 0, 2], zw[s, 1, 2] = _snap(corners[2, 0], corners[2, 1], corners[2, 2],
+                                                 corners[2, 3], width, height, offset_x, offset_y)
     sx = (x0_s, x1_s, x2_s)
     sy = (y0_s, y1_s, y2_s)
     # Twice the signed area; positive for clockwise on screen (y down): a front face.
@@ -146,6 +148,61 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode
     return True
 
 
+@njit(cache=True)
+def _chunk_slots(triangles, outcodes, bounds):
+    """The most screen triangles (and clipped ones) each chunk of triangles can produce, as
+    prefix sums: chunk c owns slots[c]…slots[c + 1]. Cheap, so serial: under contention every
+    parallel region costs a barrier."""
+    chunks = bounds.shape[0] - 1
+    slots = np.zeros(chunks + 1, np.int64)
+    clip_slots = np.zeros(chunks + 1, np.int64)
+    for c in range(chunks):
+        capacity = 0
+        clip_capacity = 0
+        for f in range(bounds[c], bounds[c + 1]):
+            a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+            if outcodes[a] & outcodes[b] & outcodes[d]:
+                continue
+            if (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES:
+                capacity += MAX_FAN
+                clip_capacity += MAX_FAN
+            else:
+                capacity += 1
+        slots[c + 1] = slots[c] + capacity
+        clip_slots[c + 1] = clip_slots[c] + clip_capacity
+    return slots, clip_slots
+
+
+@njit(cache=True)
+def _bin(info, slots, used, height, band_rows):
+    """Band lists: count per chunk and band, lay the lists out band by band (chunks in order
+    within a band), then fill; index order holds within every band. Serial, as _chunk_slots."""
+    chunks = used.shape[0]
+    bands = (height + band_rows - 1) // band_rows
+    per_chunk = np.zeros((chunks, bands), np.int64)
+    for c in range(chunks):
+        for s in range(slots[c], slots[c] + used[c]):
+            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+                per_chunk[c, band] += 1
+    band_start = np.zeros(bands + 1, np.int64)
+    fill_start = np.empty((chunks, bands), np.int64)
+    running = 0
+    for band in range(bands):
+        band_start[band] = running
+        for c in range(chunks):
+            fill_start[c, band] = running
+            running += per_chunk[c, band]
+    band_start[bands] = running
+    band_triangles = np.empty(running, np.int32)
+    for c in range(chunks):
+        fill = fill_start[c].copy()
+        for s in range(slots[c], slots[c] + used[c]):
+            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+                band_triangles[fill[band]] = s
+                fill[band] += 1
+    return band_start, band_triangles
+
+
 @njit(parallel=True, cache=True, nogil=True)
 def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, guard_x, guard_y,
                     cull_mode, band_rows, chunks):
@@ -169,28 +226,7 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
     bounds = np.empty(chunks + 1, np.int64)
     for c in range(chunks + 1):
         bounds[c] = (c * m) // chunks
-    # The most screen triangles (and clipped ones) each chunk can produce. This pass and the
-    # binning below are cheap and stay serial: under contention every parallel region costs a
-    # barrier, so the frame has as few as it can.
-    slots = np.zeros(chunks + 1, np.int64)
-    clip_slots = np.zeros(chunks + 1, np.int64)
-    for c in range(chunks):
-        capacity = 0
-        clip_capacity = 0
-        for f in range(bounds[c], bounds[c + 1]):
-            a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-            if outcodes[a] & outcodes[b] & outcodes[d]:
-                continue
-            if (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES:
-                capacity += MAX_FAN
-                clip_capacity += MAX_FAN
-            else:
-                capacity += 1
-        slots[c + 1] = capacity
-        clip_slots[c + 1] = clip_capacity
-    for c in range(chunks):
-        slots[c + 1] += slots[c]
-        clip_slots[c + 1] += clip_slots[c]
+    slots, clip_slots = _chunk_slots(triangles, outcodes, bounds)
     edges = np.empty((slots[chunks], 3, 4), np.int64)
     areas = np.empty(slots[chunks], np.int64)
     info = np.empty((slots[chunks], 6), np.int32)
@@ -211,16 +247,6 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
             if outcodes[a] & outcodes[b] & outcodes[d]:
                 continue  # wholly outside one plane
             planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
-            if planes == 0:
-                for k in range(3):
-                    for q in range(4):
-                        corners[k, q] = clip[triangles[f, k], q]
-                if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
-                                          count, edges, areas, info, zw):
-                    info[count, 0] = f
-                    info[count, 1] = -1
-                    count += 1
-                continue
             n = 3
             for k in range(3):
                 for q in range(4):
@@ -233,6 +259,7 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
                                       scratch, scratch_weights)
                     polygon[:n] = scratch[:n]
                     polygon_weights[:n] = scratch_weights[:n]
+            # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
             for i in range(1, n - 1):
                 for q in range(4):
                     corners[0, q] = polygon[0, q]
@@ -240,38 +267,17 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
                     corners[2, q] = polygon[i + 1, q]
                 if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
                                           count, edges, areas, info, zw):
-                    for q in range(3):
-                        weights[clip_count, 0, q] = polygon_weights[0, q]
-                        weights[clip_count, 1, q] = polygon_weights[i, q]
-                        weights[clip_count, 2, q] = polygon_weights[i + 1, q]
                     info[count, 0] = f
-                    info[count, 1] = clip_count
-                    clip_count += 1
+                    info[count, 1] = -1
+                    if planes:
+                        for q in range(3):
+                            weights[clip_count, 0, q] = polygon_weights[0, q]
+                            weights[clip_count, 1, q] = polygon_weights[i, q]
+                            weights[clip_count, 2, q] = polygon_weights[i + 1, q]
+                        info[count, 1] = clip_count
+                        clip_count += 1
                     count += 1
         used[c] = count - slots[c]
 
-    # Bin into bands of rows: count per chunk and band, lay the lists out band by band (chunks
-    # in order within a band), then fill; index order holds within every band.
-    bands = (height + band_rows - 1) // band_rows
-    per_chunk = np.zeros((chunks, bands), np.int64)
-    for c in range(chunks):
-        for s in range(slots[c], slots[c] + used[c]):
-            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
-                per_chunk[c, band] += 1
-    band_start = np.zeros(bands + 1, np.int64)
-    fill_start = np.empty((chunks, bands), np.int64)
-    running = 0
-    for band in range(bands):
-        band_start[band] = running
-        for c in range(chunks):
-            fill_start[c, band] = running
-            running += per_chunk[c, band]
-    band_start[bands] = running
-    band_triangles = np.empty(running, np.int32)
-    for c in range(chunks):
-        fill = fill_start[c].copy()
-        for s in range(slots[c], slots[c] + used[c]):
-            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
-                band_triangles[fill[band]] = s
-                fill[band] += 1
+    band_start, band_triangles = _bin(info, slots, used, height, band_rows)
     return edges, areas, info, zw, weights, band_start, band_triangles

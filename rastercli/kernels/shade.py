@@ -21,7 +21,7 @@ P_CAMERA = 8  # 3: camera position in world space
 PARAM_COUNT = 11
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _wrap(index, size):
     """An integral float index modulo size, as an int in [0, size). The float remainder is exact
     for every finite integral float, so huge texture coordinates wrap like small ones, and the
@@ -68,7 +68,7 @@ def _texel(texture, u, v, bilinear):
     return red, green, blue
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _normalize(x, y, z):
     """(unit vector, True), or the input and False when its length is about zero."""
     length = math.sqrt(x * x + y * y + z * z)
@@ -78,7 +78,7 @@ def _normalize(x, y, z):
     return x * inv, y * inv, z * inv, True
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _perpendicular(nx, ny, nz):
     """A unit vector perpendicular to unit n, as mesh.compute_tangents picks it: the axis of
     n's smallest |component| (the first on ties), rejected against n."""
@@ -93,7 +93,7 @@ def _perpendicular(nx, ny, nz):
     return px, py, pz
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _to_byte(c):
     """round(clamp(c, 0, 1) · 255)."""
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
