@@ -376,6 +376,14 @@ def write_plot(result: dict, path: Path) -> None:
     axes.plot([r["median_ms"] for r in on_front], [r[key] for r in on_front], color="tab:red",
               linewidth=1, label="Pareto front")
     axes.set_xscale("log")
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    times = [r["median_ms"] for r in rows]
+    ticks = [m * 10.0 ** e for e in range(-1, 5) for m in (1, 2, 5)
+             if min(times) / 1.5 <= m * 10.0 ** e <= max(times) * 1.5]
+    axes.set_xticks(ticks)
+    axes.xaxis.set_major_formatter(ScalarFormatter())
+    axes.xaxis.set_minor_formatter(NullFormatter())
     axes.set_xlabel("median ms per frame (log)")
     axes.set_ylabel("mean FLIP against ground truth" if key == "mean_flip"
                     else "RMSE against ground truth (1/255)")
