@@ -287,7 +287,27 @@ def _lower_priority(thread_id: int | None = None) -> None:
             pass
 
 
-class FrameFileWriter:
+class _Writer:
+    """A writer used as a context manager: closed (finished) when the block ends normally,
+    aborted (nothing left under a final name) when it raises."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def abort(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.abort()
+
+
+class FrameFileWriter(_Writer):
     """Writes frames as PNG files in a small thread pool of low priority, so that the caller
     renders the next frame meanwhile. `on_frame(frame)` is called in the caller's thread once a
     file is complete. Files are only ever written by the pool: a Ctrl-C in the caller's thread
@@ -343,15 +363,6 @@ class FrameFileWriter:
         self._pool.shutdown(wait=True, cancel_futures=True)
         self._pending.clear()
 
-    def __enter__(self) -> "FrameFileWriter":
-        return self
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if kind is None:
-            self.close()
-        else:
-            self.abort()
-
 
 def ffmpeg_executable() -> str:
     """The ffmpeg bundled with imageio-ffmpeg (or the one IMAGEIO_FFMPEG_EXE names)."""
@@ -368,7 +379,7 @@ def even_size(width: int, height: int) -> tuple[int, int]:
     return width + width % 2, height + height % 2
 
 
-class VideoWriter:
+class VideoWriter(_Writer):
     """Encodes frames into an H.264 MP4 (yuv420p, BT.709) through ffmpeg.
 
     The video is written to a temporary file beside `path` and renamed to `path` by `close()` once
@@ -489,15 +500,6 @@ class VideoWriter:
             pass
         self._temporary.unlink(missing_ok=True)
         self._log.close()
-
-    def __enter__(self) -> "VideoWriter":
-        return self
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if kind is None:
-            self.close()
-        else:
-            self.abort()
 
 
 # --- Rendering ----------------------------------------------------------------------------------

@@ -306,17 +306,6 @@ class Scene:
         return getattr(self.vehicle.textures, kind)
 
 
-@dataclass(frozen=True)
-class _Document:
-    """The top-level tables of a scene file."""
-
-    render: dict | None = None
-    camera: dict | None = None
-    vehicle: dict | None = None
-    light: dict | None = None
-    shading: dict | None = None
-
-
 _TABLES: dict[str, type] = {
     "render": RenderSettings,
     "camera": Camera,
@@ -330,8 +319,9 @@ def _keys_of(cls: type) -> list[str]:
     return [f.name for f in dataclasses.fields(cls)]
 
 
-def _check_keys(table: dict[str, Any], cls: type, prefix: str, extra: tuple[str, ...] = ()) -> None:
-    valid = _keys_of(cls) + list(extra)
+def _check_keys(table: dict[str, Any], valid: list[str], prefix: str,
+                extra: tuple[str, ...] = ()) -> None:
+    valid = valid + list(extra)
     for key in table:
         if key not in valid:
             what = "unknown key" if prefix or key in extra or not isinstance(table[key], dict) \
@@ -344,7 +334,7 @@ def _build_vehicle(table: dict[str, Any], base: Path) -> Vehicle:
     raw_textures = values.pop("textures", {})
     if not isinstance(raw_textures, dict):
         raise SceneError("vehicle.textures", f"must be a table, got {_show(raw_textures)}")
-    _check_keys(raw_textures, Textures, "vehicle.textures")
+    _check_keys(raw_textures, _keys_of(Textures), "vehicle.textures")
     if "mesh" in values:
         values["mesh"] = base / _path("vehicle.mesh", values["mesh"])
     resolved = {k: base / _path(f"vehicle.textures.{k}", v) for k, v in raw_textures.items()}
@@ -362,17 +352,17 @@ def parse_scene(document: dict[str, Any], base: Path, name: str) -> Scene:
     version = document.get("version", SCENE_VERSION)
     if isinstance(version, bool) or version != SCENE_VERSION:
         raise SceneError("version", f"must be {SCENE_VERSION}, got {_show(version)}")
-    _check_keys(document, _Document, "", extra=("version",))
+    _check_keys(document, list(_TABLES), "", extra=("version",))
     parts: dict[str, Any] = {}
     for table_name, cls in _TABLES.items():
         table = document.get(table_name, {})
         if not isinstance(table, dict):
             raise SceneError(table_name, f"must be a table, got {_show(table)}")
         if cls is Vehicle:
-            _check_keys(table, Vehicle, "vehicle")
+            _check_keys(table, _keys_of(Vehicle), "vehicle")
             parts[table_name] = _build_vehicle(table, base)
         else:
-            _check_keys(table, cls, table_name)
+            _check_keys(table, _keys_of(cls), table_name)
             parts[table_name] = cls(**table)
     return Scene(**parts, name=name)
 

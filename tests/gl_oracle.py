@@ -71,17 +71,9 @@ import numpy as np
 
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Scene
+from rastercli.pipeline import MODE_TAGS, maps_needed
 from rastercli.textures import load_texture
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
-
-_MODE_TAGS = {"observed-area": 0, "diffuse": 1, "specular": 2, "combined": 3, "depth": 4}
-_MAPS_BY_MODE = {
-    "observed-area": (),
-    "depth": (),
-    "diffuse": ("diffuse",),
-    "specular": ("specular", "gloss"),
-    "combined": ("diffuse", "specular", "gloss"),
-}
 
 # GL enums used through ctypes (moderngl does not expose them).
 _GL_LOWER_LEFT = 0x8CA1
@@ -351,11 +343,8 @@ class GLRenderer:
         self.mode = mode
         self.width, self.height = scene.render.width, scene.render.height
         self.output = "float" if mode == "depth" else output
-        maps = _MAPS_BY_MODE[mode]
-        # The normal map is read only by modes that read uv (render spec, "Attributes").
-        normal_mapped = bool(maps) and scene.shading.normal_map
-        if normal_mapped:
-            maps += ("normal",)
+        maps = maps_needed(scene)  # the normal map only with modes that read uv
+        normal_mapped = "normal" in maps
         needs_uv = bool(maps)
         needs_view = mode in ("specular", "combined")
 
@@ -373,7 +362,7 @@ class GLRenderer:
         vertices = np.ascontiguousarray(np.concatenate(columns, axis=1), dtype=np.float32)
 
         defines = {
-            "MODE": _MODE_TAGS[mode], "NEEDS_UV": int(needs_uv), "NEEDS_VIEW": int(needs_view),
+            "MODE": MODE_TAGS[mode], "NEEDS_UV": int(needs_uv), "NEEDS_VIEW": int(needs_view),
             "NORMAL_MAP": int(normal_mapped), "CLIP_CONTROL": int(self.gl.clip_control),
             "FACE_TEXTURE_WIDTH": _FACE_TEXTURE_WIDTH, "WITH_IDS": int(with_ids),
             "PRESNAP": int(presnap),

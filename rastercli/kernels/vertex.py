@@ -8,6 +8,18 @@ from numba import njit, prange
 from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP
 
 
+@njit(inline="always")
+def _direction_to_world(x, y, z, r):
+    """A direction through the 3x3 part of r (row vectors), normalized; zero stays zero."""
+    x, y, z = np.float64(x), np.float64(y), np.float64(z)
+    wx = x * r[0, 0] + y * r[1, 0] + z * r[2, 0]
+    wy = x * r[0, 1] + y * r[1, 1] + z * r[2, 1]
+    wz = x * r[0, 2] + y * r[1, 2] + z * r[2, 2]
+    length = math.sqrt(wx * wx + wy * wy + wz * wz)
+    inv = 1.0 / length if length > 1e-30 else 0.0
+    return wx * inv, wy * inv, wz * inv
+
+
 @njit(parallel=True, cache=True, nogil=True)
 def transform_vertices(positions, normals, tangents, clip_from_object, world_from_object,
                        guard_x, guard_y, clip, world, world_normals, world_tangents, outcodes):
@@ -31,29 +43,11 @@ def transform_vertices(positions, normals, tangents, clip_from_object, world_fro
         for c in range(3):
             world[i, c] = x * r[0, c] + y * r[1, c] + z * r[2, c] + r[3, c]
         # Normals and tangents by the 3x3 part (scale is uniform), then normalized.
-        nx = np.float64(normals[i, 0])
-        ny = np.float64(normals[i, 1])
-        nz = np.float64(normals[i, 2])
-        wx = nx * r[0, 0] + ny * r[1, 0] + nz * r[2, 0]
-        wy = nx * r[0, 1] + ny * r[1, 1] + nz * r[2, 1]
-        wz = nx * r[0, 2] + ny * r[1, 2] + nz * r[2, 2]
-        length = math.sqrt(wx * wx + wy * wy + wz * wz)
-        inv = 1.0 / length if length > 1e-30 else 0.0
-        world_normals[i, 0] = wx * inv
-        world_normals[i, 1] = wy * inv
-        world_normals[i, 2] = wz * inv
+        world_normals[i, 0], world_normals[i, 1], world_normals[i, 2] = _direction_to_world(
+            normals[i, 0], normals[i, 1], normals[i, 2], r)
         if with_tangents:
-            tx = np.float64(tangents[i, 0])
-            ty = np.float64(tangents[i, 1])
-            tz = np.float64(tangents[i, 2])
-            wx = tx * r[0, 0] + ty * r[1, 0] + tz * r[2, 0]
-            wy = tx * r[0, 1] + ty * r[1, 1] + tz * r[2, 1]
-            wz = tx * r[0, 2] + ty * r[1, 2] + tz * r[2, 2]
-            length = math.sqrt(wx * wx + wy * wy + wz * wz)
-            inv = 1.0 / length if length > 1e-30 else 0.0
-            world_tangents[i, 0] = wx * inv
-            world_tangents[i, 1] = wy * inv
-            world_tangents[i, 2] = wz * inv
+            world_tangents[i, 0], world_tangents[i, 1], world_tangents[i, 2] = \
+                _direction_to_world(tangents[i, 0], tangents[i, 1], tangents[i, 2], r)
         cx, cy, cz, cw = clip[i, 0], clip[i, 1], clip[i, 2], clip[i, 3]
         code = 0
         if cz < 0.0:
