@@ -5,6 +5,7 @@ Shared by tests/test_golden.py and tools/golden.py (`make golden`, `make golden-
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tomllib
 from pathlib import Path
@@ -24,7 +25,8 @@ REVIEW_DIR = REPO / "golden-review"
 TOLERANCE = 1
 MAX_SHARE_OVER = 0.001
 
-_KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time"}
+_KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time", "samples", "sample_grid",
+         "filter"}
 
 
 def cases() -> dict[str, dict]:
@@ -41,7 +43,11 @@ def render_case(case: dict) -> np.ndarray:
     scene = load_scene(GOLDEN_DIR / scene_path if scene_path else None)
     size = tuple(case["size"]) if "size" in case else None
     scene = override(scene, mode=case.get("mode"), normal_map=case.get("normal_map"),
-                     rotate=case.get("rotate"), size=size)
+                     rotate=case.get("rotate"), size=size, samples=case.get("samples"),
+                     filter=case.get("filter"))
+    if "sample_grid" in case:
+        scene = dataclasses.replace(scene, render=dataclasses.replace(
+            scene.render, sample_grid=case["sample_grid"]))
     return Renderer(scene).render(case.get("time", 0.0))
 
 
