@@ -11,17 +11,19 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# The test install is editable (tests and numba's cache use the source tree); it is redone when
-# pyproject.toml changes.
+# Both installs are editable (tests and numba's cache use the source tree) and redone when
+# pyproject.toml changes. They must not alternate with a plain `pip install .`: its numba cache
+# files stay in site-packages after pip removes the package, and the empty rastercli/ left there
+# hides the editable one. tests/test_cli.py checks what a plain install's wheel ships.
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test,distributed]'
+	touch $@ $(VENV)/.installed-demo
+
+$(VENV)/.installed-demo: pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
-# The demo installs the package as a user would (`pip install .`, not editable), so it also shows
-# that the embedded default scene ships inside the package.
-demo: | $(BIN)/python
-	$(BIN)/python -m pip install --quiet .
-	rm -f $(VENV)/.installed-test
+demo: $(VENV)/.installed-demo
 	mkdir -p $(OUT)
 	cd $(OUT) && ../$(BIN)/rastercli render -o default.png
 	@echo "The default scene is in $(OUT)/default.png"
