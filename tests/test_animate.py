@@ -150,7 +150,8 @@ def test_bad_plans_say_why(seconds, fps, frames, message):
         plan_frames(seconds, fps, frames)
 
 
-def test_output_names(tmp_path):
+def test_output_names(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # "out" names a folder wherever one exists (make demo's out/)
     assert parse_output(None, "default") == VideoFile(Path("default.mp4"))
     assert parse_output("a/b.MP4", "x") == VideoFile(Path("a/b.MP4"))
     folder = parse_output(f"{tmp_path}/new/", "x")
