@@ -23,7 +23,7 @@ from rastercli.fixedpoint import BAND_ROWS, guard_band_ndc
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import setup_triangles
 from rastercli.kernels.shade import P_AMBIENT, P_CAMERA, P_INTENSITY, P_LIGHT, P_SHININESS, \
-    PARAM_COUNT, resolve, shade, shade_depth
+    PARAM_COUNT, accumulate_depth, resolve, resolve_depth, shade, shade_depth
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.mesh import Mesh, compute_tangents, parse_obj
 from rastercli.scene import Scene
@@ -71,9 +71,10 @@ SETUP_CHUNKS_PER_THREAD = 4
 
 
 def maps_needed(scene: Scene) -> tuple[str, ...]:
-    """The texture kinds the scene's shading mode reads (render spec, "Attributes")."""
+    """The texture kinds the scene's shading mode reads (render spec, "PixelShading"): every
+    mode that shades with n, observed area included, reads the normal map when it is on."""
     kinds = _MAPS_BY_MODE[scene.shading.mode]
-    if kinds and scene.shading.normal_map:
+    if scene.shading.mode != "depth" and scene.shading.normal_map:
         kinds += ("normal",)
     return kinds
 
@@ -270,6 +271,7 @@ class Renderer:
         accumulator = (np.zeros((self.height, self.width, 3)) if len(offsets) > 1
                        else _NO_ACCUMULATOR)
         coverage = _NO_COVERAGE
+        z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
         for offset_x, offset_y in offsets:
             before = clock()
             edges, areas, info, zw, weights, band_start, band_triangles = setup_triangles(
@@ -282,24 +284,34 @@ class Renderer:
             rasterize(order, band_start, band_triangles, edges, areas, info, zw, BAND_ROWS,
                       self._depth, self._triangle_ids, coverage)
             after_raster = clock()
-            self._shade(order, edges, areas, info, zw, weights, image, accumulator)
+            self._shade(order, edges, areas, info, zw, weights, image, accumulator, z_range)
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
         if len(offsets) > 1:
             before = clock()
-            resolve(accumulator, len(offsets), image)
+            if self.mode == kernels.MODE_DEPTH:
+                z_min, z_max = z_range if z_range[0] <= z_range[1] else (0.0, 0.0)
+                resolve_depth(accumulator, len(offsets), z_min, z_max, self._background, image)
+            else:
+                resolve(accumulator, len(offsets), image)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
         return image, info, coverage
 
-    def _shade(self, order, edges, areas, info, zw, weights, image, accumulator) -> None:
+    def _shade(self, order, edges, areas, info, zw, weights, image, accumulator,
+               z_range) -> None:
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
-            z_min = float(self._depth[covered].min()) if covered.any() else 0.0
-            z_max = float(self._depth[covered].max()) if covered.any() else 0.0
-            shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
-                        self._background, image, accumulator)
+            if covered.any():
+                z_range[0] = min(z_range[0], float(self._depth[covered].min()))
+                z_range[1] = max(z_range[1], float(self._depth[covered].max()))
+            if accumulator.shape[0]:
+                accumulate_depth(order, BAND_ROWS, self._triangle_ids, self._depth, accumulator)
+            else:
+                z_min, z_max = z_range if covered.any() else (0.0, 0.0)
+                shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
+                            self._background, image)
             return
         tex = self._textures
         handedness = self._handedness if self._handedness is not None else _NO_HANDEDNESS

@@ -76,3 +76,17 @@ def test_bilinear_filtering_blends_the_neighbouring_texels(tmp_path):
     left = np.where(np.floor(t).astype(int) % 2 == 0, 0.0, 255.0)
     expected = np.rint(left + (255.0 - 2 * left) * frac)
     np.testing.assert_array_equal(bilinear, expected)
+
+
+def test_supersampled_depth_shares_one_z_range_over_all_samples(tmp_path):
+    # A far plane over the right half (z/w the frame's maximum) and, nearer, a sliver at pixel
+    # (2, 2) that only the upper-left sample of a 2×2 grid sees: the frame's minimum. With one
+    # range per frame the plane is white in every sample; a range per sample pass would make it
+    # 0 in the three passes that see only the plane.
+    plane = screen_to_view([(8, 0), (16, 0), (16, 16), (8, 16)], 16, 3.0)
+    sliver = screen_to_view([(2.1, 2.1), (2.5, 2.1), (2.1, 2.5)], 16, 1.0)
+    mesh = write_obj(tmp_path / "depths.obj", np.concatenate([plane, sliver]),
+                     [[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    image = Renderer(with_render(tiny_scene(mesh, mode="depth"), samples=4)).render()
+    assert (image[:, 8:] == 255).all()
+    assert (image[2, 2] == 0).all()  # one near sample (gray 0), three of the black background

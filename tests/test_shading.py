@@ -43,7 +43,7 @@ def expected_image(mode, light, intensity=7.0, shininess=25.0, ambient=(0.025,) 
     """The spec's formulas, in float64, for every pixel of the plate."""
     L = unit(light)
     n = np.broadcast_to(N0, (SIZE, SIZE, 3))
-    if normal_map and mode != "observed-area":
+    if normal_map:  # observed area included: it is the OA inside diffuse
         tangent = unit(np.array([1.0, 0, 0]) - N0 * N0[0])  # Reject(+x, n): u runs along +x
         h = 1.0 if np.dot(np.cross(N0, tangent), [0, -1, 0]) >= 0 else -1.0  # v' runs along -y
         binormal = h * np.cross(N0, tangent)
@@ -141,14 +141,19 @@ def test_a_map_the_mode_needs_but_the_scene_lacks_is_a_scene_error(plate):
 
 
 def test_maps_the_mode_does_not_use_are_not_read(tmp_path, plate):
-    mesh, _ = plate
+    mesh, textures = plate
     broken = tmp_path / "broken.png"
     broken.write_text("not an image")
-    textures = Textures(diffuse=broken, normal=broken, specular=broken, gloss=broken)
-    for mode in ("observed-area", "depth"):
-        Renderer(tiny_scene(mesh, mode=mode, textures=textures, normal_map=True))
+    all_broken = Textures(diffuse=broken, normal=broken, specular=broken, gloss=broken)
+    Renderer(tiny_scene(mesh, mode="observed-area", textures=all_broken, normal_map=False))
+    Renderer(tiny_scene(mesh, mode="depth", textures=all_broken, normal_map=True))
+    # Observed area with the normal map on reads the normal map, and only it.
+    only_normal = dataclasses.replace(all_broken, normal=textures.normal)
+    Renderer(tiny_scene(mesh, mode="observed-area", textures=only_normal, normal_map=True))
+    with pytest.raises(SceneError, match="vehicle.textures.normal: cannot read .*broken.png"):
+        Renderer(tiny_scene(mesh, mode="observed-area", textures=all_broken, normal_map=True))
     with pytest.raises(SceneError, match="vehicle.textures.diffuse: cannot read .*broken.png"):
-        Renderer(tiny_scene(mesh, mode="diffuse", textures=textures, normal_map=False))
+        Renderer(tiny_scene(mesh, mode="diffuse", textures=all_broken, normal_map=False))
 
 
 @pytest.mark.parametrize("mode, pixels, expected", [

@@ -130,9 +130,9 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
     lx, ly, lz = params[P_LIGHT], params[P_LIGHT + 1], params[P_LIGHT + 2]
     intensity = params[P_INTENSITY]
     shininess = params[P_SHININESS]
-    needs_uv = mode != MODE_OBSERVED_AREA
+    mapped = use_normal_map
+    needs_uv = mode != MODE_OBSERVED_AREA or mapped
     needs_view = mode == MODE_SPECULAR or mode == MODE_COMBINED
-    mapped = use_normal_map and needs_uv
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
@@ -245,9 +245,9 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background, image,
-                accumulator):
-    """Depth mode: covered pixels gray by (z - z_min)/(z_max - z_min), near dark."""
+def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background, image):
+    """Depth mode at one sample: covered pixels gray by (z - z_min)/(z_max - z_min), near dark.
+    (Supersampled depth goes through accumulate_depth and resolve_depth.)"""
     height, width = triangle_ids.shape
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
@@ -257,10 +257,12 @@ def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, backgr
         for y in range(row0, row1):
             for x in range(width):
                 if triangle_ids[y, x] < 0:
-                    _store(image, accumulator, y, x, background[0], background[1], background[2])
+                    for c in range(3):
+                        image[y, x, c] = _to_byte(background[c])
                 else:
-                    gray = (depth[y, x] - z_min) * inv_span
-                    _store(image, accumulator, y, x, gray, gray, gray)
+                    gray = _to_byte((depth[y, x] - z_min) * inv_span)
+                    for c in range(3):
+                        image[y, x, c] = gray
 
 
 @njit(parallel=True, cache=True, nogil=True)
@@ -272,3 +274,35 @@ def resolve(accumulator, samples, image):
         for x in range(width):
             for c in range(3):
                 image[y, x, c] = _to_byte(accumulator[y, x, c] * inv)
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
+    """Depth mode, one supersampling pass: add each covered sample's z/w to accumulator[..., 0]
+    and count it in accumulator[..., 1] (H, W, 3) float64. The gray of a sample is affine in z,
+    so resolve_depth can map the sums with the frame's one z range once every pass is in."""
+    height, width = triangle_ids.shape
+    for k in prange(band_order.shape[0]):
+        row0 = band_order[k] * band_rows
+        row1 = min(height, row0 + band_rows)
+        for y in range(row0, row1):
+            for x in range(width):
+                if triangle_ids[y, x] >= 0:
+                    accumulator[y, x, 0] += depth[y, x]
+                    accumulator[y, x, 1] += 1.0
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def resolve_depth(accumulator, samples, z_min, z_max, background, image):
+    """Depth mode after every pass: the mean of the samples' grays (z - z_min)/(z_max - z_min),
+    over the frame's one range, and the background for the samples no triangle covered."""
+    height, width = image.shape[:2]
+    span = z_max - z_min
+    inv_span = 1.0 / span if span > 0.0 else 0.0
+    inv = 1.0 / samples
+    for y in prange(height):
+        for x in range(width):
+            covered = accumulator[y, x, 1]
+            gray_sum = (accumulator[y, x, 0] - covered * z_min) * inv_span
+            for c in range(3):
+                image[y, x, c] = _to_byte((gray_sum + (samples - covered) * background[c]) * inv)
