@@ -21,10 +21,12 @@ from rastercli import kernels
 from rastercli.errors import AssetError, RenderError, SceneError
 from rastercli.fixedpoint import BAND_ROWS, guard_band_ndc
 from rastercli.kernels.raster import rasterize
-from rastercli.kernels.setup import setup_triangles
-from rastercli.kernels.shade import P_AMBIENT, P_CAMERA, P_INTENSITY, P_LIGHT, P_SHININESS, \
-    PARAM_COUNT, accumulate_depth, resolve, resolve_depth, shade, shade_depth
+from rastercli.kernels.setup import ScreenTriangles, setup_triangles
+from rastercli.kernels.shade import FILTER_BILINEAR, FILTER_NEAREST, Attributes, Lighting, \
+    Quality, WorldMesh, accumulate_depth, resolve, resolve_depth, setup_attributes, shade, \
+    shade_depth
 from rastercli.kernels.vertex import transform_vertices
+from rastercli.materials import MAP_KINDS
 from rastercli.mesh import Mesh, compute_tangents, parse_obj
 from rastercli.scene import Scene
 from rastercli.textures import decode_texture
@@ -38,6 +40,7 @@ MODE_TAGS = {
     "depth": kernels.MODE_DEPTH,
 }
 CULL_TAGS = {"back": kernels.CULL_BACK, "front": kernels.CULL_FRONT, "none": kernels.CULL_NONE}
+FILTER_TAGS = {"nearest": FILTER_NEAREST, "bilinear": FILTER_BILINEAR}
 _MAPS_BY_MODE = {
     "observed-area": (),
     "depth": (),
@@ -59,9 +62,8 @@ def read_only(array: np.ndarray) -> np.ndarray:
 
 
 # Stand-ins for the arrays a render does not use (kernels take arrays, never None).
-_NO_MAP = read_only(np.zeros((1, 1, 3), np.uint8))
 _NO_TANGENTS = read_only(np.zeros((0, 3), np.float32))
-_NO_HANDEDNESS = read_only(np.zeros(0, np.float32))
+_NO_HANDEDNESS = read_only(np.zeros((0, 1), np.float32))
 _NO_ACCUMULATOR = np.zeros((0, 0, 3))
 _NO_COVERAGE = np.zeros((0, 0), np.int32)
 STAGES = ("vertex", "setup", "raster", "shade")
@@ -70,11 +72,31 @@ STAGES = ("vertex", "setup", "raster", "shade")
 SETUP_CHUNKS_PER_THREAD = 4
 
 
+def _single_material_maps(textures: dict[str, np.ndarray]):
+    """One material's images as sample_map reads them: texels (T, 3) uint8, maps (1, 4, 4)
+    int64 (offset, width, height, levels; width 0 where the kind is not loaded), constants
+    (1, 4, 3) float64 (zero)."""
+    maps = np.zeros((1, len(MAP_KINDS), 4), np.int64)
+    rows = []
+    offset = 0
+    for kind, image in textures.items():
+        height, width = image.shape[:2]
+        maps[0, MAP_KINDS.index(kind)] = (offset, width, height, 1)
+        rows.append(image.reshape(-1, 3))
+        offset += width * height
+    texels = np.concatenate(rows) if rows else np.zeros((1, 3), np.uint8)
+    return (read_only(texels), read_only(maps),
+            read_only(np.zeros((1, len(MAP_KINDS), 3))))
+
+
 def maps_needed(scene: Scene) -> tuple[str, ...]:
     """The texture kinds the scene's shading mode reads (render spec, "PixelShading"): every
-    mode that shades with n, observed area included, reads the normal map when it is on."""
+    mode that shades with n, observed area included, reads the normal map when it is on. A
+    scene that names no normal map has the unmapped normal (materials: a constant normal map
+    is the unmapped normal), so textureless scenes still shade observed area."""
     kinds = _MAPS_BY_MODE[scene.shading.mode]
-    if scene.shading.mode != "depth" and scene.shading.normal_map:
+    if (scene.shading.mode != "depth" and scene.shading.normal_map
+            and scene.texture_path("normal") is not None):
         kinds += ("normal",)
     return kinds
 
@@ -191,18 +213,29 @@ class Renderer:
             camera, self.width / self.height)
         self._guard_x = guard_band_ndc(self.width)
         self._guard_y = guard_band_ndc(self.height)
-        params = np.zeros(PARAM_COUNT)
-        params[P_LIGHT:P_LIGHT + 3] = scene.light.unit_direction
-        params[P_INTENSITY] = scene.light.intensity
-        params[P_SHININESS] = scene.shading.shininess
-        params[P_AMBIENT:P_AMBIENT + 3] = scene.shading.ambient
-        params[P_CAMERA:P_CAMERA + 3] = camera.position
-        self._params = read_only(params)
+        self._lighting = Lighting(
+            direction=read_only(np.asarray(scene.light.unit_direction, dtype=np.float64)),
+            intensity=float(scene.light.intensity), shininess=float(scene.shading.shininess),
+            ambient=read_only(np.asarray(scene.shading.ambient, dtype=np.float64)),
+            camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
+        self._quality = Quality(filter_mode=FILTER_TAGS[scene.render.filter])
+        self._texels, self._maps, self._constants = _single_material_maps(self._textures)
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
         self._sample_offsets = scene.render.sample_offsets()
-        self._bilinear = scene.render.filter == "bilinear"
         self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
+        self._normal_map = "normal" in self.maps
+        self._needs_uv = bool(set(self.maps) - {"normal"}) or self._normal_map
+        self._needs_world = scene.shading.mode in ("specular", "combined")
+        materials = getattr(self.mesh, "triangle_materials", None)
+        if materials is None:
+            materials = np.zeros(self.mesh.triangles.shape[0], np.int32)
+        handedness = (self._handedness.reshape(-1, 1) if self._handedness is not None
+                      else _NO_HANDEDNESS)
+        self._world_mesh = WorldMesh(
+            triangles=self.mesh.triangles, triangle_materials=read_only(materials),
+            world=self._world, normal=self._world_normals, tangent=self._world_tangents,
+            handedness=read_only(handedness), uv=self.mesh.uvs)
 
     def _scene_error(self, key: str, message: str) -> SceneError:
         return SceneError(key, message, self.scene.source)
@@ -228,10 +261,9 @@ class Renderer:
         key = f"vehicle.textures.{kind}"
         path = self.scene.texture_path(kind)
         if path is None:
-            why = "with shading.normal_map on" if kind == "normal" else ""
             raise self._scene_error(key, f"is needed by shading.mode = "
-                                         f"{self.scene.shading.mode!r} {why}".rstrip()
-                                         + ", but the scene names no image")
+                                         f"{self.scene.shading.mode!r}, but the scene names "
+                                         f"no image")
         data = self._read(key, path)
         try:
             return _TEXTURES.get(data, lambda: read_only(decode_texture(data, path)))
@@ -274,17 +306,19 @@ class Renderer:
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
         for offset_x, offset_y in offsets:
             before = clock()
-            edges, areas, info, zw, weights, band_start, band_triangles = setup_triangles(
+            *triangles, band_start, band_triangles = setup_triangles(
                 mesh.triangles, self._clip, self._outcodes, self.width, self.height,
                 offset_x, offset_y, self._guard_x, self._guard_y, self._cull, BAND_ROWS,
                 SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
+            screen = ScreenTriangles(*triangles)
             after_setup = clock()
             coverage = (np.zeros((self.height, self.width), np.int32) if count_coverage
                         else _NO_COVERAGE)
-            rasterize(order, band_start, band_triangles, edges, areas, info, zw, BAND_ROWS,
-                      self._depth, self._triangle_ids, coverage)
+            visible = np.zeros(len(screen.areas), np.uint8)
+            rasterize(order, band_start, band_triangles, screen.edges, screen.areas, screen.info,
+                      screen.zw, BAND_ROWS, self._depth, self._triangle_ids, coverage, visible)
             after_raster = clock()
-            self._shade(order, edges, areas, info, zw, weights, image, accumulator, z_range)
+            self._shade(order, screen, visible, image, accumulator, z_range)
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
@@ -297,10 +331,21 @@ class Renderer:
                 resolve(accumulator, len(offsets), image)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
-        return image, info, coverage
+        return image, screen.info, coverage
 
-    def _shade(self, order, edges, areas, info, zw, weights, image, accumulator,
-               z_range) -> None:
+    def _attributes(self, count: int) -> Attributes:
+        """Room for the attribute planes of `count` screen triangles, for what the mode needs."""
+        def planes(components: int, needed: bool) -> np.ndarray:
+            return np.empty((count if needed else 0, components, 4))
+
+        return Attributes(
+            one_over_w=np.empty((count, 3)), normal=planes(3, True),
+            face_normal=np.empty((count, 3)), uv=planes(2, self._needs_uv),
+            tangent=planes(3, self._normal_map), handedness=planes(1, self._normal_map),
+            world=planes(3, self._needs_world), material=np.empty(count, np.int32),
+            origin=np.empty((count, 2)))
+
+    def _shade(self, order, screen, visible, image, accumulator, z_range) -> None:
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             if covered.any():
@@ -313,14 +358,11 @@ class Renderer:
                 shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
                             self._background, image)
             return
-        tex = self._textures
-        handedness = self._handedness if self._handedness is not None else _NO_HANDEDNESS
-        shade(order, BAND_ROWS, self._triangle_ids, edges, areas, info, zw, weights,
-              self.mesh.triangles, self._world, self._world_normals, self._world_tangents,
-              handedness, self.mesh.uvs, tex.get("diffuse", _NO_MAP), tex.get("normal", _NO_MAP),
-              tex.get("specular", _NO_MAP), tex.get("gloss", _NO_MAP), self.mode,
-              "normal" in tex, self._bilinear, self._params, self._background, image,
-              accumulator)
+        attributes = self._attributes(len(screen.areas))
+        setup_attributes(visible, screen, self._world_mesh, attributes)
+        shade(order, BAND_ROWS, self._triangle_ids, attributes, self._texels, self._maps,
+              self._constants, self._lighting, self._quality, self.mode, self._normal_map,
+              self._background, image, accumulator)
 
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:

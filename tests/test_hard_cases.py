@@ -286,7 +286,9 @@ def test_degenerate_input_shades_without_nan(mode, normal_map):
 
 def test_zero_normals_fall_back_to_the_face_normal():
     s = scene("degenerate/degenerate.toml")
-    s = dataclasses.replace(s, shading=dataclasses.replace(s.shading, mode="observed-area"))
+    # The normal map off: observed area then reads the interpolated (here the face) normal alone.
+    s = dataclasses.replace(s, shading=dataclasses.replace(s.shading, mode="observed-area",
+                                                           normal_map=False))
     result = frame(s)
     zero_normal_face = 5  # the 6th face line: the triangle with (0, 0, 0) on every corner
     pixels = result.image[result.triangle_ids == zero_normal_face]

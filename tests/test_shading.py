@@ -201,3 +201,12 @@ def test_nearest_sampling_repeats_and_row_zero_is_the_top(tmp_path):
         for x in range(size):
             col, row = int((x + 0.5) / 2) % 2, int((y + 0.5) / 2) % 2
             assert image[y, x].tolist() == texels[row][col], (x, y)
+
+
+def test_a_scene_without_a_normal_map_shades_the_unmapped_normal(plate):
+    mesh, textures = plate
+    light = (0.1, -0.1, 1.0)
+    without = (mesh, dataclasses.replace(textures, normal=None))
+    for mode in ("observed-area", "combined"):
+        np.testing.assert_array_equal(render(without, mode, light, normal_map=True),
+                                      expected_image(mode, light, normal_map=False))

@@ -14,8 +14,10 @@ from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 
 @njit(parallel=True, cache=True, nogil=True)
 def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
-              depth, triangle_ids, coverage):
-    """Fill depth (H, W) float64 with z/w and triangle_ids (H, W) int32 with screen triangles.
+              depth, triangle_ids, coverage, visible):
+    """Fill depth (H, W) float64 with z/w and triangle_ids (H, W) int32 with screen triangles,
+    and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
+    depth test: a superset of those left visible, for which the shader's attributes are set up.
 
     band_order (B,) int64 is the order bands are handed to threads (interleaved, for balance).
     coverage is (H, W) int32 to count every sample each triangle covers (tests of the fill rule),
@@ -59,6 +61,7 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
                         if z <= 1.0 and z < depth[y, x]:
                             depth[y, x] = z
                             triangle_ids[y, x] = s
+                            visible[s] = 1
                     e0 += step0
                     e1 += step1
                     e2 += step2

@@ -9,6 +9,8 @@ row in `weights`: the barycentric weights of its three corners with respect to t
 in clip space, so the shader interpolates the mesh's own vertex attributes.
 """
 
+from collections import namedtuple
+
 import numpy as np
 from numba import njit, prange
 
@@ -20,6 +22,9 @@ from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, 
 MAX_POLYGON = 9
 MAX_FAN = 6
 PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
+
+# The screen triangles, as setup_triangles returns them (shapes there).
+ScreenTriangles = namedtuple("ScreenTriangles", ["edges", "areas", "info", "zw", "weights"])
 
 
 @njit(cache=True)

@@ -5,6 +5,7 @@ triangle the raster stage left visible there, and interpolates only what the mod
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -12,13 +13,56 @@ from numba import njit, prange
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR
 
-# The layout of the `params` array of shade().
-P_LIGHT = 0  # 3: unit direction from the light
-P_INTENSITY = 3
-P_SHININESS = 4
-P_AMBIENT = 5  # 3
-P_CAMERA = 8  # 3: camera position in world space
-PARAM_COUNT = 11
+# Map kinds (their index in materials.MAP_KINDS) and filters, as the texture pool will tag them
+# in rastercli.kernels; here until it lands, with sample_map.
+KIND_DIFFUSE, KIND_NORMAL, KIND_SPECULAR, KIND_GLOSS = range(4)
+FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = range(3)
+
+# The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
+
+# The light and the camera: the scene's constants of PixelShading.
+Lighting = namedtuple("Lighting", [
+    "direction",  # (3,) float64: unit direction from the light
+    "intensity",  # float: E
+    "shininess",  # float: the Phong exponent before the gloss map's scale
+    "ambient",  # (3,) float64
+    "camera_position",  # (3,) float64, world space
+])
+
+# The quality settings the shader reads (render spec, "Quality settings beyond the handout").
+Quality = namedtuple("Quality", [
+    "filter_mode",  # FILTER_* tag: how maps are sampled
+])
+
+# The spec's per-pixel attributes, as planes over the screen, one row per screen triangle (S):
+# a perspective-correct attribute at pixel (x, y) is
+#     value0 + (a·x + b·y + c) / (a_w·x + b_w·y + c_w)
+# with (a, b, c, value0) = plane[s, component] and (a_w, b_w, c_w) = one_over_w[s]: the planes
+# of attr/w and 1/w, taken relative to corner 0's value, so that an attribute equal at all three
+# corners is exactly that value everywhere. Only rows of visible triangles are set up, and only
+# the attributes the mode needs (the others are (0, ...)).
+Attributes = namedtuple("Attributes", [
+    "one_over_w",  # (S, 3) float64
+    "normal",  # (S, 3, 4) float64, world space (re-normalized per pixel)
+    "face_normal",  # (S, 3) float64: the fallback for a zero-length normal
+    "uv",  # (S, 2, 4) float64
+    "tangent",  # (S, 3, 4) float64, world space
+    "handedness",  # (S, 1, 4) float64: a pixel uses the sign of its value
+    "world",  # (S, 3, 4) float64: the world position, for the view vector
+    "material",  # (S,) int32: the material index of the mesh triangle
+    "origin",  # (S, 2) float64: the pixel (x, y) the planes are taken from
+])
+
+# The mesh's vertices in world space, as the vertex stage leaves them, and its triangles.
+WorldMesh = namedtuple("WorldMesh", [
+    "triangles",  # (M, 3) int32
+    "triangle_materials",  # (M,) int32
+    "world",  # (N, 3) float64
+    "normal",  # (N, 3) float64
+    "tangent",  # (N, 3) float64, or (0, 3) without the normal map
+    "handedness",  # (N, 1) float32, or (0, 1)
+    "uv",  # (N, 2) float32
+])
 
 
 @njit(cache=True)
@@ -32,19 +76,33 @@ def _wrap(index, size):
 
 
 @njit(inline="always")
-def _texel(texture, u, v, bilinear):
-    """The texture at (u, v) with repeat wrapping, row 0 at the top, as floats in [0, 1].
+def _texel_index(index, size):
+    """floor(index) mod size without a float remainder where index is already in [0, size)."""
+    if 0.0 <= index < size:
+        return np.int64(index)
+    return _wrap(np.floor(index), size)
 
-    Nearest (the render spec's): texel (floor(u·W) mod W, floor(v·H) mod H). Bilinear: the four
-    texels around (u·W - ½, v·H - ½), weighted by distance, each wrapped.
+
+@njit(inline="always")
+def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
+               du_dx, dv_dx, du_dy, dv_dy):
+    """A material's map of one kind at (u, v): (r, g, b) in [0, 1] for an image (texel / 255),
+    or the material's constant for that kind. texels (T, 3) uint8, maps (n, 4, 4) int64 (offset,
+    width, height, levels; width 0 for a constant), constants (n, 4, 3) float64.
+
+    Repeat wrapping, row 0 at the top. Nearest (the render spec's): texel (floor(u·W) mod W,
+    floor(v·H) mod H). Bilinear: the four texels around (u·W - ½, v·H - ½), weighted by
+    distance, each wrapped. The derivatives are for trilinear filtering, which needs mipmaps.
     """
-    h = texture.shape[0]
-    w = texture.shape[1]
-    if not bilinear:
-        col = _wrap(np.floor(u * w), w)
-        row = _wrap(np.floor(v * h), h)
-        return (texture[row, col, 0] / 255.0, texture[row, col, 1] / 255.0,
-                texture[row, col, 2] / 255.0)
+    offset = maps[material, kind, 0]
+    w = maps[material, kind, 1]
+    h = maps[material, kind, 2]
+    if w == 0:
+        return (constants[material, kind, 0], constants[material, kind, 1],
+                constants[material, kind, 2])
+    if filter_mode == FILTER_NEAREST:
+        t = offset + _texel_index(v * h, h) * w + _texel_index(u * w, w)
+        return texels[t, 0] / 255.0, texels[t, 1] / 255.0, texels[t, 2] / 255.0
     x = u * w - 0.5
     y = v * h - 0.5
     x_floor = np.floor(x)
@@ -55,16 +113,20 @@ def _texel(texture, u, v, bilinear):
     c1 = (c0 + 1) % w
     r0 = _wrap(y_floor, h)
     r1 = (r0 + 1) % h
+    t00 = offset + r0 * w + c0
+    t01 = offset + r0 * w + c1
+    t10 = offset + r1 * w + c0
+    t11 = offset + r1 * w + c1
     w00 = (1.0 - fx) * (1.0 - fy)
     w01 = fx * (1.0 - fy)
     w10 = (1.0 - fx) * fy
     w11 = fx * fy
-    red = (w00 * texture[r0, c0, 0] + w01 * texture[r0, c1, 0] + w10 * texture[r1, c0, 0]
-           + w11 * texture[r1, c1, 0]) / 255.0
-    green = (w00 * texture[r0, c0, 1] + w01 * texture[r0, c1, 1] + w10 * texture[r1, c0, 1]
-             + w11 * texture[r1, c1, 1]) / 255.0
-    blue = (w00 * texture[r0, c0, 2] + w01 * texture[r0, c1, 2] + w10 * texture[r1, c0, 2]
-            + w11 * texture[r1, c1, 2]) / 255.0
+    red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
+           + w11 * texels[t11, 0]) / 255.0
+    green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
+             + w11 * texels[t11, 1]) / 255.0
+    blue = (w00 * texels[t00, 2] + w01 * texels[t01, 2] + w10 * texels[t10, 2]
+            + w11 * texels[t11, 2]) / 255.0
     return red, green, blue
 
 
@@ -113,26 +175,121 @@ def _store(image, accumulator, y, x, r, g, b):
         accumulator[y, x, 2] += min(max(b, 0.0), 1.0)
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, triangles,
-          world, world_normals, world_tangents, handedness, uvs,
-          diffuse_map, normal_map, specular_map, gloss_map, mode, use_normal_map, bilinear,
-          params, background, image, accumulator):
-    """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
-    triangle per pixel.
+@njit(inline="always")
+def _corner(values, i0, i1, i2, weights, row, k, c):
+    """Component c of a vertex attribute at screen corner k: the mesh vertex itself, or for a
+    clipped triangle its blend a0 + w1(a1 - a0) + w2(a2 - a0) (an attribute the same at all three
+    vertices stays exactly that)."""
+    if row < 0:
+        return np.float64(values[(i0, i1, i2)[k], c])
+    a0 = np.float64(values[i0, c])
+    return a0 + weights[row, k, 1] * (values[i1, c] - a0) + weights[row, k, 2] * (values[i2, c] - a0)
 
-    Vertex arrays are per mesh vertex: world (N, 3), world_normals (N, 3), world_tangents (N, 3)
-    float64; handedness (N,) and uvs (N, 2) float32. Maps are (h, w, 3) uint8, any (1, 1, 3)
-    where the mode does not read them. mode is a MODE_* tag (not depth), params is laid out as the
-    P_* constants say, background (3,) float64 in [0, 1].
+
+@njit(inline="always")
+def _set_plane(plane, s, c, a0, a1, a2, q):
+    """The plane of (attr - a0)/w from the corners' values and the planes q (3, 3) of λ_k/w."""
+    d1 = a1 - a0
+    d2 = a2 - a0
+    for j in range(3):
+        plane[s, c, j] = d1 * q[1, j] + d2 * q[2, j]
+    plane[s, c, 3] = a0
+
+
+@njit(inline="always")
+def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
+    for c in range(plane.shape[1]):
+        _set_plane(plane, s, c, _corner(values, i0, i1, i2, weights, row, 0, c),
+                   _corner(values, i0, i1, i2, weights, row, 1, c),
+                   _corner(values, i0, i1, i2, weights, row, 2, c), q)
+
+
+@njit(inline="always")
+def _at(plane, s, c, dx, dy, inv_w):
+    """Component c of a perspective-correct attribute at (dx, dy) from the planes' origin."""
+    return plane[s, c, 3] + (plane[s, c, 0] * dx + plane[s, c, 1] * dy + plane[s, c, 2]) * inv_w
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def setup_attributes(visible, screen, mesh, attributes):
+    """Write the attribute planes (Attributes, all rows S) of every screen triangle marked in
+    visible (S,) uint8, for the attributes whose arrays have rows (the normal always).
+
+    screen: ScreenTriangles of the setup stage; mesh: WorldMesh, the vertices in world space.
+    Barycentrics come from the snapped triangle's exact edge functions (render spec,
+    "Attributes"): λ_k/w is affine in the screen, so its plane is exact up to rounding; it is
+    taken at the triangle's first pixel (its box's top-left corner) so that the pixel offsets
+    the shader multiplies stay small.
+    """
+    # Named arrays out of the tuples before the parallel loop (as in shade).
+    edges, areas, info, zw, weights = screen
+    triangles, triangle_materials, world, normals, tangents, handedness, uvs = mesh
+    one_over_w, normal, face_normal, uv, tangent, handed, world_plane, materials, origin = \
+        attributes
+    with_uv = uv.shape[0] > 0
+    with_tangent = tangent.shape[0] > 0
+    with_world = world_plane.shape[0] > 0
+    for s in prange(visible.shape[0]):
+        if not visible[s]:
+            continue
+        x0 = info[s, 2]
+        y0 = info[s, 4]
+        px = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
+        py = np.int64(y0) * SUBPIXEL_ONE + SUBPIXEL_HALF
+        inv_area = 1.0 / areas[s]
+        q = np.empty((3, 3))
+        for k in range(3):
+            scale = inv_area * zw[s, 1, k]
+            q[k, 0] = edges[s, k, 0] * SUBPIXEL_ONE * scale
+            q[k, 1] = edges[s, k, 1] * SUBPIXEL_ONE * scale
+            q[k, 2] = (edges[s, k, 0] * px + edges[s, k, 1] * py + edges[s, k, 2]) * scale
+        for j in range(3):
+            one_over_w[s, j] = q[0, j] + q[1, j] + q[2, j]
+        origin[s, 0] = x0
+        origin[s, 1] = y0
+        f = info[s, 0]
+        row = info[s, 1]
+        i0, i1, i2 = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+        materials[s] = triangle_materials[f]
+        _set_planes(normal, normals, i0, i1, i2, weights, row, s, q)
+        ex, ey, ez = (world[i1, 0] - world[i0, 0], world[i1, 1] - world[i0, 1],
+                      world[i1, 2] - world[i0, 2])
+        fx, fy, fz = (world[i2, 0] - world[i0, 0], world[i2, 1] - world[i0, 1],
+                      world[i2, 2] - world[i0, 2])
+        face_normal[s, 0], face_normal[s, 1], face_normal[s, 2], ok = _normalize(
+            ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx)
+        if with_uv:
+            _set_planes(uv, uvs, i0, i1, i2, weights, row, s, q)
+        if with_tangent:
+            _set_planes(tangent, tangents, i0, i1, i2, weights, row, s, q)
+            _set_planes(handed, handedness, i0, i1, i2, weights, row, s, q)
+        if with_world:
+            _set_planes(world_plane, world, i0, i1, i2, weights, row, s, q)
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def shade(band_order, band_rows, triangle_ids, attributes, texels, maps, constants, lighting,
+          quality, mode, normal_map, background, image, accumulator):
+    """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
+    screen triangle per pixel (triangle_ids (H, W) int32, -1 for none).
+
+    attributes: Attributes set up for the visible triangles; texels, maps, constants: the
+    materials' maps as sample_map reads them; lighting: Lighting; quality: Quality; mode a
+    MODE_* tag (not depth); normal_map: bool, shading.normal_map; background (3,) float64.
     """
     height, width = triangle_ids.shape
-    lx, ly, lz = params[P_LIGHT], params[P_LIGHT + 1], params[P_LIGHT + 2]
-    intensity = params[P_INTENSITY]
-    shininess = params[P_SHININESS]
-    mapped = use_normal_map
-    needs_uv = mode != MODE_OBSERVED_AREA or mapped
+    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
+    intensity = lighting.intensity
+    shininess = lighting.shininess
+    ambient = lighting.ambient
+    camera = lighting.camera_position
+    filter_mode = quality.filter_mode
+    needs_uv = mode != MODE_OBSERVED_AREA or normal_map
     needs_view = mode == MODE_SPECULAR or mode == MODE_COMBINED
+    # Named arrays out of the tuple before the parallel loop (numba's parfor lowering does not
+    # take attributes of a tuple argument inside it reliably).
+    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
+        attributes
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
@@ -142,58 +299,34 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                 if s < 0:
                     _store(image, accumulator, y, x, background[0], background[1], background[2])
                     continue
-                # Screen barycentrics from the exact edge functions at the pixel centre, then
-                # perspective-correct weights: attr = sum(l·attr/w) / sum(l/w).
-                px = np.int64(x) * SUBPIXEL_ONE + SUBPIXEL_HALF
-                py = np.int64(y) * SUBPIXEL_ONE + SUBPIXEL_HALF
-                inv_area = 1.0 / areas[s]
-                q0 = (edges[s, 0, 0] * px + edges[s, 0, 1] * py + edges[s, 0, 2]) * inv_area * zw[s, 1, 0]
-                q1 = (edges[s, 1, 0] * px + edges[s, 1, 1] * py + edges[s, 1, 2]) * inv_area * zw[s, 1, 1]
-                q2 = (edges[s, 2, 0] * px + edges[s, 2, 1] * py + edges[s, 2, 2]) * inv_area * zw[s, 1, 2]
-                inv_sum = 1.0 / (q0 + q1 + q2)
-                m0, m1, m2 = q0 * inv_sum, q1 * inv_sum, q2 * inv_sum
-                row = info[s, 1]
-                if row >= 0:  # a clipped triangle: its corners are blends of the mesh triangle's
-                    w0 = m0 * weights[row, 0, 0] + m1 * weights[row, 1, 0] + m2 * weights[row, 2, 0]
-                    w1 = m0 * weights[row, 0, 1] + m1 * weights[row, 1, 1] + m2 * weights[row, 2, 1]
-                    w2 = m0 * weights[row, 0, 2] + m1 * weights[row, 1, 2] + m2 * weights[row, 2, 2]
-                else:
-                    w0, w1, w2 = m0, m1, m2
-                f = info[s, 0]
-                i0, i1, i2 = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-
-                nx = w0 * world_normals[i0, 0] + w1 * world_normals[i1, 0] + w2 * world_normals[i2, 0]
-                ny = w0 * world_normals[i0, 1] + w1 * world_normals[i1, 1] + w2 * world_normals[i2, 1]
-                nz = w0 * world_normals[i0, 2] + w1 * world_normals[i1, 2] + w2 * world_normals[i2, 2]
-                nx, ny, nz, ok = _normalize(nx, ny, nz)
+                # Perspective-correct attributes from the triangle's planes (render spec,
+                # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
+                dx = x - origin[s, 0]
+                dy = y - origin[s, 1]
+                inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
+                material = materials[s]
+                nx, ny, nz, ok = _normalize(_at(normal, s, 0, dx, dy, inv_w),
+                                            _at(normal, s, 1, dx, dy, inv_w),
+                                            _at(normal, s, 2, dx, dy, inv_w))
                 if not ok:  # a zero-length normal falls back to the face normal
-                    ex, ey, ez = (world[i1, 0] - world[i0, 0], world[i1, 1] - world[i0, 1],
-                                  world[i1, 2] - world[i0, 2])
-                    fx, fy, fz = (world[i2, 0] - world[i0, 0], world[i2, 1] - world[i0, 1],
-                                  world[i2, 2] - world[i0, 2])
-                    nx, ny, nz, ok = _normalize(ey * fz - ez * fy, ez * fx - ex * fz,
-                                                ex * fy - ey * fx)
-
+                    nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
                 u = v = 0.0
                 if needs_uv:
-                    # a0 + w1(a1 - a0) + w2(a2 - a0): a uv the same at all three corners stays
-                    # exactly that (weights summing to 1 - 2^-53 would turn u = 1 into 0.999…).
-                    u0, v0 = np.float64(uvs[i0, 0]), np.float64(uvs[i0, 1])
-                    u = u0 + w1 * (uvs[i1, 0] - u0) + w2 * (uvs[i2, 0] - u0)
-                    v = v0 + w1 * (uvs[i1, 1] - v0) + w2 * (uvs[i2, 1] - v0)
-                if mapped:
-                    tx = w0 * world_tangents[i0, 0] + w1 * world_tangents[i1, 0] + w2 * world_tangents[i2, 0]
-                    ty = w0 * world_tangents[i0, 1] + w1 * world_tangents[i1, 1] + w2 * world_tangents[i2, 1]
-                    tz = w0 * world_tangents[i0, 2] + w1 * world_tangents[i1, 2] + w2 * world_tangents[i2, 2]
-                    tx, ty, tz, ok = _normalize(tx, ty, tz)
+                    u = _at(uv, s, 0, dx, dy, inv_w)
+                    v = _at(uv, s, 1, dx, dy, inv_w)
+                if normal_map:
+                    tx, ty, tz, ok = _normalize(_at(tangent, s, 0, dx, dy, inv_w),
+                                                _at(tangent, s, 1, dx, dy, inv_w),
+                                                _at(tangent, s, 2, dx, dy, inv_w))
                     if not ok:
                         tx, ty, tz = _perpendicular(nx, ny, nz)
-                    h = w0 * handedness[i0] + w1 * handedness[i1] + w2 * handedness[i2]
+                    h = _at(handedness, s, 0, dx, dy, inv_w)
                     sign = -1.0 if h < 0.0 else 1.0
                     bx = sign * (ny * tz - nz * ty)
                     by = sign * (nz * tx - nx * tz)
                     bz = sign * (nx * ty - ny * tx)
-                    sr, sg, sb = _texel(normal_map, u, v, bilinear)
+                    sr, sg, sb = sample_map(texels, maps, constants, material, KIND_NORMAL, u, v,
+                                            filter_mode, 0.0, 0.0, 0.0, 0.0)
                     sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
                     mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
                                                 sr * ty + sg * by + sb * ny,
@@ -207,36 +340,38 @@ def shade(band_order, band_rows, triangle_ids, edges, areas, info, zw, weights, 
                     r = g = b = observed_area
                 if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
                     # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
-                    dr, dg, db = _texel(diffuse_map, u, v, bilinear)
+                    dr, dg, db = sample_map(texels, maps, constants, material, KIND_DIFFUSE, u, v,
+                                            filter_mode, 0.0, 0.0, 0.0, 0.0)
                     r += intensity * dr / math.pi * observed_area
                     g += intensity * dg / math.pi * observed_area
                     b += intensity * db / math.pi * observed_area
                 if needs_view:
                     # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
-                    vx = w0 * world[i0, 0] + w1 * world[i1, 0] + w2 * world[i2, 0] - params[P_CAMERA]
-                    vy = w0 * world[i0, 1] + w1 * world[i1, 1] + w2 * world[i2, 1] - params[P_CAMERA + 1]
-                    vz = w0 * world[i0, 2] + w1 * world[i1, 2] + w2 * world[i2, 2] - params[P_CAMERA + 2]
-                    vx, vy, vz, ok = _normalize(vx, vy, vz)
+                    vx, vy, vz, ok = _normalize(_at(world, s, 0, dx, dy, inv_w) - camera[0],
+                                                _at(world, s, 1, dx, dy, inv_w) - camera[1],
+                                                _at(world, s, 2, dx, dy, inv_w) - camera[2])
                     n_dot_l = nx * lx + ny * ly + nz * lz
                     rx = lx - 2.0 * n_dot_l * nx
                     ry = ly - 2.0 * n_dot_l * ny
                     rz = lz - 2.0 * n_dot_l * nz
                     cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
-                    gloss, _, _ = _texel(gloss_map, u, v, bilinear)
+                    gloss, _, _ = sample_map(texels, maps, constants, material, KIND_GLOSS, u, v,
+                                             filter_mode, 0.0, 0.0, 0.0, 0.0)
                     exponent = gloss * shininess
                     # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
                     if cosine > 0.0:
                         phong = cosine ** exponent
                     else:
                         phong = 1.0 if exponent == 0.0 else 0.0
-                    kr, kg, kb = _texel(specular_map, u, v, bilinear)
+                    kr, kg, kb = sample_map(texels, maps, constants, material, KIND_SPECULAR, u,
+                                            v, filter_mode, 0.0, 0.0, 0.0, 0.0)
                     r += kr * phong * observed_area
                     g += kg * phong * observed_area
                     b += kb * phong * observed_area
                 if mode == MODE_COMBINED:
-                    r += params[P_AMBIENT]
-                    g += params[P_AMBIENT + 1]
-                    b += params[P_AMBIENT + 2]
+                    r += ambient[0]
+                    g += ambient[1]
+                    b += ambient[2]
                 # MaxToOne: if the largest channel exceeds 1, divide all three by it.
                 top = max(r, max(g, b))
                 if top > 1.0:
