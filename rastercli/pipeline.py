@@ -224,6 +224,8 @@ class Renderer:
         self._cull = CULL_TAGS[scene.render.cull]
         self._sample_offsets = scene.render.sample_offsets()
         self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
+        # The columns each band drew last (kernels.raster): all of them before the first frame.
+        self._band_spans = np.tile(np.array([0, self.width - 1], np.int64), (self._bands, 1))
         self._normal_map = "normal" in self.maps
         self._needs_uv = bool(set(self.maps) - {"normal"}) or self._normal_map
         self._needs_world = scene.shading.mode in ("specular", "combined")
@@ -316,7 +318,8 @@ class Renderer:
                         else _NO_COVERAGE)
             visible = np.zeros(len(screen.areas), np.uint8)
             rasterize(order, band_start, band_triangles, screen.edges, screen.areas, screen.info,
-                      screen.zw, BAND_ROWS, self._depth, self._triangle_ids, coverage, visible)
+                      screen.zw, BAND_ROWS, self._depth, self._triangle_ids, coverage, visible,
+                      self._band_spans)
             after_raster = clock()
             self._shade(order, screen, visible, image, accumulator, z_range)
             spent["setup"] += after_setup - before
@@ -360,7 +363,7 @@ class Renderer:
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
-        shade(order, BAND_ROWS, self._triangle_ids, attributes, self._texels, self._maps,
+        shade(order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes, self._texels, self._maps,
               self._constants, self._lighting, self._quality, self.mode, self._normal_map,
               self._background, image, accumulator)
 

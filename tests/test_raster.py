@@ -221,3 +221,26 @@ def test_a_mesh_rewritten_in_place_is_read_again(tmp_path):
     right = second.render_frame(count_coverage=True).coverage
     assert left[:, :8].sum() > 0 and left[:, 8:].sum() == 0
     assert right[:, 8:].sum() > 0 and right[:, :8].sum() == 0
+
+
+def test_a_frame_after_another_is_the_frame_a_fresh_renderer_draws(default_scene):
+    # The raster stage clears only the columns the last frame drew: a model that turns, moves
+    # off some bands and leaves the screen must leave nothing behind.
+    from rastercli.scene import override
+
+    scene = override(default_scene, size=(96, 64))
+    renderer = Renderer(scene)
+    for t in (0.0, 1.3, 2.9):
+        renderer.render_frame(t)
+    for t in (0.4, 2.0):
+        again, fresh = renderer.render_frame(t), Renderer(scene).render_frame(t)
+        np.testing.assert_array_equal(again.image, fresh.image)
+        np.testing.assert_array_equal(again.triangle_ids, fresh.triangle_ids)
+        np.testing.assert_array_equal(again.depth, fresh.depth)
+    away = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
+                                                                  position=(200.0, 0.0, 50.0)))
+    off_screen = Renderer(away)
+    off_screen._band_spans[:] = renderer._band_spans  # as if the model had just left
+    off_screen._depth[:], off_screen._triangle_ids[:] = renderer._depth, renderer._triangle_ids
+    frame = off_screen.render_frame(0.0)
+    assert (frame.triangle_ids == -1).all() and np.isinf(frame.depth).all()

@@ -14,7 +14,7 @@ from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 
 @njit(parallel=True, cache=True, nogil=True)
 def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
-              depth, triangle_ids, coverage, visible):
+              depth, triangle_ids, coverage, visible, band_spans):
     """Fill depth (H, W) float64 with z/w and triangle_ids (H, W) int32 with screen triangles,
     and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
     depth test: a superset of those left visible, for which the shader's attributes are set up.
@@ -22,6 +22,11 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
     band_order (B,) int64 is the order bands are handed to threads (interleaved, for balance).
     coverage is (H, W) int32 to count every sample each triangle covers (tests of the fill rule),
     or (0, 0) to skip counting.
+
+    band_spans (B, 2) int64: per band, the columns x0…x1 its triangles' boxes reach (x1 < x0 for
+    none). On entry they are the last frame's, and outside them the buffers are still clear
+    (+inf, -1): only that span is cleared again, and the new span recorded. Rendering a 1080p
+    frame clears the pixels near the model instead of 2 million of them.
     """
     height, width = depth.shape
     count_coverage = coverage.shape[0] == height
@@ -29,10 +34,19 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
         band = band_order[k]
         row0 = band * band_rows
         row1 = min(height, row0 + band_rows)
+        span0 = width
+        span1 = -1
+        for e in range(band_start[band], band_start[band + 1]):
+            s = band_triangles[e]
+            span0 = min(span0, info[s, 2])
+            span1 = max(span1, info[s, 3])
+        # Clear what the last frame may have drawn and what this one may draw.
         for y in range(row0, row1):
-            for x in range(width):
+            for x in range(min(span0, band_spans[band, 0]), max(span1, band_spans[band, 1]) + 1):
                 depth[y, x] = np.inf
                 triangle_ids[y, x] = -1
+        band_spans[band, 0] = span0
+        band_spans[band, 1] = span1
         for e in range(band_start[band], band_start[band + 1]):
             s = band_triangles[e]
             a0, b0, c0, bias0 = edges[s, 0, 0], edges[s, 0, 1], edges[s, 0, 2], edges[s, 0, 3]

@@ -176,6 +176,20 @@ def _store(image, accumulator, y, x, r, g, b):
 
 
 @njit(inline="always")
+def _store_background(image, accumulator, y, x0, x1, background):
+    """The background into pixels x0…x1 - 1 of row y (as _store would)."""
+    if accumulator.shape[0] == 0:
+        r, g, b = _to_byte(background[0]), _to_byte(background[1]), _to_byte(background[2])
+        for x in range(x0, x1):
+            image[y, x, 0] = r
+            image[y, x, 1] = g
+            image[y, x, 2] = b
+    else:
+        for x in range(x0, x1):
+            _store(image, accumulator, y, x, background[0], background[1], background[2])
+
+
+@njit(inline="always")
 def _corner(values, i0, i1, i2, weights, row, k, c):
     """Component c of a vertex attribute at screen corner k: the mesh vertex itself, or for a
     clipped triangle its blend a0 + w1(a1 - a0) + w2(a2 - a0) (an attribute the same at all three
@@ -268,10 +282,11 @@ def setup_attributes(visible, screen, mesh, attributes):
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def shade(band_order, band_rows, triangle_ids, attributes, texels, maps, constants, lighting,
-          quality, mode, normal_map, background, image, accumulator):
+def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, maps, constants,
+          lighting, quality, mode, normal_map, background, image, accumulator):
     """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
-    screen triangle per pixel (triangle_ids (H, W) int32, -1 for none).
+    screen triangle per pixel (triangle_ids (H, W) int32, -1 for none; band_spans (B, 2) int64
+    the columns where a band can have any, as the raster stage left them).
 
     attributes: Attributes set up for the visible triangles; texels, maps, constants: the
     materials' maps as sample_map reads them; lighting: Lighting; quality: Quality; mode a
@@ -293,8 +308,12 @@ def shade(band_order, band_rows, triangle_ids, attributes, texels, maps, constan
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
+        span0 = min(band_spans[band_order[k], 0], width)
+        span1 = max(band_spans[band_order[k], 1] + 1, span0)  # pixels span0…span1 - 1
         for y in range(row0, row1):
-            for x in range(width):
+            _store_background(image, accumulator, y, 0, span0, background)
+            _store_background(image, accumulator, y, span1, width, background)
+            for x in range(span0, span1):
                 s = triangle_ids[y, x]
                 if s < 0:
                     _store(image, accumulator, y, x, background[0], background[1], background[2])
