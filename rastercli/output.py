@@ -16,6 +16,7 @@ from rastercli.errors import RastercliError
 PNG_SUFFIX = ".png"
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _PNG_COLOR_RGB = 2
+_PNG_COLOR_RGBA = 6
 _PNG_FILTER_UP = 2
 _TEMPORARY_SUFFIX = ".tmp"
 # The process's umask, for the permissions of new files; os.umask can only read it by setting it.
@@ -67,19 +68,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 
 
 def encode_png_fast(image: np.ndarray) -> bytes:
-    """PNG bytes of an (H, W, 3) uint8 image, for sequences: every row Up-filtered, zlib level 1.
+    """PNG bytes of an (H, W, 3) uint8 image (or (H, W, 4) RGBA), for sequences: every row Up-filtered, zlib level 1.
 
     Three to four times faster than Pillow at level 1, which tries five filters on every row, for
     files a few per cent larger; numpy and zlib run without the GIL, so encoding overlaps with
     rendering. Every PNG decoder reads these (PNG spec, 9.2 "Filter types for filter method 0").
     """
-    height, width, _ = image.shape
-    rows = np.ascontiguousarray(image, dtype=np.uint8).reshape(height, width * 3)
-    filtered = np.empty((height, width * 3 + 1), np.uint8)
+    height, width, channels = image.shape
+    rows = np.ascontiguousarray(image, dtype=np.uint8).reshape(height, width * channels)
+    filtered = np.empty((height, width * channels + 1), np.uint8)
     filtered[:, 0] = _PNG_FILTER_UP
     filtered[0, 1:] = rows[0]  # the row above the first is zeros
     np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
-    header = struct.pack(">IIBBBBB", width, height, 8, _PNG_COLOR_RGB, 0, 0, 0)
+    color = _PNG_COLOR_RGBA if channels == 4 else _PNG_COLOR_RGB
+    header = struct.pack(">IIBBBBB", width, height, 8, color, 0, 0, 0)
     return b"".join((_PNG_SIGNATURE, _png_chunk(b"IHDR", header),
                      _png_chunk(b"IDAT", zlib.compress(filtered, 1)), _png_chunk(b"IEND", b"")))
 

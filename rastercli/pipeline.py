@@ -64,7 +64,6 @@ def read_only(array: np.ndarray) -> np.ndarray:
 # Stand-ins for the arrays a render does not use (kernels take arrays, never None).
 _NO_TANGENTS = read_only(np.zeros((0, 3), np.float32))
 _NO_HANDEDNESS = read_only(np.zeros((0, 1), np.float32))
-_NO_ACCUMULATOR = np.zeros((0, 0, 3))
 _NO_COVERAGE = np.zeros((0, 0), np.int32)
 STAGES = ("vertex", "setup", "raster", "shade")
 # Triangle setup runs over this many index ranges per thread, so one slow range does not hold up
@@ -222,6 +221,7 @@ class Renderer:
         self._texels, self._maps, self._constants = _single_material_maps(self._textures)
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
+        self._transparent = scene.render.transparent
         self._sample_offsets = scene.render.sample_offsets()
         self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
         # The columns each band drew last (kernels.raster): all of them before the first frame.
@@ -273,7 +273,8 @@ class Renderer:
             raise self._scene_error(key, str(exc)) from None
 
     def render(self, t: float = 0.0) -> np.ndarray:
-        """The frame at time t seconds: a new (height, width, 3) uint8 array."""
+        """The frame at time t seconds: a new (height, width, 3) uint8 array, or (height, width,
+        4) RGBA with straight alpha when render.transparent."""
         return self._run(t, count_coverage=False)[0]
 
     def render_frame(self, t: float = 0.0, count_coverage: bool = False) -> Frame:
@@ -300,10 +301,11 @@ class Renderer:
                            self._world_normals, self._world_tangents, self._outcodes)
         spent["vertex"] += clock() - start
         order = band_order(self._bands, numba.get_num_threads())
-        image = np.empty((self.height, self.width, 3), np.uint8)
+        channels = 4 if self._transparent else 3
+        image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
-        accumulator = (np.zeros((self.height, self.width, 3)) if len(offsets) > 1
-                       else _NO_ACCUMULATOR)
+        accumulator = np.zeros((self.height, self.width, channels) if len(offsets) > 1
+                               else (0, 0, channels))
         coverage = _NO_COVERAGE
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
         for offset_x, offset_y in offsets:
@@ -329,9 +331,10 @@ class Renderer:
             before = clock()
             if self.mode == kernels.MODE_DEPTH:
                 z_min, z_max = z_range if z_range[0] <= z_range[1] else (0.0, 0.0)
-                resolve_depth(accumulator, len(offsets), z_min, z_max, self._background, image)
+                resolve_depth(accumulator, len(offsets), z_min, z_max, self._background,
+                              self._transparent, image)
             else:
-                resolve(accumulator, len(offsets), image)
+                resolve(accumulator, len(offsets), self._transparent, image)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
         return image, screen.info, coverage
@@ -359,13 +362,13 @@ class Renderer:
             else:
                 z_min, z_max = z_range if covered.any() else (0.0, 0.0)
                 shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
-                            self._background, image)
+                            self._background, self._transparent, image)
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
         shade(order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes, self._texels, self._maps,
               self._constants, self._lighting, self._quality, self.mode, self._normal_map,
-              self._background, image, accumulator)
+              self._background, self._transparent, image, accumulator)
 
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:

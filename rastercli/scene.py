@@ -27,6 +27,7 @@ MAX_IMAGE_SIDE = 16384
 MODES = ("observed-area", "diffuse", "specular", "combined", "depth")
 HANDOUT_MODES = ("observed-area", "diffuse", "specular", "combined")  # the F7 cycle
 CULL_MODES = ("back", "front", "none")
+DEFAULT_BACKGROUND = (0.392, 0.392, 0.392)  # the course's 100/255 gray
 SAMPLE_COUNTS = (1, 4, 16, 64)  # 64 (8×8) is for reference renders, such as the bench's
 SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear")
@@ -127,16 +128,23 @@ class RenderSettings:
 
     width: int = 640
     height: int = 480
-    background: Vec3 = (0.392, 0.392, 0.392)  # the course's 100/255 gray
+    background: Vec3 = DEFAULT_BACKGROUND
     cull: str = "back"
     samples: int = 1  # per pixel, box-filtered; 1 is the render spec's pixel-centre sample
     sample_grid: str = "regular"
     filter: str = "nearest"  # texture sampling; nearest is the render spec's
+    # RGBA output with straight alpha; `background = "transparent"` sets it (and leaves the
+    # default gray as the colour for formats without alpha).
+    transparent: bool = False
 
     def __post_init__(self) -> None:
         _set(self, "width", _integer("render.width", self.width, 1, MAX_IMAGE_SIDE))
         _set(self, "height", _integer("render.height", self.height, 1, MAX_IMAGE_SIDE))
+        if self.background == "transparent":
+            _set(self, "transparent", True)
+            _set(self, "background", DEFAULT_BACKGROUND)
         _set(self, "background", _color("render.background", self.background))
+        _set(self, "transparent", _boolean("render.transparent", self.transparent))
         _set(self, "cull", _choice("render.cull", self.cull, CULL_MODES))
         samples = _integer("render.samples", self.samples, 1, max(SAMPLE_COUNTS))
         if samples not in SAMPLE_COUNTS:

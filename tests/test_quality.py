@@ -90,3 +90,30 @@ def test_supersampled_depth_shares_one_z_range_over_all_samples(tmp_path):
     image = Renderer(with_render(tiny_scene(mesh, mode="depth"), samples=4)).render()
     assert (image[:, 8:] == 255).all()
     assert (image[2, 2] == 0).all()  # one near sample (gray 0), three of the black background
+
+
+def test_a_transparent_background_gives_straight_alpha(tmp_path):
+    scene = tiny_scene(half_plane(tmp_path, 7.5), cull="none")
+    opaque = Renderer(scene).render()
+    see_through = dataclasses.replace(scene, render=RenderSettings(
+        width=16, height=16, cull="none", background="transparent"))
+    assert see_through.render.transparent
+    assert see_through.render.background == RenderSettings().background  # for opaque formats
+    image = Renderer(see_through).render()
+    assert image.shape == (16, 16, 4)
+    np.testing.assert_array_equal(image[:, :7, :3], opaque[:, :7])
+    assert (image[:, :7, 3] == 255).all() and (image[:, 7:] == 0).all()
+    # Four samples: two of column 7's are covered, so alpha is half and the colour is the
+    # covered samples' white, not a mix with the background.
+    image = Renderer(with_render(see_through, samples=4)).render()
+    assert (image[:, 7, 3] == 128).all() and (image[:, 7, :3] == 255).all()
+    assert (image[:, 8:] == 0).all() and (image[:, :7] == 255).all()
+    # The PNG writer keeps the alpha.
+    from PIL import Image
+
+    from rastercli.output import write_png
+
+    write_png(tmp_path / "alpha.png", image)
+    with Image.open(tmp_path / "alpha.png") as read_back:
+        assert read_back.mode == "RGBA"
+        np.testing.assert_array_equal(np.asarray(read_back), image)

@@ -162,31 +162,41 @@ def _to_byte(c):
 
 
 @njit(inline="always")
-def _store(image, accumulator, y, x, r, g, b):
-    """Write one sample: 8-bit into the image, or add it to the float accumulator (H, W, 3)
-    when supersampling (the accumulator is (0, 0, 3) otherwise)."""
+def _store(image, accumulator, y, x, r, g, b, transparent):
+    """Write one covered sample: 8-bit into the image (alpha 255 when transparent), or add it to
+    the float accumulator (H, W, 3 or 4: the count of covered samples last) when supersampling
+    (the accumulator is (0, 0, c) otherwise)."""
     if accumulator.shape[0] == 0:
         image[y, x, 0] = _to_byte(r)
         image[y, x, 1] = _to_byte(g)
         image[y, x, 2] = _to_byte(b)
+        if transparent:
+            image[y, x, 3] = 255
     else:
         accumulator[y, x, 0] += min(max(r, 0.0), 1.0)
         accumulator[y, x, 1] += min(max(g, 0.0), 1.0)
         accumulator[y, x, 2] += min(max(b, 0.0), 1.0)
+        if transparent:
+            accumulator[y, x, 3] += 1.0
 
 
 @njit(inline="always")
-def _store_background(image, accumulator, y, x0, x1, background):
-    """The background into pixels x0…x1 - 1 of row y (as _store would)."""
+def _store_background(image, accumulator, y, x0, x1, background, transparent):
+    """The background into pixels x0…x1 - 1 of row y: the colour, or with a transparent
+    background (0, 0, 0, 0), which adds nothing to an accumulator."""
     if accumulator.shape[0] == 0:
         r, g, b = _to_byte(background[0]), _to_byte(background[1]), _to_byte(background[2])
+        if transparent:
+            r = g = b = 0
         for x in range(x0, x1):
             image[y, x, 0] = r
             image[y, x, 1] = g
             image[y, x, 2] = b
-    else:
+            if transparent:
+                image[y, x, 3] = 0
+    elif not transparent:
         for x in range(x0, x1):
-            _store(image, accumulator, y, x, background[0], background[1], background[2])
+            _store(image, accumulator, y, x, background[0], background[1], background[2], False)
 
 
 @njit(inline="always")
@@ -283,14 +293,16 @@ def setup_attributes(visible, screen, mesh, attributes):
 
 @njit(parallel=True, cache=True, nogil=True)
 def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, maps, constants,
-          lighting, quality, mode, normal_map, background, image, accumulator):
+          lighting, quality, mode, normal_map, background, transparent, image, accumulator):
     """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
     screen triangle per pixel (triangle_ids (H, W) int32, -1 for none; band_spans (B, 2) int64
     the columns where a band can have any, as the raster stage left them).
 
     attributes: Attributes set up for the visible triangles; texels, maps, constants: the
     materials' maps as sample_map reads them; lighting: Lighting; quality: Quality; mode a
-    MODE_* tag (not depth); normal_map: bool, shading.normal_map; background (3,) float64.
+    MODE_* tag (not depth); normal_map: bool, shading.normal_map; background (3,) float64;
+    transparent: bool, the image is (H, W, 4) RGBA (straight alpha) and the accumulator has the
+    covered-sample count as its fourth channel.
     """
     height, width = triangle_ids.shape
     lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
@@ -311,12 +323,12 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
         span0 = min(band_spans[band_order[k], 0], width)
         span1 = max(band_spans[band_order[k], 1] + 1, span0)  # pixels span0…span1 - 1
         for y in range(row0, row1):
-            _store_background(image, accumulator, y, 0, span0, background)
-            _store_background(image, accumulator, y, span1, width, background)
+            _store_background(image, accumulator, y, 0, span0, background, transparent)
+            _store_background(image, accumulator, y, span1, width, background, transparent)
             for x in range(span0, span1):
                 s = triangle_ids[y, x]
                 if s < 0:
-                    _store(image, accumulator, y, x, background[0], background[1], background[2])
+                    _store_background(image, accumulator, y, x, x + 1, background, transparent)
                     continue
                 # Perspective-correct attributes from the triangle's planes (render spec,
                 # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
@@ -395,37 +407,44 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
                 top = max(r, max(g, b))
                 if top > 1.0:
                     r, g, b = r / top, g / top, b / top
-                _store(image, accumulator, y, x, r, g, b)
+                _store(image, accumulator, y, x, r, g, b, transparent)
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background, image):
+def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background,
+                transparent, image):
     """Depth mode at one sample: covered pixels gray by (z - z_min)/(z_max - z_min), near dark.
     (Supersampled depth goes through accumulate_depth and resolve_depth.)"""
     height, width = triangle_ids.shape
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
+    no_accumulator = np.zeros((0, 0, image.shape[2]))
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
         for y in range(row0, row1):
             for x in range(width):
                 if triangle_ids[y, x] < 0:
-                    for c in range(3):
-                        image[y, x, c] = _to_byte(background[c])
+                    _store_background(image, no_accumulator, y, x, x + 1, background,
+                                      transparent)
                 else:
-                    gray = _to_byte((depth[y, x] - z_min) * inv_span)
-                    for c in range(3):
-                        image[y, x, c] = gray
+                    gray = (depth[y, x] - z_min) * inv_span
+                    _store(image, no_accumulator, y, x, gray, gray, gray, transparent)
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def resolve(accumulator, samples, image):
-    """Box filter: the mean of the accumulated samples, rounded to 8 bits."""
+def resolve(accumulator, samples, transparent, image):
+    """Box filter: the mean of the accumulated samples, rounded to 8 bits. Transparent: alpha
+    is the covered share of the samples and RGB the mean of the covered ones (0 for none)."""
     height, width = image.shape[:2]
-    inv = 1.0 / samples
     for y in prange(height):
         for x in range(width):
+            if transparent:
+                covered = accumulator[y, x, 3]
+                inv = 1.0 / covered if covered > 0.0 else 0.0
+                image[y, x, 3] = _to_byte(covered / samples)
+            else:
+                inv = 1.0 / samples
             for c in range(3):
                 image[y, x, c] = _to_byte(accumulator[y, x, c] * inv)
 
@@ -433,8 +452,8 @@ def resolve(accumulator, samples, image):
 @njit(parallel=True, cache=True, nogil=True)
 def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
     """Depth mode, one supersampling pass: add each covered sample's z/w to accumulator[..., 0]
-    and count it in accumulator[..., 1] (H, W, 3) float64. The gray of a sample is affine in z,
-    so resolve_depth can map the sums with the frame's one z range once every pass is in."""
+    and count it in accumulator[..., 1] (H, W, 3 or 4) float64. The gray of a sample is affine
+    in z, so resolve_depth can map the sums with the frame's one z range once every pass is in."""
     height, width = triangle_ids.shape
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
@@ -447,9 +466,10 @@ def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def resolve_depth(accumulator, samples, z_min, z_max, background, image):
+def resolve_depth(accumulator, samples, z_min, z_max, background, transparent, image):
     """Depth mode after every pass: the mean of the samples' grays (z - z_min)/(z_max - z_min),
-    over the frame's one range, and the background for the samples no triangle covered."""
+    over the frame's one range, and the background for the samples no triangle covered
+    (transparent: alpha the covered share, gray the mean over the covered samples)."""
     height, width = image.shape[:2]
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
@@ -458,5 +478,12 @@ def resolve_depth(accumulator, samples, z_min, z_max, background, image):
         for x in range(width):
             covered = accumulator[y, x, 1]
             gray_sum = (accumulator[y, x, 0] - covered * z_min) * inv_span
-            for c in range(3):
-                image[y, x, c] = _to_byte((gray_sum + (samples - covered) * background[c]) * inv)
+            if transparent:
+                gray = _to_byte(gray_sum / covered) if covered > 0.0 else np.uint8(0)
+                for c in range(3):
+                    image[y, x, c] = gray
+                image[y, x, 3] = _to_byte(covered * inv)
+            else:
+                for c in range(3):
+                    image[y, x, c] = _to_byte((gray_sum + (samples - covered) * background[c])
+                                              * inv)
