@@ -262,8 +262,11 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
                 if planes & plane and n >= 3:
                     n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
                                       scratch, scratch_weights)
-                    polygon[:n] = scratch[:n]
-                    polygon_weights[:n] = scratch_weights[:n]
+                    for i in range(n):
+                        for q in range(4):
+                            polygon[i, q] = scratch[i, q]
+                        for q in range(3):
+                            polygon_weights[i, q] = scratch_weights[i, q]
             # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
             for i in range(1, n - 1):
                 for q in range(4):

@@ -180,10 +180,11 @@ def _store(image, accumulator, y, x, r, g, b, transparent):
             accumulator[y, x, 3] += 1.0
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _store_background(image, accumulator, y, x0, x1, background, transparent):
     """The background into pixels x0…x1 - 1 of row y: the colour, or with a transparent
-    background (0, 0, 0, 0), which adds nothing to an accumulator."""
+    background (0, 0, 0, 0), which adds nothing to an accumulator. Not inlined: called per
+    row, and inlined three times it doubled the shader's compile time."""
     if accumulator.shape[0] == 0:
         r, g, b = _to_byte(background[0]), _to_byte(background[1]), _to_byte(background[2])
         if transparent:
@@ -220,8 +221,10 @@ def _set_plane(plane, s, c, a0, a1, a2, q):
     plane[s, c, 3] = a0
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
+    """The planes of every component of one attribute (not inlined: it runs per triangle, and
+    four attributes of different dtypes would each be inlined into the kernel)."""
     for c in range(plane.shape[1]):
         _set_plane(plane, s, c, _corner(values, i0, i1, i2, weights, row, 0, c),
                    _corner(values, i0, i1, i2, weights, row, 1, c),
@@ -234,7 +237,7 @@ def _at(plane, s, c, dx, dy, inv_w):
     return plane[s, c, 3] + (plane[s, c, 0] * dx + plane[s, c, 1] * dy + plane[s, c, 2]) * inv_w
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def setup_attributes(visible, screen, mesh, attributes):
     """Write the attribute planes (Attributes, all rows S) of every screen triangle marked in
     visible (S,) uint8, for the attributes whose arrays have rows (the normal always).
@@ -243,7 +246,8 @@ def setup_attributes(visible, screen, mesh, attributes):
     Barycentrics come from the snapped triangle's exact edge functions (render spec,
     "Attributes"): λ_k/w is affine in the screen, so its plane is exact up to rounding; it is
     taken at the triangle's first pixel (its box's top-left corner) so that the pixel offsets
-    the shader multiplies stay small.
+    the shader multiplies stay small. Serial: a parallel loop here cost about 3 s of cold
+    compile for a fraction of a millisecond per frame.
     """
     # Named arrays out of the tuples before the parallel loop (as in shade).
     edges, areas, info, zw, weights = screen
@@ -253,7 +257,8 @@ def setup_attributes(visible, screen, mesh, attributes):
     with_uv = uv.shape[0] > 0
     with_tangent = tangent.shape[0] > 0
     with_world = world_plane.shape[0] > 0
-    for s in prange(visible.shape[0]):
+    q = np.empty((3, 3))
+    for s in range(visible.shape[0]):
         if not visible[s]:
             continue
         x0 = info[s, 2]
@@ -261,7 +266,6 @@ def setup_attributes(visible, screen, mesh, attributes):
         px = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
         py = np.int64(y0) * SUBPIXEL_ONE + SUBPIXEL_HALF
         inv_area = 1.0 / areas[s]
-        q = np.empty((3, 3))
         for k in range(3):
             scale = inv_area * zw[s, 1, k]
             q[k, 0] = edges[s, k, 0] * SUBPIXEL_ONE * scale
