@@ -52,6 +52,12 @@ def finite_float(ctx: click.Context | None, param: click.Parameter | None,
     return value
 
 
+MSAA_OPTION = click.option(
+    "--msaa", type=click.Choice(["1", "2", "4", "8"]),
+    help="Multisamples per pixel: coverage and depth at this many positions, each triangle "
+         "shaded once per pixel (not with --samples > 1). Default: the scene's.")
+
+
 def scene_options(allow_all: bool) -> Callable:
     """The options every rendering command shares: the scene and the flags that override it."""
     modes = MODES + (("all",) if allow_all else ())
@@ -74,6 +80,7 @@ def scene_options(allow_all: bool) -> Callable:
                          help="Samples per pixel (anti-aliasing). Default: the scene's."),
             click.option("--filter", "texture_filter", type=click.Choice(["nearest", "bilinear"]),
                          help="Texture filtering. Default: the scene's."),
+            MSAA_OPTION,
         ]
         for option in reversed(options):
             command = option(command)
@@ -84,12 +91,13 @@ def scene_options(allow_all: bool) -> Callable:
 
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
-                texture_filter: str | None = None) -> Scene:
+                texture_filter: str | None = None, msaa: str | None = None) -> Scene:
     """Load the scene (or the default) and apply the command-line overrides."""
     with library_errors():
         scene = load_scene(scene_path)
         return override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
-                        samples=int(samples) if samples else None, filter=texture_filter)
+                        samples=int(samples) if samples else None, filter=texture_filter,
+                        msaa=int(msaa) if msaa else None)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -111,7 +119,7 @@ def main() -> None:
               help="Time in seconds: the vehicle has turned by rotation_speed × time.")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
            rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
-           texture_filter: str | None, output: Path | None, t: float) -> None:
+           texture_filter: str | None, msaa: str | None, output: Path | None, t: float) -> None:
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle.
@@ -121,7 +129,7 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
     sheet = mode == "all"
     scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
-                        texture_filter)
+                        texture_filter, msaa)
     out = output if output is not None else Path(f"{scene.name}{PNG_SUFFIX}")
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
@@ -182,9 +190,10 @@ def init(folder: Path, force: bool) -> None:
                                                              path_type=Path),
               help="Add the OpenGL (Mesa llvmpipe) comparison written by "
                    "`python tests/gl_timing.py --json FILE` to the table and the JSON.")
+@MSAA_OPTION
 def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[int, int] | None,
           json_path: Path | None, plot_path: Path | None, scaling: bool, startup: bool,
-          llvmpipe_path: Path | None) -> None:
+          llvmpipe_path: Path | None, msaa: str | None) -> None:
     """Measure speed against error for SCENE (default: the embedded scene).
 
     For 1, 4 and 16 samples per pixel with nearest and bilinear filtering: the median and
@@ -195,7 +204,7 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
     from rastercli.bench import format_table, run_bench, write_json, write_plot
     from rastercli.output import check_writable
 
-    scene = build_scene(scene_path, None, None, None, size)
+    scene = build_scene(scene_path, None, None, None, size, msaa=msaa)
     with library_errors():
         for path in (json_path, plot_path):
             if path is not None:
@@ -284,7 +293,7 @@ def _interruptible(progress: _Progress, what_remains: Callable[[], str]) -> Iter
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
-            texture_filter: str | None, seconds: float, fps: float,
+            texture_filter: str | None, msaa: str | None, seconds: float, fps: float,
             output: str | None, frame_range: str | None, resume: bool, crf: int | None,
             scheduler: str | None, quiet: bool) -> None:
     """Render SCENE over time into an MP4 or a sequence of PNG frames.
@@ -299,7 +308,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     from rastercli.animate import FrameFiles, VideoFile, animate as run_animation, \
         check_output, parse_output, plan_frames
 
-    scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter)
+    scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter, msaa)
     try:
         plan = plan_frames(seconds, fps)
     except ValueError as exc:

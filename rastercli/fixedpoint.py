@@ -26,3 +26,18 @@ BAND_ROWS = 16
 def guard_band_ndc(pixels: int) -> float:
     """The |ndc| up to which screen coordinates stay within ±GUARD_BAND_PIXELS on an axis."""
     return 2.0 * GUARD_BAND_PIXELS / pixels - 1.0
+
+# Multisample positions (render spec, "Quality settings"), in 1/16 pixel from the pixel centre,
+# y down. They are Direct3D's standard sample patterns (D3D11_STANDARD_MULTISAMPLE_PATTERN),
+# which Vulkan's standard sample locations and Mesa's llvmpipe use too: the reason for taking
+# them is that a render then has the same edge samples as the GPU renders it is compared with,
+# and each pattern is a rotated grid (no two samples share a row or a column), so near-vertical
+# and near-horizontal edges get k coverage levels. 1/16 pixel is 16 sub-pixel units: every
+# position is exact on the sub-pixel grid.
+MSAA_POSITIONS_16TH = {
+    1: ((0, 0),),
+    2: ((4, 4), (-4, -4)),
+    4: ((-2, -6), (6, -2), (-6, 2), (2, 6)),
+    8: ((1, -3), (-1, 3), (5, 1), (-3, -5), (-5, 5), (-7, -1), (3, 7), (7, -7)),
+}
+MSAA_POSITION_UNIT = SUBPIXEL_ONE // 16

@@ -19,7 +19,8 @@ import numpy as np
 
 from rastercli import kernels
 from rastercli.errors import AssetError, RenderError, SceneError
-from rastercli.fixedpoint import BAND_ROWS, guard_band_ndc
+from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
+    guard_band_ndc
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import ScreenTriangles, setup_triangles
 from rastercli.kernels.shade import FILTER_BILINEAR, FILTER_NEAREST, Attributes, Lighting, \
@@ -161,9 +162,10 @@ def band_order(bands: int, threads: int) -> np.ndarray:
 class Frame:
     """One rendered frame and the buffers behind it.
 
-    image (H, W, 3) uint8; depth (H, W) float64 z/w (+inf where uncovered); triangle_ids (H, W)
-    int32, the visible mesh triangle (-1 where uncovered); coverage (H, W) int32, how many
-    triangles covered each sample before the depth test, or None when not asked for.
+    image (H, W, 3) uint8 (or RGBA); depth (H, W) float64 z/w (+inf where uncovered);
+    triangle_ids (H, W) int32, the visible mesh triangle (-1 where uncovered), both (H, W, K)
+    with K multisamples; coverage (H, W) int32, how many samples triangles covered in each
+    pixel before the depth test, or None when not asked for.
     """
 
     image: np.ndarray
@@ -183,7 +185,9 @@ class Renderer:
         self.scene = scene
         self.width = scene.render.width
         self.height = scene.render.height
-        check_buffer_memory(self.width, self.height, images=1 + 8 * (scene.render.samples > 1))
+        msaa = scene.render.msaa
+        check_buffer_memory(self.width, self.height,
+                            images=1 + 8 * (scene.render.samples > 1) + (msaa - 1))
         self.mode = MODE_TAGS[scene.shading.mode]
         self.maps = maps_needed(scene)
         if mesh is None:
@@ -202,8 +206,8 @@ class Renderer:
             self._world_normals = np.empty((n, 3))
             self._world_tangents = np.empty((n if self._tangents is not None else 0, 3))
             self._outcodes = np.empty(n, np.int32)
-            self._depth = np.empty((self.height, self.width))
-            self._triangle_ids = np.empty((self.height, self.width), np.int32)
+            self._depth = np.empty((self.height, self.width, msaa))
+            self._triangle_ids = np.empty((self.height, self.width, msaa), np.int32)
         except MemoryError:
             raise RenderError(f"not enough memory for a {self.width}×{self.height} render") from None
 
@@ -223,6 +227,9 @@ class Renderer:
         self._cull = CULL_TAGS[scene.render.cull]
         self._transparent = scene.render.transparent
         self._sample_offsets = scene.render.sample_offsets()
+        self._msaa_offsets = read_only(np.array(MSAA_POSITIONS_16TH[msaa], np.int64)
+                                       * MSAA_POSITION_UNIT)
+        self._sample_reach = int(np.abs(self._msaa_offsets).max())
         self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
         # The columns each band drew last (kernels.raster): all of them before the first frame.
         self._band_spans = np.tile(np.array([0, self.width - 1], np.int64), (self._bands, 1))
@@ -281,9 +288,11 @@ class Renderer:
         """The frame at time t with copies of its depth and visibility buffers (those of the
         last sample when supersampling)."""
         image, info, coverage = self._run(t, count_coverage)
-        ids = self._triangle_ids
+        # (H, W) with one multisample, (H, W, K) with K.
+        ids = self._triangle_ids if self.scene.render.msaa > 1 else self._triangle_ids[..., 0]
+        depth = self._depth if self.scene.render.msaa > 1 else self._depth[..., 0]
         mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
-        return Frame(image=image, depth=self._depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
+        return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
                      coverage=coverage if count_coverage else None)
 
     def _run(self, t: float, count_coverage: bool):
@@ -312,7 +321,8 @@ class Renderer:
             before = clock()
             *triangles, band_start, band_triangles = setup_triangles(
                 mesh.triangles, self._clip, self._outcodes, self.width, self.height,
-                offset_x, offset_y, self._guard_x, self._guard_y, self._cull, BAND_ROWS,
+                offset_x, offset_y, self._sample_reach, self._guard_x, self._guard_y,
+                self._cull, BAND_ROWS,
                 SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
             screen = ScreenTriangles(*triangles)
             after_setup = clock()
@@ -320,8 +330,8 @@ class Renderer:
                         else _NO_COVERAGE)
             visible = np.zeros(len(screen.areas), np.uint8)
             rasterize(order, band_start, band_triangles, screen.edges, screen.areas, screen.info,
-                      screen.zw, BAND_ROWS, self._depth, self._triangle_ids, coverage, visible,
-                      self._band_spans)
+                      screen.zw, BAND_ROWS, self._msaa_offsets, self._depth, self._triangle_ids,
+                      coverage, visible, self._band_spans)
             after_raster = clock()
             self._shade(order, screen, visible, image, accumulator, z_range)
             spent["setup"] += after_setup - before
@@ -366,9 +376,9 @@ class Renderer:
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
-        shade(order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes, self._texels, self._maps,
-              self._constants, self._lighting, self._quality, self.mode, self._normal_map,
-              self._background, self._transparent, image, accumulator)
+        shade(order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes, self._texels,
+              self._maps, self._constants, self._lighting, self._quality, self.mode,
+              self._normal_map, self._background, self._transparent, image, accumulator)
 
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:

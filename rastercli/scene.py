@@ -28,7 +28,8 @@ MODES = ("observed-area", "diffuse", "specular", "combined", "depth")
 HANDOUT_MODES = ("observed-area", "diffuse", "specular", "combined")  # the F7 cycle
 CULL_MODES = ("back", "front", "none")
 DEFAULT_BACKGROUND = (0.392, 0.392, 0.392)  # the course's 100/255 gray
-SAMPLE_COUNTS = (1, 4, 16, 64)  # 64 (8×8) is for reference renders, such as the bench's
+SAMPLE_COUNTS = (1, 4, 16, 64)
+MSAA_COUNTS = (1, 2, 4, 8)  # 64 (8×8) is for reference renders, such as the bench's
 SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear")
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
@@ -136,6 +137,7 @@ class RenderSettings:
     # RGBA output with straight alpha; `background = "transparent"` sets it (and leaves the
     # default gray as the colour for formats without alpha).
     transparent: bool = False
+    msaa: int = 1  # multisamples: coverage and depth at this many positions, shaded once
 
     def __post_init__(self) -> None:
         _set(self, "width", _integer("render.width", self.width, 1, MAX_IMAGE_SIDE))
@@ -145,6 +147,13 @@ class RenderSettings:
             _set(self, "background", DEFAULT_BACKGROUND)
         _set(self, "background", _color("render.background", self.background))
         _set(self, "transparent", _boolean("render.transparent", self.transparent))
+        msaa = _integer("render.msaa", self.msaa, 1, max(MSAA_COUNTS))
+        if msaa not in MSAA_COUNTS:
+            raise SceneError("render.msaa", f"must be 1, 2, 4 or 8, got {msaa}")
+        if msaa > 1 and self.samples > 1:
+            raise SceneError("render.msaa", f"cannot be combined with render.samples = "
+                                            f"{self.samples}: use one or the other")
+        _set(self, "msaa", msaa)
         _set(self, "cull", _choice("render.cull", self.cull, CULL_MODES))
         samples = _integer("render.samples", self.samples, 1, max(SAMPLE_COUNTS))
         if samples not in SAMPLE_COUNTS:
@@ -401,11 +410,13 @@ def load_scene(path: str | Path | None = None) -> Scene:
 
 def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None = None,
              rotate: bool | None = None, size: tuple[int, int] | None = None,
-             samples: int | None = None, filter: str | None = None) -> Scene:
+             samples: int | None = None, filter: str | None = None,
+             msaa: int | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it."""
     shading, vehicle, render = scene.shading, scene.vehicle, scene.render
-    if samples is not None:
-        render = dataclasses.replace(render, samples=samples)
+    if samples is not None or msaa is not None:
+        render = dataclasses.replace(render, samples=render.samples if samples is None else samples,
+                                     msaa=render.msaa if msaa is None else msaa)
     if filter is not None:
         render = dataclasses.replace(render, filter=filter)
     if mode is not None:

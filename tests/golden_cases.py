@@ -26,7 +26,7 @@ TOLERANCE = 1
 MAX_SHARE_OVER = 0.001
 
 _KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time", "samples", "sample_grid",
-         "filter"}
+         "filter", "msaa"}
 
 
 def cases() -> dict[str, dict]:
@@ -44,7 +44,7 @@ def render_case(case: dict) -> np.ndarray:
     size = tuple(case["size"]) if "size" in case else None
     scene = override(scene, mode=case.get("mode"), normal_map=case.get("normal_map"),
                      rotate=case.get("rotate"), size=size, samples=case.get("samples"),
-                     filter=case.get("filter"))
+                     filter=case.get("filter"), msaa=case.get("msaa"))
     if "sample_grid" in case:
         scene = dataclasses.replace(scene, render=dataclasses.replace(
             scene.render, sample_grid=case["sample_grid"]))

@@ -117,3 +117,115 @@ def test_a_transparent_background_gives_straight_alpha(tmp_path):
     with Image.open(tmp_path / "alpha.png") as read_back:
         assert read_back.mode == "RGBA"
         np.testing.assert_array_equal(np.asarray(read_back), image)
+
+
+# --- Multisampling -------------------------------------------------------------------------
+
+
+def msaa_points(k):
+    from rastercli.fixedpoint import MSAA_POSITIONS_16TH
+
+    return np.asarray(MSAA_POSITIONS_16TH[k], dtype=float) / 16.0
+
+
+def test_msaa_positions_are_the_standard_patterns_on_the_sub_pixel_grid():
+    for k in (2, 4, 8):
+        points = msaa_points(k)
+        assert len(points) == k and (np.abs(points) < 0.5).all()
+        # A rotated grid: no two samples share a column or a row.
+        assert len(set(points[:, 0])) == k and len(set(points[:, 1])) == k
+    assert msaa_points(4).tolist() == [[-0.125, -0.375], [0.375, -0.125], [-0.375, 0.125],
+                                       [0.125, 0.375]]
+
+
+@pytest.mark.parametrize("k", [2, 4, 8])
+def test_msaa_grid_covers_each_sample_once(tmp_path, k):
+    from tests.test_raster import grid_mesh
+
+    xs = [1.5, 4.0, 6.5, 7.25, 9.5, 12.0, 14.5]
+    ys = [1.5, 3.0, 5.5, 8.5, 10.75, 14.5]
+    mesh = grid_mesh(tmp_path, xs, ys, depth_of=lambda x, y: 1.0 + 0.1 * x + 0.05 * y,
+                     flip=(0, 3, 7, 10, 21))
+    scene = with_render(tiny_scene(mesh, cull="none"), msaa=k)
+    counts = Renderer(scene).render_frame(count_coverage=True).coverage
+    # Shared edges are watertight: each sample inside the grid's outline is covered exactly
+    # once (the outline's left and top edges own their samples, right and bottom do not).
+    centres = np.arange(16) + 0.5
+    sx = centres[None, :, None] + msaa_points(k)[None, None, :, 0]
+    sy = centres[:, None, None] + msaa_points(k)[None, None, :, 1]
+    inside = (sx >= 1.5) & (sx < 14.5) & (sy >= 1.5) & (sy < 14.5)
+    np.testing.assert_array_equal(counts, inside.sum(axis=2))
+    assert counts.max() == k
+
+
+def test_msaa_edge_pixels_are_the_exact_coverage_weighted_mix(tmp_path):
+    background = (0.2, 0.4, 0.6)
+    scene = tiny_scene(half_plane(tmp_path, 7.3), cull="none")
+    scene = with_render(scene, background=background, msaa=4)
+    image = Renderer(scene).render()
+    # Column 7's samples lie at x = 7.125, 7.375, 7.625, 7.875 (in some order): one of them
+    # left of the edge at 7.3; the triangle there is white (lit head-on).
+    expected = np.rint((1.0 + 3 * np.asarray(background)) / 4 * 255)
+    assert (image[:, 7] == expected).all()
+    assert (image[:, :7] == 255).all()
+    assert (image[:, 8:] == np.rint(np.asarray(background) * 255)).all()
+    # Transparent: the covered samples' colour, alpha a quarter.
+    image = Renderer(with_render(scene, transparent=True)).render()
+    assert (image[:, 7, :3] == 255).all() and (image[:, 7, 3] == 64).all()
+
+
+def test_msaa_interior_pixels_are_the_single_sample_pixels(default_scene):
+    from rastercli.scene import override
+
+    scene = override(default_scene, size=(320, 240))
+    single = Renderer(scene).render_frame(0.7)
+    multi = Renderer(with_render(scene, msaa=4)).render_frame(0.7)
+    ids = multi.triangle_ids
+    # Every sample on the triangle the pixel centre sees: shaded once at the centre, as is.
+    interior = (ids == ids[..., :1]).all(axis=2) & (ids[..., 0] == single.triangle_ids)
+    interior &= ids[..., 0] >= 0
+    assert interior.sum() > 500
+    np.testing.assert_array_equal(multi.image[interior], single.image[interior])
+    edges = ~interior & (ids >= 0).any(axis=2)
+    assert (multi.image[edges] != single.image[edges]).any()
+
+
+def test_msaa_is_the_same_with_one_and_two_threads(default_scene):
+    import numba
+
+    from rastercli.scene import override
+
+    scene = with_render(override(default_scene, size=(96, 72)), msaa=8)
+    previous = numba.get_num_threads()
+    try:
+        images = []
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            images.append(Renderer(scene).render(1.1))
+    finally:
+        numba.set_num_threads(previous)
+    np.testing.assert_array_equal(images[0], images[1])
+
+
+def test_msaa_and_supersampling_do_not_combine():
+    with pytest.raises(SceneError, match="render.msaa: cannot be combined with render.samples"):
+        RenderSettings(samples=4, msaa=4)
+    with pytest.raises(SceneError, match="render.msaa: must be 1, 2, 4 or 8, got 3"):
+        RenderSettings(msaa=3)
+
+
+def test_msaa_on_the_command_line(tmp_path, default_scene):
+    from click.testing import CliRunner
+
+    from rastercli.cli import main
+    from rastercli.scene import override
+
+    out = tmp_path / "m.png"
+    result = CliRunner().invoke(main, ["render", "--msaa", "2", "--size", "48x32", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    from PIL import Image
+
+    expected = Renderer(override(default_scene, size=(48, 32), msaa=2)).render()
+    np.testing.assert_array_equal(np.asarray(Image.open(out)), expected)
+    result = CliRunner().invoke(main, ["render", "--msaa", "4", "--samples", "4", "-o", str(out)])
+    assert result.exit_code == 1 and "cannot be combined with render.samples" in result.output

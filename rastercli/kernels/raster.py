@@ -14,8 +14,10 @@ from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 
 @njit(parallel=True, cache=True, nogil=True)
 def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
-              depth, triangle_ids, coverage, visible, band_spans):
-    """Fill depth (H, W) float64 with z/w and triangle_ids (H, W) int32 with screen triangles,
+              sample_offsets, depth, triangle_ids, coverage, visible, band_spans):
+    """Fill depth (H, W, K) float64 with z/w and triangle_ids (H, W, K) int32 with screen
+    triangles at the K sample positions sample_offsets (K, 2) int64 (sub-pixel units from the
+    pixel centre; one (0, 0) sample without multisampling),
     and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
     depth test: a superset of those left visible, for which the shader's attributes are set up.
 
@@ -28,7 +30,7 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
     (+inf, -1): only that span is cleared again, and the new span recorded. Rendering a 1080p
     frame clears the pixels near the model instead of 2 million of them.
     """
-    height, width = depth.shape
+    height, width, samples = depth.shape
     count_coverage = coverage.shape[0] == height
     for k in prange(band_order.shape[0]):
         band = band_order[k]
@@ -43,8 +45,9 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
         # Clear what the last frame may have drawn and what this one may draw.
         for y in range(row0, row1):
             for x in range(min(span0, band_spans[band, 0]), max(span1, band_spans[band, 1]) + 1):
-                depth[y, x] = np.inf
-                triangle_ids[y, x] = -1
+                for j in range(samples):
+                    depth[y, x, j] = np.inf
+                    triangle_ids[y, x, j] = -1
         band_spans[band, 0] = span0
         band_spans[band, 1] = span1
         for e in range(band_start[band], band_start[band + 1]):
@@ -67,15 +70,21 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
                 e1 = a1 * px0 + b1 * py + c1
                 e2 = a2 * px0 + b2 * py + c2
                 for x in range(x0, x1 + 1):
-                    if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0:
-                        if count_coverage:
-                            coverage[y, x] += 1
-                        # z/w is affine in screen space: the screen barycentrics weight it.
-                        z = (e0 * z0 + e1 * z1 + e2 * z2) * inv_area
-                        if z <= 1.0 and z < depth[y, x]:
-                            depth[y, x] = z
-                            triangle_ids[y, x] = s
-                            visible[s] = 1
+                    for j in range(samples):
+                        ox = sample_offsets[j, 0]
+                        oy = sample_offsets[j, 1]
+                        f0 = e0 + a0 * ox + b0 * oy
+                        f1 = e1 + a1 * ox + b1 * oy
+                        f2 = e2 + a2 * ox + b2 * oy
+                        if ((f0 - bias0) | (f1 - bias1) | (f2 - bias2)) >= 0:
+                            if count_coverage:
+                                coverage[y, x] += 1
+                            # z/w is affine in screen space: the screen barycentrics weight it.
+                            z = (f0 * z0 + f1 * z1 + f2 * z2) * inv_area
+                            if z <= 1.0 and z < depth[y, x, j]:
+                                depth[y, x, j] = z
+                                triangle_ids[y, x, j] = s
+                                visible[s] = 1
                     e0 += step0
                     e1 += step1
                     e2 += step2

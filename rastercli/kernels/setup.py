@@ -91,8 +91,8 @@ def _snap(x, y, z, w, width, height, offset_x, offset_y):
 
 
 @njit(inline="always")
-def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode, s, edges, areas,
-                           info, zw):
+def _setup_screen_triangle(corners, width, height, offset_x, offset_y, sample_reach, cull_mode, s,
+                           edges, areas, info, zw):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
@@ -120,10 +120,11 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode
         return False
     # Orient every triangle so that the inside has positive edge functions.
     sign = 1 if area2 > 0 else -1
-    x_min = min(sx[0], min(sx[1], sx[2]))
-    x_max = max(sx[0], max(sx[1], sx[2]))
-    y_min = min(sy[0], min(sy[1], sy[2]))
-    y_max = max(sy[0], max(sy[1], sy[2]))
+    # The box grown by how far a multisample lies from its pixel centre (0 for one sample).
+    x_min = min(sx[0], min(sx[1], sx[2])) - sample_reach
+    x_max = max(sx[0], max(sx[1], sx[2])) + sample_reach
+    y_min = min(sy[0], min(sy[1], sy[2])) - sample_reach
+    y_max = max(sy[0], max(sy[1], sy[2])) + sample_reach
     # The pixels whose centres (256·i + 128) lie in the box; an arithmetic shift floors.
     x0 = max(0, -((SUBPIXEL_HALF - x_min) >> SUBPIXEL_BITS))
     x1 = min(width - 1, (x_max - SUBPIXEL_HALF) >> SUBPIXEL_BITS)
@@ -209,12 +210,15 @@ def _bin(info, slots, used, height, band_rows):
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, guard_x, guard_y,
-                    cull_mode, band_rows, chunks):
+def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, sample_reach,
+                    guard_x, guard_y, cull_mode, band_rows, chunks):
     """Clip, cull, snap and bin every mesh triangle.
 
     triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
-    sample position relative to the pixel centre, in pixels (0, 0 for one sample). The triangles
+    sample position relative to the pixel centre, in pixels (0, 0 for one sample); sample_reach
+    (sub-pixel units) how far the farthest multisample lies from the pixel centre on an axis, so
+    that a triangle's pixel box and bands include every pixel with a sample it may cover. The
+    triangles
     are set up in `chunks` contiguous index ranges in parallel, each into its own slots, so the
     slot arrays below have unused slots between chunks; only the band lists index them. Returns:
       edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
@@ -273,8 +277,9 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
                     corners[0, q] = polygon[0, q]
                     corners[1, q] = polygon[i, q]
                     corners[2, q] = polygon[i + 1, q]
-                if _setup_screen_triangle(corners, width, height, offset_x, offset_y, cull_mode,
-                                          count, edges, areas, info, zw):
+                if _setup_screen_triangle(corners, width, height, offset_x, offset_y,
+                                          sample_reach, cull_mode, count, edges, areas, info,
+                                          zw):
                     info[count, 0] = f
                     info[count, 1] = -1
                     if planes:

@@ -299,8 +299,8 @@ def setup_attributes(visible, screen, mesh, attributes):
 def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, maps, constants,
           lighting, quality, mode, normal_map, background, transparent, image, accumulator):
     """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
-    screen triangle per pixel (triangle_ids (H, W) int32, -1 for none; band_spans (B, 2) int64
-    the columns where a band can have any, as the raster stage left them).
+    screen triangle per sample (triangle_ids (H, W, K) int32, -1 for none, K the multisamples;
+    band_spans (B, 2) int64 the columns where a band can have any, as the raster stage left them).
 
     attributes: Attributes set up for the visible triangles; texels, maps, constants: the
     materials' maps as sample_map reads them; lighting: Lighting; quality: Quality; mode a
@@ -308,7 +308,7 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
     transparent: bool, the image is (H, W, 4) RGBA (straight alpha) and the accumulator has the
     covered-sample count as its fourth channel.
     """
-    height, width = triangle_ids.shape
+    height, width, samples = triangle_ids.shape
     lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
     intensity = lighting.intensity
     shininess = lighting.shininess
@@ -330,96 +330,155 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
             _store_background(image, accumulator, y, 0, span0, background, transparent)
             _store_background(image, accumulator, y, span1, width, background, transparent)
             for x in range(span0, span1):
-                s = triangle_ids[y, x]
-                if s < 0:
-                    _store_background(image, accumulator, y, x, x + 1, background, transparent)
-                    continue
-                # Perspective-correct attributes from the triangle's planes (render spec,
-                # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
-                dx = x - origin[s, 0]
-                dy = y - origin[s, 1]
-                inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
-                material = materials[s]
-                nx, ny, nz, ok = _normalize(_at(normal, s, 0, dx, dy, inv_w),
-                                            _at(normal, s, 1, dx, dy, inv_w),
-                                            _at(normal, s, 2, dx, dy, inv_w))
-                if not ok:  # a zero-length normal falls back to the face normal
-                    nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
-                u = v = 0.0
-                if needs_uv:
-                    u = _at(uv, s, 0, dx, dy, inv_w)
-                    v = _at(uv, s, 1, dx, dy, inv_w)
-                if normal_map:
-                    tx, ty, tz, ok = _normalize(_at(tangent, s, 0, dx, dy, inv_w),
-                                                _at(tangent, s, 1, dx, dy, inv_w),
-                                                _at(tangent, s, 2, dx, dy, inv_w))
-                    if not ok:
-                        tx, ty, tz = _perpendicular(nx, ny, nz)
-                    h = _at(handedness, s, 0, dx, dy, inv_w)
-                    sign = -1.0 if h < 0.0 else 1.0
-                    bx = sign * (ny * tz - nz * ty)
-                    by = sign * (nz * tx - nx * tz)
-                    bz = sign * (nx * ty - ny * tx)
-                    sr, sg, sb = sample_map(texels, maps, constants, material, KIND_NORMAL, u, v,
-                                            filter_mode, 0.0, 0.0, 0.0, 0.0)
-                    sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
-                    mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
-                                                sr * ty + sg * by + sb * ny,
-                                                sr * tz + sg * bz + sb * nz)
-                    if ok:
-                        nx, ny, nz = mx, my, mz
+                # Multisampling (render spec, "Quality settings"): each triangle covering any of
+                # the pixel's samples is shaded once, at the pixel centre, and its colour counts
+                # for the samples it covers. With one sample this is the plain pixel.
+                red = green = blue = 0.0
+                covered = 0
+                for j in range(samples):
+                    s = triangle_ids[y, x, j]
+                    if s < 0 or _seen_before(triangle_ids, y, x, j, s):
+                        continue
+                    count = 1
+                    for i in range(j + 1, samples):
+                        count += triangle_ids[y, x, i] == s
+                    r, g, b = _shade_pixel(
+                        s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
+                        materials, origin, texels, maps, constants, lx, ly, lz, intensity,
+                        shininess, ambient, camera, filter_mode, mode, normal_map, needs_uv,
+                        needs_view)
+                    red += count * min(max(r, 0.0), 1.0)
+                    green += count * min(max(g, 0.0), 1.0)
+                    blue += count * min(max(b, 0.0), 1.0)
+                    covered += count
+                _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
+                           background, transparent)
 
-                observed_area = max(0.0, -(nx * lx + ny * ly + nz * lz))
-                r = g = b = 0.0
-                if mode == MODE_OBSERVED_AREA:
-                    r = g = b = observed_area
-                if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
-                    # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
-                    dr, dg, db = sample_map(texels, maps, constants, material, KIND_DIFFUSE, u, v,
-                                            filter_mode, 0.0, 0.0, 0.0, 0.0)
-                    r += intensity * dr / math.pi * observed_area
-                    g += intensity * dg / math.pi * observed_area
-                    b += intensity * db / math.pi * observed_area
-                if needs_view:
-                    # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
-                    vx, vy, vz, ok = _normalize(_at(world, s, 0, dx, dy, inv_w) - camera[0],
-                                                _at(world, s, 1, dx, dy, inv_w) - camera[1],
-                                                _at(world, s, 2, dx, dy, inv_w) - camera[2])
-                    n_dot_l = nx * lx + ny * ly + nz * lz
-                    rx = lx - 2.0 * n_dot_l * nx
-                    ry = ly - 2.0 * n_dot_l * ny
-                    rz = lz - 2.0 * n_dot_l * nz
-                    cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
-                    gloss, _, _ = sample_map(texels, maps, constants, material, KIND_GLOSS, u, v,
-                                             filter_mode, 0.0, 0.0, 0.0, 0.0)
-                    exponent = gloss * shininess
-                    # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
-                    if cosine > 0.0:
-                        phong = cosine ** exponent
-                    else:
-                        phong = 1.0 if exponent == 0.0 else 0.0
-                    kr, kg, kb = sample_map(texels, maps, constants, material, KIND_SPECULAR, u,
-                                            v, filter_mode, 0.0, 0.0, 0.0, 0.0)
-                    r += kr * phong * observed_area
-                    g += kg * phong * observed_area
-                    b += kb * phong * observed_area
-                if mode == MODE_COMBINED:
-                    r += ambient[0]
-                    g += ambient[1]
-                    b += ambient[2]
-                # MaxToOne: if the largest channel exceeds 1, divide all three by it.
-                top = max(r, max(g, b))
-                if top > 1.0:
-                    r, g, b = r / top, g / top, b / top
-                _store(image, accumulator, y, x, r, g, b, transparent)
+
+@njit(inline="always")
+def _seen_before(triangle_ids, y, x, j, s):
+    """Whether an earlier sample of the pixel has triangle s (it was shaded then)."""
+    for i in range(j):
+        if triangle_ids[y, x, i] == s:
+            return True
+    return False
+
+
+@njit(inline="always")
+def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, background,
+               transparent):
+    """A pixel from the sum of its covered samples' colours (each in [0, 1]): the mean of all
+    its samples, the uncovered ones the background (transparent: the mean of the covered ones,
+    alpha their share)."""
+    if covered == 0:
+        _store_background(image, accumulator, y, x, x + 1, background, transparent)
+    elif covered == samples:
+        inv = 1.0 / samples
+        _store(image, accumulator, y, x, red * inv, green * inv, blue * inv, transparent)
+    elif transparent:
+        inv = 1.0 / covered
+        _store(image, accumulator, y, x, red * inv, green * inv, blue * inv, True)
+        image[y, x, 3] = _to_byte(covered / samples)
+    else:
+        rest = samples - covered
+        inv = 1.0 / samples
+        _store(image, accumulator, y, x, (red + rest * background[0]) * inv,
+               (green + rest * background[1]) * inv, (blue + rest * background[2]) * inv, False)
+
+
+@njit(inline="always")
+def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
+                 materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
+                 ambient, camera, filter_mode, mode, normal_map, needs_uv, needs_view):
+    """PixelShading of screen triangle s at the centre of pixel (x, y), before clamping: the
+    colour after MaxToOne."""
+    # Perspective-correct attributes from the triangle's planes (render spec,
+    # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
+    dx = x - origin[s, 0]
+    dy = y - origin[s, 1]
+    inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
+    material = materials[s]
+    nx, ny, nz, ok = _normalize(_at(normal, s, 0, dx, dy, inv_w),
+                                _at(normal, s, 1, dx, dy, inv_w),
+                                _at(normal, s, 2, dx, dy, inv_w))
+    if not ok:  # a zero-length normal falls back to the face normal
+        nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
+    u = v = 0.0
+    if needs_uv:
+        u = _at(uv, s, 0, dx, dy, inv_w)
+        v = _at(uv, s, 1, dx, dy, inv_w)
+    if normal_map:
+        tx, ty, tz, ok = _normalize(_at(tangent, s, 0, dx, dy, inv_w),
+                                    _at(tangent, s, 1, dx, dy, inv_w),
+                                    _at(tangent, s, 2, dx, dy, inv_w))
+        if not ok:
+            tx, ty, tz = _perpendicular(nx, ny, nz)
+        h = _at(handedness, s, 0, dx, dy, inv_w)
+        sign = -1.0 if h < 0.0 else 1.0
+        bx = sign * (ny * tz - nz * ty)
+        by = sign * (nz * tx - nx * tz)
+        bz = sign * (nx * ty - ny * tx)
+        sr, sg, sb = sample_map(texels, maps, constants, material, KIND_NORMAL, u, v,
+                                filter_mode, 0.0, 0.0, 0.0, 0.0)
+        sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
+        mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
+                                    sr * ty + sg * by + sb * ny,
+                                    sr * tz + sg * bz + sb * nz)
+        if ok:
+            nx, ny, nz = mx, my, mz
+
+    observed_area = max(0.0, -(nx * lx + ny * ly + nz * lz))
+    r = g = b = 0.0
+    if mode == MODE_OBSERVED_AREA:
+        r = g = b = observed_area
+    if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
+        # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
+        dr, dg, db = sample_map(texels, maps, constants, material, KIND_DIFFUSE, u, v,
+                                filter_mode, 0.0, 0.0, 0.0, 0.0)
+        r += intensity * dr / math.pi * observed_area
+        g += intensity * dg / math.pi * observed_area
+        b += intensity * db / math.pi * observed_area
+    if needs_view:
+        # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
+        vx, vy, vz, ok = _normalize(_at(world, s, 0, dx, dy, inv_w) - camera[0],
+                                    _at(world, s, 1, dx, dy, inv_w) - camera[1],
+                                    _at(world, s, 2, dx, dy, inv_w) - camera[2])
+        n_dot_l = nx * lx + ny * ly + nz * lz
+        rx = lx - 2.0 * n_dot_l * nx
+        ry = ly - 2.0 * n_dot_l * ny
+        rz = lz - 2.0 * n_dot_l * nz
+        cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
+        gloss, _, _ = sample_map(texels, maps, constants, material, KIND_GLOSS, u, v,
+                                 filter_mode, 0.0, 0.0, 0.0, 0.0)
+        exponent = gloss * shininess
+        # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
+        if cosine > 0.0:
+            phong = cosine ** exponent
+        else:
+            phong = 1.0 if exponent == 0.0 else 0.0
+        kr, kg, kb = sample_map(texels, maps, constants, material, KIND_SPECULAR, u,
+                                v, filter_mode, 0.0, 0.0, 0.0, 0.0)
+        r += kr * phong * observed_area
+        g += kg * phong * observed_area
+        b += kb * phong * observed_area
+    if mode == MODE_COMBINED:
+        r += ambient[0]
+        g += ambient[1]
+        b += ambient[2]
+    # MaxToOne: if the largest channel exceeds 1, divide all three by it.
+    top = max(r, max(g, b))
+    if top > 1.0:
+        r, g, b = r / top, g / top, b / top
+    return r, g, b
 
 
 @njit(parallel=True, cache=True, nogil=True)
 def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background,
                 transparent, image):
-    """Depth mode at one sample: covered pixels gray by (z - z_min)/(z_max - z_min), near dark.
-    (Supersampled depth goes through accumulate_depth and resolve_depth.)"""
-    height, width = triangle_ids.shape
+    """Depth mode in one pass: covered samples gray by (z - z_min)/(z_max - z_min), near dark,
+    each of the K samples (triangle_ids and depth (H, W, K)) counting once. (Supersampled depth
+    goes through accumulate_depth and resolve_depth.)"""
+    height, width, samples = triangle_ids.shape
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
     no_accumulator = np.zeros((0, 0, image.shape[2]))
@@ -428,12 +487,14 @@ def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, backgr
         row1 = min(height, row0 + band_rows)
         for y in range(row0, row1):
             for x in range(width):
-                if triangle_ids[y, x] < 0:
-                    _store_background(image, no_accumulator, y, x, x + 1, background,
-                                      transparent)
-                else:
-                    gray = (depth[y, x] - z_min) * inv_span
-                    _store(image, no_accumulator, y, x, gray, gray, gray, transparent)
+                gray = 0.0
+                covered = 0
+                for j in range(samples):
+                    if triangle_ids[y, x, j] >= 0:
+                        gray += min(max((depth[y, x, j] - z_min) * inv_span, 0.0), 1.0)
+                        covered += 1
+                _store_mix(image, no_accumulator, y, x, gray, gray, gray, covered, samples,
+                           background, transparent)
 
 
 @njit(parallel=True, cache=True, nogil=True)
@@ -456,16 +517,16 @@ def resolve(accumulator, samples, transparent, image):
 @njit(parallel=True, cache=True, nogil=True)
 def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
     """Depth mode, one supersampling pass: add each covered sample's z/w to accumulator[..., 0]
-    and count it in accumulator[..., 1] (H, W, 3 or 4) float64. The gray of a sample is affine
+    and count it in accumulator[..., 1] (H, W, 3 or 4) float64 (one multisample: (H, W, 1)). The gray of a sample is affine
     in z, so resolve_depth can map the sums with the frame's one z range once every pass is in."""
-    height, width = triangle_ids.shape
+    height, width = triangle_ids.shape[:2]
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
         for y in range(row0, row1):
             for x in range(width):
-                if triangle_ids[y, x] >= 0:
-                    accumulator[y, x, 0] += depth[y, x]
+                if triangle_ids[y, x, 0] >= 0:
+                    accumulator[y, x, 0] += depth[y, x, 0]
                     accumulator[y, x, 1] += 1.0
 
 
