@@ -70,6 +70,19 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
                 e1 = a1 * px0 + b1 * py + c1
                 e2 = a2 * px0 + b2 * py + c2
                 for x in range(x0, x1 + 1):
+                    if samples == 1:  # the pixel centre alone: no per-sample offsets
+                        if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0:
+                            if count_coverage:
+                                coverage[y, x] += 1
+                            z = (e0 * z0 + e1 * z1 + e2 * z2) * inv_area
+                            if z <= 1.0 and z < depth[y, x, 0]:
+                                depth[y, x, 0] = z
+                                triangle_ids[y, x, 0] = s
+                                visible[s] = 1
+                        e0 += step0
+                        e1 += step1
+                        e2 += step2
+                        continue
                     for j in range(samples):
                         ox = sample_offsets[j, 0]
                         oy = sample_offsets[j, 1]
