@@ -308,19 +308,7 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
     transparent: bool, the image is (H, W, 4) RGBA (straight alpha) and the accumulator has the
     covered-sample count as its fourth channel.
     """
-    height, width, samples = triangle_ids.shape
-    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
-    intensity = lighting.intensity
-    shininess = lighting.shininess
-    ambient = lighting.ambient
-    camera = lighting.camera_position
-    filter_mode = quality.filter_mode
-    needs_uv = mode != MODE_OBSERVED_AREA or normal_map
-    needs_view = mode == MODE_SPECULAR or mode == MODE_COMBINED
-    # Named arrays out of the tuple before the parallel loop (numba's parfor lowering does not
-    # take attributes of a tuple argument inside it reliably).
-    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
-        attributes
+    height, width = triangle_ids.shape[:2]
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
@@ -329,30 +317,51 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
         for y in range(row0, row1):
             _store_background(image, accumulator, y, 0, span0, background, transparent)
             _store_background(image, accumulator, y, span1, width, background, transparent)
-            for x in range(span0, span1):
-                # Multisampling (render spec, "Quality settings"): each triangle covering any of
-                # the pixel's samples is shaded once, at the pixel centre, and its colour counts
-                # for the samples it covers. With one sample this is the plain pixel.
-                red = green = blue = 0.0
-                covered = 0
-                for j in range(samples):
-                    s = triangle_ids[y, x, j]
-                    if s < 0 or _seen_before(triangle_ids, y, x, j, s):
-                        continue
-                    count = 1
-                    for i in range(j + 1, samples):
-                        count += triangle_ids[y, x, i] == s
-                    r, g, b = _shade_pixel(
-                        s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
-                        materials, origin, texels, maps, constants, lx, ly, lz, intensity,
-                        shininess, ambient, camera, filter_mode, mode, normal_map, needs_uv,
-                        needs_view)
-                    red += count * min(max(r, 0.0), 1.0)
-                    green += count * min(max(g, 0.0), 1.0)
-                    blue += count * min(max(b, 0.0), 1.0)
-                    covered += count
-                _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
-                           background, transparent)
+            _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
+                       lighting, quality, mode, normal_map, background, transparent, image,
+                       accumulator)
+
+
+@njit(cache=True, nogil=True)
+def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+               quality, mode, normal_map, background, transparent, image, accumulator):
+    """Pixels span0…span1 - 1 of row y (shade's arguments). A function of its own, called per
+    row: the per-pixel code compiled inside the parallel loop took twice as long to compile."""
+    samples = triangle_ids.shape[2]
+    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
+    intensity = lighting.intensity
+    shininess = lighting.shininess
+    ambient = lighting.ambient
+    camera = lighting.camera_position
+    filter_mode = quality.filter_mode
+    # Named arrays out of the tuple once per row, not per pixel (each would be a new reference).
+    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
+        attributes
+    needs_uv = mode != MODE_OBSERVED_AREA or normal_map
+    needs_view = mode == MODE_SPECULAR or mode == MODE_COMBINED
+    for x in range(span0, span1):
+        # Multisampling (render spec, "Quality settings"): each triangle covering any of the
+        # pixel's samples is shaded once, at the pixel centre, and its colour counts for the
+        # samples it covers. With one sample this is the plain pixel.
+        red = green = blue = 0.0
+        covered = 0
+        for j in range(samples):
+            s = triangle_ids[y, x, j]
+            if s < 0 or _seen_before(triangle_ids, y, x, j, s):
+                continue
+            count = 1
+            for i in range(j + 1, samples):
+                count += triangle_ids[y, x, i] == s
+            r, g, b = _shade_pixel(
+                s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
+                materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
+                ambient, camera, filter_mode, mode, normal_map, needs_uv, needs_view)
+            red += count * min(max(r, 0.0), 1.0)
+            green += count * min(max(g, 0.0), 1.0)
+            blue += count * min(max(b, 0.0), 1.0)
+            covered += count
+        _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, background,
+                   transparent)
 
 
 @njit(inline="always")
@@ -372,18 +381,19 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
     alpha their share)."""
     if covered == 0:
         _store_background(image, accumulator, y, x, x + 1, background, transparent)
-    elif covered == samples:
-        inv = 1.0 / samples
-        _store(image, accumulator, y, x, red * inv, green * inv, blue * inv, transparent)
-    elif transparent:
+        return
+    if transparent:
         inv = 1.0 / covered
-        _store(image, accumulator, y, x, red * inv, green * inv, blue * inv, True)
-        image[y, x, 3] = _to_byte(covered / samples)
-    else:
+        r, g, b = red * inv, green * inv, blue * inv
+    else:  # all covered: rest is 0 and the sums are divided as they are
         rest = samples - covered
         inv = 1.0 / samples
-        _store(image, accumulator, y, x, (red + rest * background[0]) * inv,
-               (green + rest * background[1]) * inv, (blue + rest * background[2]) * inv, False)
+        r = (red + rest * background[0]) * inv
+        g = (green + rest * background[1]) * inv
+        b = (blue + rest * background[2]) * inv
+    _store(image, accumulator, y, x, r, g, b, transparent)
+    if transparent and covered < samples:
+        image[y, x, 3] = _to_byte(covered / samples)
 
 
 @njit(inline="always")
