@@ -25,3 +25,14 @@ MODE_DEPTH = 4
 CULL_BACK = 0
 CULL_FRONT = 1
 CULL_NONE = 2
+
+# Map kinds: the index of each kind in materials.MAP_KINDS, as the texture pool's tables use it.
+KIND_DIFFUSE = 0
+KIND_NORMAL = 1
+KIND_SPECULAR = 2
+KIND_GLOSS = 3
+
+# Texture filters (render spec, "Textures" and "Mipmaps").
+FILTER_NEAREST = 0
+FILTER_BILINEAR = 1
+FILTER_TRILINEAR = 2

@@ -1,0 +1,138 @@
+"""Texture sampling from the texture pool (render spec, "Textures" and "Mipmaps").
+
+The pool (rastercli.texture_pool) holds every level of every map in one (T, 3) uint8 array; a
+map is a row of the (n_materials, 4, 4) int64 descriptor table, its columns the MAP_* constants.
+Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major with row 0 at the
+top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
+and kind.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from rastercli.kernels import FILTER_BILINEAR, FILTER_NEAREST
+
+# Columns of the descriptor table.
+MAP_OFFSET = 0  # row of level 0's first texel in the pool
+MAP_WIDTH = 1  # level 0's size in texels; 0 means "the constant"
+MAP_HEIGHT = 2
+MAP_LEVELS = 3  # 1 without mipmaps
+
+# Below this magnitude a floored texel coordinate converts to int64 exactly and wraps in
+# integers; beyond it (and for inf and NaN) the rare float path below takes over.
+_INT64_SAFE = 2.0 ** 62
+# k / 255.0 for every byte k, the very quotient a division gives, without the division.
+_UNIT_OF_BYTE = np.arange(256) / 255.0
+
+
+@njit(inline="always")
+def _wrap(index, size):
+    """An integral float index modulo size, as an int in [0, size), for any float: repeat
+    wrapping, never out of bounds. Powers of two take a mask, other sizes a modulo only when the
+    index is outside the first tile. Huge indices wrap by the float remainder, which is exact for
+    every finite integral float (an int64 conversion would overflow); inf and NaN give 0."""
+    if abs(index) < _INT64_SAFE:  # also false for NaN
+        i = np.int64(index)
+        if size & (size - 1) == 0:
+            return i & (size - 1)
+        if 0 <= i < size:
+            return i
+        return i % size  # numba's integer % is Python's: in [0, size) for a positive size
+    if not math.isfinite(index):
+        return np.int64(0)
+    wrapped = np.int64(index % size)
+    return wrapped if 0 <= wrapped < size else np.int64(0)
+
+
+@njit(inline="always")
+def _nearest(texels, offset, width, height, u, v):
+    """Texel (floor(u·W) mod W, floor(v·H) mod H) of the level at `offset`, as floats in [0, 1]."""
+    col = _wrap(np.floor(u * width), width)
+    row = _wrap(np.floor(v * height), height)
+    t = offset + row * width + col
+    return _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
+
+
+@njit(inline="always")
+def _bilinear(texels, offset, width, height, u, v):
+    """The four texels of the level at `offset` around (u·W - ½, v·H - ½), each wrapped,
+    weighted by distance, as floats in [0, 1]."""
+    x = u * width - 0.5
+    y = v * height - 0.5
+    x_floor = np.floor(x)
+    y_floor = np.floor(y)
+    fx = x - x_floor
+    fy = y - y_floor
+    c0 = _wrap(x_floor, width)
+    c1 = c0 + 1
+    if c1 == width:
+        c1 = 0
+    r0 = _wrap(y_floor, height)
+    r1 = r0 + 1
+    if r1 == height:
+        r1 = 0
+    t00 = offset + r0 * width + c0
+    t01 = offset + r0 * width + c1
+    t10 = offset + r1 * width + c0
+    t11 = offset + r1 * width + c1
+    w00 = (1.0 - fx) * (1.0 - fy)
+    w01 = fx * (1.0 - fy)
+    w10 = (1.0 - fx) * fy
+    w11 = fx * fy
+    red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
+           + w11 * texels[t11, 0]) / 255.0
+    green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
+             + w11 * texels[t11, 1]) / 255.0
+    blue = (w00 * texels[t00, 2] + w01 * texels[t01, 2] + w10 * texels[t10, 2]
+            + w11 * texels[t11, 2]) / 255.0
+    return red, green, blue
+
+
+@njit(inline="always")
+def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
+               du_dx, dv_dx, du_dy, dv_dy):
+    """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
+    constant.
+
+    texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
+    float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
+    derivatives (uv units per pixel) are read for trilinear only: λ = log2 ρ, taken as
+    ½·log2 ρ² (one logarithm, no square root), chooses and blends two levels.
+    """
+    width = maps[material, kind, MAP_WIDTH]
+    if width == 0:
+        return constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    offset = maps[material, kind, MAP_OFFSET]
+    height = maps[material, kind, MAP_HEIGHT]
+    if filter_mode == FILTER_NEAREST:
+        return _nearest(texels, offset, width, height, u, v)
+    levels = maps[material, kind, MAP_LEVELS]
+    if filter_mode == FILTER_BILINEAR or levels == 1:
+        return _bilinear(texels, offset, width, height, u, v)
+    # Trilinear: ρ² in level-0 texels per pixel, the larger of the x and y footprints.
+    sx = du_dx * width
+    tx = dv_dx * height
+    sy = du_dy * width
+    ty = dv_dy * height
+    rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
+    if not rho2 > 1.0:  # λ ≤ 0 (and NaN derivatives): magnified, level 0
+        return _bilinear(texels, offset, width, height, u, v)
+    lod = 0.5 * math.log2(rho2)
+    last = levels - 1
+    base = last if lod >= last else np.int64(math.floor(lod))
+    for _ in range(base):
+        offset += width * height
+        width = max(1, width >> 1)
+        height = max(1, height >> 1)
+    r0, g0, b0 = _bilinear(texels, offset, width, height, u, v)
+    if base == last:  # both levels clamp to the last one
+        return r0, g0, b0
+    frac = lod - base
+    offset += width * height
+    width = max(1, width >> 1)
+    height = max(1, height >> 1)
+    r1, g1, b1 = _bilinear(texels, offset, width, height, u, v)
+    return ((1.0 - frac) * r0 + frac * r1, (1.0 - frac) * g0 + frac * g1,
+            (1.0 - frac) * b0 + frac * b1)

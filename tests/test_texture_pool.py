@@ -1,0 +1,306 @@
+"""The texture pool and its sampler: layout, sharing, mipmap levels and every filter, exactly."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from rastercli.kernels import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, KIND_DIFFUSE,
+                               KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
+from rastercli.kernels.texture import sample_map
+from rastercli.materials import MAP_KINDS, Material
+from rastercli.mipmaps import mipmap_levels, next_level
+from rastercli.texture_pool import build_texture_pool
+
+RNG = np.random.default_rng(8)
+FILTERS = (FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR)
+
+
+def random_image(height, width):
+    return RNG.integers(0, 256, (height, width, 3), dtype=np.uint8)
+
+
+# Not cached: numba's cache does not see changes in the functions a cached one inlines, and this
+# must always test the sampler as it is now.
+@njit
+def sample_all(pool_texels, maps, constants, material, kind, u, v, filter_mode, derivatives):
+    """sample_map at every (u[i], v[i]) with derivatives[i] = (du_dx, dv_dx, du_dy, dv_dy)."""
+    out = np.empty((u.shape[0], 3))
+    for i in range(u.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = sample_map(
+            pool_texels, maps, constants, material, kind, u[i], v[i], filter_mode,
+            derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3])
+    return out
+
+
+def sample(pool, material, kind, u, v, filter_mode, derivatives=(0.0, 0.0, 0.0, 0.0)):
+    u = np.atleast_1d(np.asarray(u, dtype=np.float64))
+    v = np.broadcast_to(np.asarray(v, dtype=np.float64), u.shape).copy()
+    derivatives = np.broadcast_to(np.asarray(derivatives, dtype=np.float64), (len(u), 4)).copy()
+    return sample_all(pool.texels, pool.maps, pool.constants, material, kind, u, v, filter_mode,
+                      derivatives)
+
+
+# The sampling formulas of the shader before the pool, in numpy: nearest and bilinear must give
+# exactly these bits.
+def reference_wrap(index, size):
+    with np.errstate(invalid="ignore"):
+        wrapped = np.where(np.isfinite(index), np.remainder(index, size), 0.0)
+    result = np.where(np.isfinite(wrapped), wrapped, 0.0).astype(np.int64)
+    return np.where((0 <= result) & (result < size), result, 0)
+
+
+def reference_texel(texture, u, v, bilinear):
+    h, w = texture.shape[:2]
+    with np.errstate(invalid="ignore", over="ignore"):
+        if not bilinear:
+            col = reference_wrap(np.floor(u * w), w)
+            row = reference_wrap(np.floor(v * h), h)
+            return texture[row, col] / 255.0
+        x = u * w - 0.5
+        y = v * h - 0.5
+        x_floor = np.floor(x)
+        y_floor = np.floor(y)
+        fx = (x - x_floor)[:, None]
+        fy = (y - y_floor)[:, None]
+        c0 = reference_wrap(x_floor, w)
+        c1 = (c0 + 1) % w
+        r0 = reference_wrap(y_floor, h)
+        r1 = (r0 + 1) % h
+        w00 = (1.0 - fx) * (1.0 - fy)
+        w01 = fx * (1.0 - fy)
+        w10 = (1.0 - fx) * fy
+        w11 = fx * fy
+        return (w00 * texture[r0, c0] + w01 * texture[r0, c1] + w10 * texture[r1, c0]
+                + w11 * texture[r1, c1]) / 255.0
+
+
+def assert_same_bits(actual, expected):
+    """Equal bit for bit (-0.0 is not 0.0), NaN where the other is NaN."""
+    actual, expected = np.asarray(actual), np.asarray(expected)
+    assert actual.shape == expected.shape
+    np.testing.assert_array_equal(np.isnan(actual), np.isnan(expected))
+    finite = ~np.isnan(expected)
+    np.testing.assert_array_equal(actual[finite].view(np.uint64), expected[finite].view(np.uint64))
+
+
+# --- Layout -----------------------------------------------------------------------------------
+
+def test_descriptors_point_at_each_map_and_its_levels():
+    diffuse, gloss = random_image(2, 4), random_image(3, 5)
+    materials = [Material("a", diffuse=diffuse, specular=(0.25, 0.5, 0.75), gloss=gloss),
+                 Material("b", diffuse=(0.1, 0.2, 0.3), normal=gloss)]
+    pool = build_texture_pool(materials, ("diffuse", "specular", "gloss"), mipmaps=True)
+    assert pool.texels.dtype == np.uint8 and pool.texels.shape == (8 + 2 + 1 + 15 + 2 + 1, 3)
+    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, 4, 4)
+    assert pool.constants.dtype == np.float64 and pool.constants.shape == (2, 4, 3)
+    assert not (pool.texels.flags.writeable or pool.maps.flags.writeable
+                or pool.constants.flags.writeable)
+    # (offset, width, height, levels); the normal kind was not asked for.
+    np.testing.assert_array_equal(pool.maps, [
+        [[0, 4, 2, 3], [0, 0, 0, 0], [0, 0, 0, 0], [11, 5, 3, 3]],
+        [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],
+    ])
+    np.testing.assert_array_equal(pool.constants[0, KIND_SPECULAR], (0.25, 0.5, 0.75))
+    np.testing.assert_array_equal(pool.constants[1, KIND_DIFFUSE], (0.1, 0.2, 0.3))
+    assert np.count_nonzero(pool.constants) == 6
+    for image, offset in ((diffuse, 0), (gloss, 11)):
+        for level in mipmap_levels(image):
+            size = level.shape[0] * level.shape[1]
+            np.testing.assert_array_equal(pool.texels[offset:offset + size], level.reshape(-1, 3))
+            offset += size
+
+
+def test_without_mipmaps_a_map_is_its_level_zero():
+    image = random_image(3, 5)
+    pool = build_texture_pool([Material(normal=image)], MAP_KINDS, mipmaps=False)
+    np.testing.assert_array_equal(pool.maps[0, KIND_NORMAL], (0, 5, 3, 1))
+    np.testing.assert_array_equal(pool.texels, image.reshape(-1, 3))
+
+
+def test_a_material_without_images_gives_an_empty_pool():
+    pool = build_texture_pool([Material(diffuse=(1.0, 0.5, 0.0))], MAP_KINDS, mipmaps=True)
+    assert pool.texels.shape == (0, 3)
+    assert sample(pool, 0, KIND_DIFFUSE, 0.3, 0.3, FILTER_TRILINEAR).tolist() == [[1.0, 0.5, 0.0]]
+
+
+def test_images_with_the_same_content_share_their_texels():
+    atlas, other = random_image(4, 4), random_image(4, 4)
+    materials = ([Material(f"part{i}", diffuse=atlas, gloss=atlas) for i in range(30)]
+                 + [Material("copy", diffuse=atlas.copy(), specular=other),
+                    Material("view", diffuse=np.asfortranarray(atlas))])
+    pool = build_texture_pool(materials, MAP_KINDS, mipmaps=True)
+    chain = 16 + 4 + 1
+    assert len(pool.texels) == 2 * chain
+    assert (pool.maps[:, KIND_DIFFUSE] == (0, 4, 4, 3)).all()
+    assert (pool.maps[:30, KIND_GLOSS] == (0, 4, 4, 3)).all()
+    np.testing.assert_array_equal(pool.maps[30, KIND_SPECULAR], (chain, 4, 4, 3))
+
+
+def test_same_bytes_in_another_shape_are_another_image():
+    image = random_image(2, 8)
+    pool = build_texture_pool([Material(diffuse=image), Material(diffuse=image.reshape(8, 2, 3))],
+                              ("diffuse",), mipmaps=False)
+    np.testing.assert_array_equal(pool.maps[:, KIND_DIFFUSE], [[0, 8, 2, 1], [16, 2, 8, 1]])
+
+
+def test_a_map_that_is_not_an_rgb_byte_image_is_refused():
+    with pytest.raises(ValueError, match="material 'paint': the gloss map must be an"):
+        build_texture_pool([Material("paint", gloss=np.zeros((2, 2, 4), np.uint8))], MAP_KINDS,
+                           mipmaps=False)
+    with pytest.raises(ValueError, match="unknown map kinds"):
+        build_texture_pool([], ("albedo",), mipmaps=False)
+
+
+@pytest.mark.parametrize("filter_mode", FILTERS)
+def test_constants_come_back_exactly(filter_mode):
+    constant = (0.1, 1.0 / 3.0, 2.5)
+    pool = build_texture_pool([Material(diffuse=random_image(2, 2), gloss=constant)], MAP_KINDS,
+                              mipmaps=True)
+    u = np.array([0.3, np.nan, np.inf, -1e300])
+    result = sample(pool, 0, KIND_GLOSS, u, u, filter_mode, (np.inf, 1.0, 0.0, 0.0))
+    assert_same_bits(result, np.tile(constant, (4, 1)))
+    assert (sample(pool, 0, KIND_SPECULAR, u, u, filter_mode) == 0.0).all()
+
+
+# --- Nearest and bilinear: the shader's formulas, bit for bit ----------------------------------
+
+ADVERSARIAL = np.array([0.0, -0.0, 1.0, -1.0, 0.5, 1.0 - 2.0 ** -53, -2.0 ** -60, -1e-300,
+                        2.0 ** -1074, 2.0 ** 52, 2.0 ** 60, -2.0 ** 60, 2.0 ** 62, 2.0 ** 63,
+                        3e38, -1e300, 1.7e308, np.inf, -np.inf, np.nan, 0.25, 0.125, 7.0 / 3.0])
+
+
+def uv_cases():
+    """Every adversarial value against every other, and random uv near the map, a few tiles
+    away and at every magnitude up to 2^70."""
+    u, v = (grid.ravel() for grid in np.meshgrid(ADVERSARIAL, ADVERSARIAL))
+    near = RNG.uniform(-3.0, 3.0, (2, 4000))
+    magnitudes = RNG.choice([-1.0, 1.0], (2, 4000)) * 2.0 ** RNG.uniform(-30, 70, (2, 4000))
+    return np.concatenate([u, near[0], magnitudes[0]]), np.concatenate([v, near[1], magnitudes[1]])
+
+
+@pytest.mark.parametrize("shape", [(8, 4), (3, 5), (1, 1), (1, 6), (7, 16)])
+@pytest.mark.parametrize("filter_mode", [FILTER_NEAREST, FILTER_BILINEAR])
+def test_nearest_and_bilinear_are_the_shaders_formulas_bit_for_bit(shape, filter_mode):
+    image = random_image(*shape)
+    # Behind another map, so the offset is not 0; with mipmaps, so levels follow it.
+    pool = build_texture_pool([Material(diffuse=random_image(3, 3)), Material(specular=image)],
+                              MAP_KINDS, mipmaps=True)
+    u, v = uv_cases()
+    assert_same_bits(sample(pool, 1, KIND_SPECULAR, u, v, filter_mode),
+                     reference_texel(image, u, v, filter_mode == FILTER_BILINEAR))
+
+
+def test_u_equal_to_one_is_texel_zero_of_the_next_tile():
+    image = random_image(2, 3)
+    pool = build_texture_pool([Material(diffuse=image)], MAP_KINDS, mipmaps=False)
+    result = sample(pool, 0, KIND_DIFFUSE, [1.0, 2.0, -1.0, -0.0], [1.0, 0.0, 3.0, 0.0],
+                    FILTER_NEAREST)
+    assert (result == image[0, 0] / 255.0).all()
+
+
+# --- Mipmap levels ----------------------------------------------------------------------------
+
+def test_levels_of_a_4x4_image_are_2x2_means_rounded_half_to_even():
+    red = np.arange(16).reshape(4, 4)
+    image = np.stack([red, red + 1, np.full((4, 4), 255)], axis=2).astype(np.uint8)
+    levels = mipmap_levels(image)
+    assert [level.shape for level in levels] == [(4, 4, 3), (2, 2, 3), (1, 1, 3)]
+    # Red: 2.5, 4.5, 10.5, 12.5 round to even; green: 3.5, 5.5, 11.5, 13.5 likewise.
+    np.testing.assert_array_equal(levels[1], [[[2, 4, 255], [4, 6, 255]],
+                                              [[10, 12, 255], [12, 14, 255]]])
+    np.testing.assert_array_equal(levels[2], [[[7, 9, 255]]])
+
+
+def test_levels_of_a_5x3_image_weigh_the_overlap_of_each_footprint():
+    image = np.zeros((3, 5, 3), np.uint8)
+    image[0, 2, 0] = 255  # the middle column: half in each footprint of level 1
+    image[1, 0, 1] = 150  # column 0: whole in the first footprint only
+    image[:, :, 2] = 255
+    levels = mipmap_levels(image)
+    assert [level.shape for level in levels] == [(3, 5, 3), (1, 2, 3), (1, 1, 3)]
+    # Footprints 2.5 × 3 texels: weights (1, 1, ½) and (½, 1, 1) across, (1, 1, 1) down, over 7.5.
+    # Red 255·½/7.5 = 17 in both; green 150/7.5 = 20, then 0.
+    np.testing.assert_array_equal(levels[1], [[[17, 20, 255], [17, 0, 255]]])
+    np.testing.assert_array_equal(levels[2], [[[17, 10, 255]]])
+
+
+def test_a_level_of_the_transposed_image_is_the_transposed_level():
+    for shape in [(5, 7), (9, 4), (1, 5), (6, 1), (11, 13)]:
+        image = random_image(*shape)
+        np.testing.assert_array_equal(next_level(image.transpose(1, 0, 2)),
+                                      next_level(image).transpose(1, 0, 2))
+
+
+def test_a_level_of_a_flat_image_is_flat():
+    image = np.full((33, 17, 3), (0, 128, 255), np.uint8)
+    for level in mipmap_levels(image):
+        assert (level == (0, 128, 255)).all()
+    assert [level.shape[:2] for level in mipmap_levels(image)] == [
+        (33, 17), (16, 8), (8, 4), (4, 2), (2, 1), (1, 1)]
+
+
+# --- Trilinear --------------------------------------------------------------------------------
+
+def level_bilinear(image, level, u, v):
+    return reference_texel(mipmap_levels(image)[level], u, v, bilinear=True)
+
+
+@pytest.fixture(scope="module", params=[(8, 8), (2, 8), (5, 3)], ids=lambda s: f"{s[1]}x{s[0]}")
+def mipmapped(request):
+    image = random_image(*request.param)
+    pool = build_texture_pool([Material(diffuse=random_image(2, 2)), Material(diffuse=image)],
+                              ("diffuse",), mipmaps=True)
+    u, v = RNG.uniform(-2.0, 3.0, (2, 500))
+    return image, pool, u, v
+
+
+def derivatives_for(image, rho_x, rho_y=0.0):
+    """uv derivatives whose footprint is rho_x level-0 texels along s per pixel in x, rho_y
+    along t in y."""
+    height, width = image.shape[:2]
+    return (rho_x / width, 0.0, 0.0, rho_y / height)
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.25, 1.0, np.nan])
+def test_trilinear_magnified_is_bilinear_on_level_zero(mipmapped, rho):
+    image, pool, u, v = mipmapped
+    assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR,
+                            derivatives_for(image, rho, rho / 2)),
+                     reference_texel(image, u, v, bilinear=True))
+
+
+@pytest.mark.parametrize("lod", [1, 2])
+def test_trilinear_at_an_integer_lod_is_bilinear_on_that_level(mipmapped, lod):
+    image, pool, u, v = mipmapped
+    lod = min(lod, len(mipmap_levels(image)) - 1)
+    for derivatives in (derivatives_for(image, 2.0 ** lod, 0.5),
+                        derivatives_for(image, 0.5, 2.0 ** lod)):
+        assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives),
+                         level_bilinear(image, lod, u, v))
+
+
+def test_trilinear_halfway_between_levels_blends_them_equally(mipmapped):
+    image, pool, u, v = mipmapped
+    height, width = image.shape[:2]
+    # ρ² = 2² + 2² = 8 along a diagonal: λ = 1.5.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR,
+                    (2.0 / width, 2.0 / height, 0.0, 0.0))
+    expected = 0.5 * level_bilinear(image, 1, u, v) + 0.5 * level_bilinear(image, 2, u, v)
+    assert_same_bits(result, expected)
+    assert not np.array_equal(result, level_bilinear(image, 1, u, v))
+
+
+@pytest.mark.parametrize("rho", [2.0 ** 3, 2.0 ** 3.5, 1e6, 1e200, np.inf])
+def test_trilinear_beyond_the_last_level_clamps_to_it(mipmapped, rho):
+    image, pool, u, v = mipmapped
+    last = len(mipmap_levels(image)) - 1
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives_for(image, rho))
+    assert_same_bits(result, level_bilinear(image, last, u, v))
+
+
+def test_trilinear_without_mipmaps_is_bilinear():
+    image = random_image(8, 8)
+    pool = build_texture_pool([Material(diffuse=image)], MAP_KINDS, mipmaps=False)
+    u, v = RNG.uniform(0.0, 1.0, (2, 200))
+    assert_same_bits(sample(pool, 0, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, (4.0, 0.0, 0.0, 4.0)),
+                     reference_texel(image, u, v, bilinear=True))
