@@ -8,6 +8,7 @@ the normal map needs none.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +28,10 @@ class Mesh:
 
     positions (N, 3) float32, uvs (N, 2) float32, normals (N, 3) float32 (zero where no normal
     could be found), triangles (M, 3) int32 indexing the vertices, clockwise front faces.
+    triangle_materials (M,) int32 indexes the material list of whoever loads the mesh, or is None
+    (every triangle material 0). As parse_obj leaves it, the index is into `material_names`: the
+    names of the file's `usemtl` statements in order of first use, "" for faces before any;
+    `material_libraries` holds each `mtllib` statement as (its text, its line).
     """
 
     positions: np.ndarray
@@ -34,6 +39,10 @@ class Mesh:
     normals: np.ndarray
     triangles: np.ndarray
     source: str = ""
+    triangle_materials: np.ndarray | None = None
+    material_names: tuple[str, ...] = ()
+    material_lines: tuple[int, ...] = ()  # the line of each name's first usemtl (0 for "")
+    material_libraries: tuple[tuple[str, int], ...] = ()
 
     @property
     def vertex_count(self) -> int:
@@ -211,6 +220,71 @@ def _statements_careful(text: str) -> Statements:
     return rows, lines, counts_before
 
 
+_MATERIAL_STATEMENTS = re.compile(r"^[ \t]*(f|usemtl|mtllib)(?=[ \t#]|$)([^\n#]*)", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class _Materials:
+    face_materials: np.ndarray  # (F,) int64 index into names, per f statement
+    names: tuple[str, ...]
+    lines: tuple[int, ...]
+    libraries: tuple[tuple[str, int], ...]
+
+
+def _material_statements(path: str, text: str, face_count: int) -> _Materials | None:
+    """Which usemtl name each face has, and the mtllib statements; None when there are neither.
+
+    `mtllib` and `usemtl` take the rest of the line as one name (names with spaces are common in
+    exported files). Faces before the first usemtl get the name "".
+    """
+    if "usemtl" not in text and "mtllib" not in text:
+        return None
+    names: dict[str, int] = {}
+    lines: list[int] = []
+    libraries: list[tuple[str, int]] = []
+    starts: list[int] = []  # face index where each usemtl takes effect
+    chosen: list[int] = []
+    faces = 0
+    line, scanned = 1, 0
+    for match in _MATERIAL_STATEMENTS.finditer(text):
+        keyword = match.group(1)
+        if keyword == "f":
+            faces += 1
+            continue
+        line += text.count("\n", scanned, match.start())
+        scanned = match.start()
+        name = match.group(2).strip()
+        if not name:
+            raise MeshError(path, f"'{keyword}' needs a name", line)
+        if keyword == "mtllib":
+            libraries.append((name, line))
+            continue
+        if name not in names:
+            names[name] = len(names)
+            lines.append(line)
+        starts.append(faces)
+        chosen.append(names[name])
+    if faces != face_count:
+        raise MeshError(path, "cannot tell which material each face uses: a face or usemtl "
+                              "statement starts with whitespace other than spaces and tabs")
+    # Each face takes the last usemtl before it; faces before the first one get "".
+    last = np.searchsorted(np.asarray(starts, dtype=np.int64), np.arange(face_count),
+                           side="right") - 1
+    ordered = list(names)
+    if (last < 0).any():
+        ordered, lines = [""] + ordered, [0] + lines
+        face_materials = np.asarray([0] + [i + 1 for i in chosen], dtype=np.int64)[last + 1]
+    else:
+        face_materials = np.asarray(chosen, dtype=np.int64)[last]
+    # Names in order of first use by a face (a usemtl followed by no face names nothing).
+    used, first = np.unique(face_materials, return_index=True)
+    order = used[np.argsort(first)]
+    remap = np.zeros(len(ordered), dtype=np.int64)
+    remap[order] = np.arange(len(order))
+    return _Materials(remap[face_materials], tuple(ordered[i] for i in order),
+                      tuple(lines[i] for i in order), tuple(libraries))
+
+
 def read_obj(path: str | Path) -> Mesh:
     """Read an OBJ file (render spec, "OBJ, as read"). Raises MeshError naming file and line."""
     shown = str(path)
@@ -229,14 +303,14 @@ def parse_obj(data: bytes, shown: str) -> Mesh:
     fast = _statements_fast(text)
     if fast is not None:
         try:
-            return _build_mesh(shown, *fast)
+            return _build_mesh(shown, text, *fast)
         except MeshError:
             pass  # the careful pass names the line
-    return _build_mesh(shown, *_statements_careful(text))
+    return _build_mesh(shown, text, *_statements_careful(text))
 
 
-def _build_mesh(shown: str, rows: dict[str, list[list[str]]], lines: dict[str, list[int]],
-                counts_before: list[tuple[int, int, int]]) -> Mesh:
+def _build_mesh(shown: str, text: str, rows: dict[str, list[list[str]]],
+                lines: dict[str, list[int]], counts_before: list[tuple[int, int, int]]) -> Mesh:
     positions = _parse_floats(shown, rows["v"], lines["v"], "v", 3, 7, keep=3)
     uvs = _parse_floats(shown, rows["vt"], lines["vt"], "vt", 1, 3, keep=2)
     normals = _parse_floats(shown, rows["vn"], lines["vn"], "vn", 3, 3, keep=3)
@@ -278,13 +352,21 @@ def _build_mesh(shown: str, rows: dict[str, list[list[str]]], lines: dict[str, l
         smooth = smooth_normals(lh_positions, triangles, vertices[:, 0], len(positions))
         lh_normals[~has_normal] = smooth[~has_normal]
 
-    return Mesh(
+    mesh = Mesh(
         positions=np.ascontiguousarray(lh_positions, dtype=np.float32),
         uvs=np.ascontiguousarray(lh_uvs, dtype=np.float32),
         normals=np.ascontiguousarray(lh_normals, dtype=np.float32),
         triangles=np.ascontiguousarray(triangles, dtype=np.int32),
         source=shown,
     )
+    materials = _material_statements(shown, text, len(rows["f"]))
+    if materials is None:
+        return mesh
+    return dataclasses.replace(
+        mesh, triangle_materials=np.ascontiguousarray(
+            np.repeat(materials.face_materials, fan_sizes), dtype=np.int32),
+        material_names=materials.names, material_lines=materials.lines,
+        material_libraries=materials.libraries)
 
 
 def _normalize_rows(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

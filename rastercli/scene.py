@@ -31,6 +31,8 @@ SAMPLE_COUNTS = (1, 4, 16, 64)  # 64 (8×8) is for reference renders, such as th
 SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear")
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
+PIVOTS = ("origin", "center")
+NORMAL_SOURCES = ("file", "smooth", "flat")
 
 Vec3 = tuple[float, float, float]
 
@@ -169,8 +171,20 @@ class Camera:
     fov: float = 45.0
     near: float = 0.1
     far: float = 100.0
+    frame: bool = False  # true: position, target, near and far are placed to frame the vehicle
+    elevation: float = 15.0  # degrees above the vehicle's centre, when framing
+    margin: float = 0.1  # share of each half of the frame left free, when framing
 
     def __post_init__(self) -> None:
+        _set(self, "frame", _boolean("camera.frame", self.frame))
+        elevation = _number("camera.elevation", self.elevation)
+        if not -90.0 < elevation < 90.0:
+            raise SceneError("camera.elevation", f"must be in (-90, 90), got {_show(elevation)}")
+        _set(self, "elevation", elevation)
+        margin = _number("camera.margin", self.margin)
+        if not 0.0 <= margin <= 0.9:
+            raise SceneError("camera.margin", f"must be in [0, 0.9], got {_show(margin)}")
+        _set(self, "margin", margin)
         _set(self, "position", _vec3("camera.position", self.position))
         if self.target is not None:
             _set(self, "target", _vec3("camera.target", self.target))
@@ -204,23 +218,62 @@ class Camera:
         return (x, y, z + 1.0)
 
 
+def _map_or_constant(key: str, kind: str, value: Any) -> Path | Vec3:
+    """A map's file, or a constant: [r, g, b] or one number for all three (not for normal)."""
+    if isinstance(value, (str, Path)):
+        return _path(key, value)
+    if kind == "normal":
+        raise SceneError(key, f"must be an image file, got {_show(value)} (without a normal map, "
+                              f"set shading.normal_map = false)")
+    if isinstance(value, (list, tuple)):
+        rgb = _vec3(key, value)
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        rgb = (_number(key, value),) * 3
+    else:
+        raise SceneError(key, f"must be a file path, [r, g, b] or a number, got {_show(value)}")
+    if any(c < 0.0 for c in rgb):
+        raise SceneError(key, f"must not be negative, got {_show(value)}")
+    return rgb  # type: ignore[return-value]
+
+
 @dataclass(frozen=True)
 class Textures:
-    """[vehicle.textures]: image files; None where the scene gives none."""
+    """[vehicle.textures]: per kind an image file, a constant (r, g, b) in the map's own units,
+    or None where the scene gives neither. They apply to every material of the vehicle."""
 
-    diffuse: Path | None = None
+    diffuse: Path | Vec3 | None = None
     normal: Path | None = None
-    specular: Path | None = None
-    gloss: Path | None = None
+    specular: Path | Vec3 | None = None
+    gloss: Path | Vec3 | None = None
 
     def __post_init__(self) -> None:
         for kind in TEXTURE_KINDS:
             value = getattr(self, kind)
             if value is not None:
-                _set(self, kind, _path(f"vehicle.textures.{kind}", value))
+                _set(self, kind, _map_or_constant(f"vehicle.textures.{kind}", kind, value))
+
+    def given(self) -> dict[str, Path | Vec3]:
+        """The kinds this table gives, with their values."""
+        return {k: getattr(self, k) for k in TEXTURE_KINDS if getattr(self, k) is not None}
 
 
 EMBEDDED_TEXTURES = Textures(**{kind: DATA_DIR / f"vehicle_{kind}.png" for kind in TEXTURE_KINDS})
+
+
+@dataclass(frozen=True)
+class Part:
+    """One [[vehicle.parts]] entry: a mesh moved by `offset` (in the OBJ file's own coordinates,
+    so z as the file has it) with maps that override its materials' for this part only."""
+
+    mesh: Path
+    offset: Vec3 = (0.0, 0.0, 0.0)
+    textures: Textures = field(default_factory=Textures)
+
+    def __post_init__(self) -> None:
+        _set(self, "mesh", _path("vehicle.parts.mesh", self.mesh))
+        _set(self, "offset", _vec3("vehicle.parts.offset", self.offset))
+        if not isinstance(self.textures, Textures):
+            raise SceneError("vehicle.parts.textures", f"must be a table, got {_show(self.textures)}")
 
 
 @dataclass(frozen=True)
@@ -234,9 +287,26 @@ class Vehicle:
     rotation_speed: float = 1.0  # radians per second
     rotate: bool = True  # the handout's F5
     textures: Textures = field(default=EMBEDDED_TEXTURES)
+    # The point the vehicle turns about: "origin" (the file's), "center" (of its bounding box,
+    # found when the mesh is read) or a point in the OBJ file's own coordinates.
+    pivot: str | Vec3 = "origin"
+    normals: str = "file"  # "file" (smooth where the file has none), "smooth" or "flat"
+    parts: tuple[Part, ...] = ()  # several meshes instead of `mesh`
 
     def __post_init__(self) -> None:
         _set(self, "mesh", _path("vehicle.mesh", self.mesh))
+        if isinstance(self.pivot, str):
+            _set(self, "pivot", _choice("vehicle.pivot", self.pivot, PIVOTS))
+        elif isinstance(self.pivot, (list, tuple)):
+            _set(self, "pivot", _vec3("vehicle.pivot", self.pivot))
+        else:
+            raise SceneError("vehicle.pivot", f"must be \"origin\", \"center\" or [x, y, z], "
+                                              f"got {_show(self.pivot)}")
+        _set(self, "normals", _choice("vehicle.normals", self.normals, NORMAL_SOURCES))
+        if not isinstance(self.parts, (list, tuple)) or \
+                not all(isinstance(p, Part) for p in self.parts):
+            raise SceneError("vehicle.parts", "must be an array of tables ([[vehicle.parts]])")
+        _set(self, "parts", tuple(self.parts))
         _set(self, "position", _vec3("vehicle.position", self.position))
         _set(self, "yaw", _number("vehicle.yaw", self.yaw))
         _set(self, "scale", _positive("vehicle.scale", self.scale))
@@ -244,6 +314,10 @@ class Vehicle:
         _set(self, "rotate", _boolean("vehicle.rotate", self.rotate))
         if not isinstance(self.textures, Textures):
             raise SceneError("vehicle.textures", f"must be a table, got {_show(self.textures)}")
+
+    def pieces(self) -> tuple[Part, ...]:
+        """The meshes the vehicle is made of: its parts, or `mesh` as the one part."""
+        return self.parts or (Part(self.mesh),)
 
     def yaw_at(self, t: float) -> float:
         """The yaw in radians at time t seconds (render spec, "Spaces and matrices")."""
@@ -329,22 +403,65 @@ def _check_keys(table: dict[str, Any], valid: list[str], prefix: str,
             raise SceneError(f"{prefix}.{key}" if prefix else key, what + _closest(key, valid))
 
 
+def _build_textures(raw: Any, key: str, base: Path) -> dict[str, Path | Vec3]:
+    """A textures table's values: files taken from `base`, constants as they are."""
+    if not isinstance(raw, dict):
+        raise SceneError(key, f"must be a table, got {_show(raw)}")
+    _check_keys(raw, _keys_of(Textures), key)
+    values = {k: _map_or_constant(f"{key}.{k}", k, v) for k, v in raw.items()}
+    return {k: base / v if isinstance(v, Path) else v for k, v in values.items()}
+
+
+def _build_part(raw: Any, index: int, base: Path) -> Part:
+    key = f"vehicle.parts[{index}]"
+    if not isinstance(raw, dict):
+        raise SceneError(key, f"must be a table, got {_show(raw)}")
+    _check_keys(raw, _keys_of(Part), key)
+    if "mesh" not in raw:
+        raise SceneError(f"{key}.mesh", "is required: the part's OBJ file")
+    values = dict(raw)
+    textures = Textures(**_build_textures(values.pop("textures", {}), f"{key}.textures", base))
+    try:
+        return Part(mesh=base / _path(f"{key}.mesh", values.pop("mesh")),
+                    textures=textures, **values)
+    except SceneError as exc:
+        raise SceneError(str(exc.key).replace("vehicle.parts", key, 1), exc.message) from None
+
+
 def _build_vehicle(table: dict[str, Any], base: Path) -> Vehicle:
     values = dict(table)
-    raw_textures = values.pop("textures", {})
-    if not isinstance(raw_textures, dict):
-        raise SceneError("vehicle.textures", f"must be a table, got {_show(raw_textures)}")
-    _check_keys(raw_textures, _keys_of(Textures), "vehicle.textures")
+    resolved = _build_textures(values.pop("textures", {}), "vehicle.textures", base)
+    raw_parts = values.pop("parts", [])
+    if not isinstance(raw_parts, list):
+        raise SceneError("vehicle.parts", "must be an array of tables ([[vehicle.parts]])")
+    if raw_parts and "mesh" in values:
+        raise SceneError("vehicle.mesh", "cannot be given with [[vehicle.parts]]: name each "
+                                         "mesh in its part")
+    parts = tuple(_build_part(raw, i, base) for i, raw in enumerate(raw_parts))
     if "mesh" in values:
         values["mesh"] = base / _path("vehicle.mesh", values["mesh"])
-    resolved = {k: base / _path(f"vehicle.textures.{k}", v) for k, v in raw_textures.items()}
     # The embedded maps go with the embedded mesh only: another mesh has none unless named.
-    mesh_is_embedded = Path(values.get("mesh", EMBEDDED_MESH)).resolve() == EMBEDDED_MESH
+    mesh_is_embedded = not parts and \
+        Path(values.get("mesh", EMBEDDED_MESH)).resolve() == EMBEDDED_MESH
     if mesh_is_embedded:
         textures = dataclasses.replace(EMBEDDED_TEXTURES, **resolved)
     else:
         textures = Textures(**resolved)
-    return Vehicle(**values, textures=textures)
+    return Vehicle(**values, textures=textures, parts=parts)
+
+
+# Placed by camera.frame = true: giving them as well would be contradictory.
+_FRAMED_KEYS = ("position", "target", "near", "far")
+
+
+def _build_camera(table: dict[str, Any]) -> Camera:
+    if table.get("frame") is True:
+        given = [k for k in _FRAMED_KEYS if k in table]
+        if given:
+            raise SceneError(f"camera.{given[0]}", "is placed by camera.frame = true: give "
+                                                   "either camera.frame or " +
+                             ", ".join(f"camera.{k}" for k in given))
+    return Camera(**table)
 
 
 def parse_scene(document: dict[str, Any], base: Path, name: str) -> Scene:
@@ -361,6 +478,9 @@ def parse_scene(document: dict[str, Any], base: Path, name: str) -> Scene:
         if cls is Vehicle:
             _check_keys(table, _keys_of(Vehicle), "vehicle")
             parts[table_name] = _build_vehicle(table, base)
+        elif cls is Camera:
+            _check_keys(table, _keys_of(Camera), "camera")
+            parts[table_name] = _build_camera(table)
         else:
             _check_keys(table, _keys_of(cls), table_name)
             parts[table_name] = cls(**table)

@@ -35,9 +35,30 @@ def translation(offset) -> np.ndarray:
     return m
 
 
+def pivot_in_object(vehicle: Vehicle) -> np.ndarray:
+    """The pivot in the renderer's object space (left-handed: the file's z negated).
+
+    vehicle.pivot "center" is a placeholder that `rastercli.assets.resolve_scene` replaces by the
+    point once the mesh is read; it cannot be turned into a matrix.
+    """
+    if vehicle.pivot == "origin":
+        return np.zeros(3)
+    if isinstance(vehicle.pivot, str):
+        raise ValueError(f"vehicle.pivot = {vehicle.pivot!r} needs the mesh: resolve the scene "
+                         f"first (rastercli.assets.resolve_scene)")
+    return np.asarray(vehicle.pivot, dtype=np.float64) * (1.0, 1.0, -1.0)
+
+
 def world_from_object(vehicle: Vehicle, t: float) -> np.ndarray:
-    """World = RotationY(yaw(t)) · Scale(s) · Translation(position)."""
-    return rotation_y(vehicle.yaw_at(t)) @ scaling(vehicle.scale) @ translation(vehicle.position)
+    """World = Translation(-pivot) · RotationY(yaw(t)) · Scale(s) · Translation(position).
+
+    The pivot term moves the point the vehicle turns about to the object origin first; with
+    pivot "origin" it is left out, which is the render spec's matrix exactly.
+    """
+    world = rotation_y(vehicle.yaw_at(t)) @ scaling(vehicle.scale) @ translation(vehicle.position)
+    if vehicle.pivot == "origin":
+        return world
+    return translation(-pivot_in_object(vehicle)) @ world
 
 
 def world_from_view(camera: Camera) -> np.ndarray:

@@ -176,7 +176,8 @@ def test_the_fast_and_the_careful_pass_read_the_same_mesh(tmp_path):
         text = path.read_text(encoding="latin-1")
         fast = _statements_fast(text)
         assert fast is not None
-        a, b = _build_mesh(str(path), *fast), _build_mesh(str(path), *_statements_careful(text))
+        a = _build_mesh(str(path), text, *fast)
+        b = _build_mesh(str(path), text, *_statements_careful(text))
         for name in ("positions", "uvs", "normals", "triangles"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 

@@ -41,7 +41,7 @@ def test_default_toml_spells_out_exactly_the_dataclass_defaults():
     document = tomllib.loads(DEFAULT_SCENE_PATH.read_text())
     for table in ("render", "camera", "vehicle", "light", "shading"):
         cls = type(getattr(Scene(), table))
-        optional = {"target"}  # its default follows the position; shown as a comment
+        optional = {"target", "parts"}  # shown as comments: target follows the position
         assert set(document[table]) == {f.name for f in dataclasses.fields(cls)} - optional, table
 
 

@@ -1,0 +1,357 @@
+"""The vehicle's files to what the renderer draws: one merged Mesh and its list of Materials.
+
+A vehicle is one OBJ (`vehicle.mesh`) or several (`[[vehicle.parts]]`, each moved by its offset).
+Every `usemtl` name of every part is one material, in order of part and first use. A material's
+map of each kind comes from, in this order: the part's `textures`, the scene's
+`[vehicle.textures]`, the .mtl's map, the .mtl's constant (Kd, Ks, and Ns as a gloss of
+Ns / shading.shininess). Only the kinds the mode needs are looked up, and only then are .mtl files
+and images read. Whatever a needed kind lacks, for every material, is one error.
+
+Also here: the scene keys that need the mesh before a frame can be set up (vehicle.pivot =
+"center", camera.frame = true) are turned into plain values by `resolve_scene`, and a bare OBJ
+becomes a scene of its own (`scene_for_mesh`).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from rastercli.errors import AssetError, MeshError, SceneError
+from rastercli.framing import framed_camera
+from rastercli.materials import Material, MapValue
+from rastercli.mesh import Mesh, parse_obj, smooth_normals
+from rastercli.mtl import MtlMaterial, parse_mtl
+from rastercli.scene import TEXTURE_KINDS, Camera, Part, Scene, Textures, Vehicle, Vec3
+from rastercli.textures import decode_texture
+from rastercli.transforms import pivot_in_object
+
+# How a user gives each kind in a .mtl, for the error that lists what is missing.
+MTL_STATEMENTS = {"diffuse": "Kd or map_Kd", "normal": "norm or map_Bump",
+                  "specular": "Ks or map_Ks", "gloss": "Ns or map_Ns"}
+
+
+class _ContentCache:
+    """The last few values built from files, keyed by the files' contents."""
+
+    def __init__(self, size: int):
+        self._size = size
+        self._items: collections.OrderedDict[bytes, object] = collections.OrderedDict()
+
+    def get(self, data: bytes, build: Callable[[], object]):
+        key = hashlib.blake2b(data, digest_size=16).digest()
+        if key not in self._items:
+            self._items[key] = build()
+            while len(self._items) > self._size:
+                self._items.popitem(last=False)
+        self._items.move_to_end(key)
+        return self._items[key]
+
+
+_MESHES = _ContentCache(8)
+_LIBRARIES = _ContentCache(16)
+_IMAGES = _ContentCache(32)
+
+
+def _read(key: str, path: Path, scene: Scene) -> bytes:
+    try:
+        return Path(path).read_bytes()
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise SceneError(key, f"cannot read {str(path)!r}: {reason}", scene.source) from None
+
+
+def _part_key(vehicle: Vehicle, index: int) -> str:
+    return f"vehicle.parts[{index}]" if vehicle.parts else "vehicle"
+
+
+def _with_normals(mesh: Mesh, source: str) -> Mesh:
+    """The mesh with its normals as vehicle.normals asks: "file" keeps them; "smooth" recomputes
+    them area-weighted per distinct position (welding any seams the file has); "flat" gives each
+    triangle its own three vertices and its face normal."""
+    if source == "file":
+        return mesh
+    positions = mesh.positions.astype(np.float64)
+    if source == "smooth":
+        unique, index = np.unique(positions, axis=0, return_inverse=True)
+        normals = smooth_normals(positions, mesh.triangles, index.reshape(-1), len(unique))
+        return dataclasses.replace(mesh, normals=np.ascontiguousarray(normals, dtype=np.float32))
+    corners = mesh.triangles.reshape(-1)
+    p0, p1, p2 = (positions[mesh.triangles[:, k]] for k in range(3))
+    face = np.cross(p1 - p0, p2 - p0)
+    length = np.linalg.norm(face, axis=1, keepdims=True)
+    face = np.where(length > 0.0, face / np.where(length > 0.0, length, 1.0), 0.0)
+    return dataclasses.replace(
+        mesh, positions=np.ascontiguousarray(mesh.positions[corners]),
+        uvs=np.ascontiguousarray(mesh.uvs[corners]),
+        normals=np.ascontiguousarray(np.repeat(face, 3, axis=0), dtype=np.float32),
+        triangles=np.arange(len(corners), dtype=np.int32).reshape(-1, 3))
+
+
+def _read_part(scene: Scene, index: int, part: Part) -> Mesh:
+    data = _read(f"{_part_key(scene.vehicle, index)}.mesh", part.mesh, scene)
+    shown = str(part.mesh)
+    mesh = _MESHES.get(data, lambda: parse_obj(data, shown))
+    return _with_normals(mesh, scene.vehicle.normals)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The merged mesh of every part, with triangle_materials indexing `slots`: one
+    (part index, usemtl name) per material, in order of part and first use."""
+
+    mesh: Mesh
+    slots: list[tuple[int, str]]
+    parts: list[Mesh]
+
+
+def load_geometry(scene: Scene) -> Geometry:
+    """Read every part's OBJ, apply vehicle.normals and each part's offset, and merge them."""
+    meshes = [_read_part(scene, i, part) for i, part in enumerate(scene.vehicle.pieces())]
+    slots: list[tuple[int, str]] = []
+    positions, uvs, normals, triangles, materials = [], [], [], [], []
+    vertex_base = 0
+    for i, (part, mesh) in enumerate(zip(scene.vehicle.pieces(), meshes)):
+        names = mesh.material_names or ("",)
+        local = (mesh.triangle_materials if mesh.triangle_materials is not None
+                 else np.zeros(mesh.triangle_count, np.int32))
+        materials.append(local + len(slots))
+        slots.extend((i, name) for name in names)
+        offset = np.asarray(part.offset, dtype=np.float64) * (1.0, 1.0, -1.0)  # to left-handed
+        positions.append(mesh.positions if not offset.any()
+                         else (mesh.positions.astype(np.float64) + offset).astype(np.float32))
+        uvs.append(mesh.uvs)
+        normals.append(mesh.normals)
+        triangles.append(mesh.triangles + vertex_base)
+        vertex_base += mesh.vertex_count
+    first = meshes[0]
+    merged = Mesh(
+        positions=np.ascontiguousarray(np.concatenate(positions), dtype=np.float32),
+        uvs=np.ascontiguousarray(np.concatenate(uvs), dtype=np.float32),
+        normals=np.ascontiguousarray(np.concatenate(normals), dtype=np.float32),
+        triangles=np.ascontiguousarray(np.concatenate(triangles), dtype=np.int32),
+        source=first.source if len(meshes) == 1 else ", ".join(m.source for m in meshes),
+        triangle_materials=np.ascontiguousarray(np.concatenate(materials), dtype=np.int32),
+        material_names=tuple(name for _, name in slots))
+    return Geometry(merged, slots, meshes)
+
+
+def mesh_center(mesh: Mesh) -> np.ndarray:
+    """(3,) float64: the centre of the mesh's bounding box, in object space."""
+    positions = mesh.positions.astype(np.float64)
+    return (positions.min(axis=0) + positions.max(axis=0)) / 2.0
+
+
+def resolve_scene(scene: Scene) -> Scene:
+    """The scene with vehicle.pivot = "center" and camera.frame = true replaced by the point and
+    the camera they stand for (read from the mesh); any other scene as it is."""
+    vehicle, camera = scene.vehicle, scene.camera
+    if vehicle.pivot != "center" and not camera.frame:
+        return scene
+    mesh = load_geometry(scene).mesh
+    if vehicle.pivot == "center":
+        x, y, z = (float(v) for v in mesh_center(mesh))
+        vehicle = dataclasses.replace(vehicle, pivot=(x, y, -z + 0.0))  # in the file's z
+    if camera.frame:
+        try:
+            camera = framed_camera(camera, vehicle, mesh.positions, pivot_in_object(vehicle),
+                                   scene.render.width / scene.render.height)
+        except SceneError as exc:
+            raise exc.with_file(scene.source) from None
+    return dataclasses.replace(scene, vehicle=vehicle, camera=camera)
+
+
+def _libraries(scene: Scene, index: int, part: Part, mesh: Mesh) -> dict[str, MtlMaterial]:
+    """Every material the part's mtllib statements define (a later library does not replace a
+    name an earlier one defined)."""
+    found: dict[str, MtlMaterial] = {}
+    folder = Path(part.mesh).parent
+    for text, line in mesh.material_libraries:
+        path = folder / text.replace("\\", "/")
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise MeshError(str(part.mesh), f"mtllib {text!r}: cannot read {str(path)!r}: "
+                                            f"{exc.strerror or exc}", line) from None
+        library = _LIBRARIES.get(data, lambda: parse_mtl(data, path))
+        for name, material in library.items():  # type: ignore[union-attr]
+            found.setdefault(name, material)
+    return found
+
+
+def _image(value: Path, where: Callable[[str], Exception]) -> np.ndarray:
+    try:
+        data = Path(value).read_bytes()
+    except OSError as exc:
+        raise where(f"cannot read {str(value)!r}: {exc.strerror or exc}") from None
+    try:
+        image = _IMAGES.get(data, lambda: decode_texture(data, value))
+    except AssetError as exc:
+        raise where(str(exc)) from None
+    view = image.view()  # type: ignore[union-attr]
+    view.flags.writeable = False
+    return view
+
+
+def _gloss_of_exponent(scene: Scene, exponent: float, material: MtlMaterial) -> Vec3:
+    """Ns is the Phong exponent itself; the renderer's exponent is gloss × shininess."""
+    shininess = scene.shading.shininess
+    if shininess == 0.0:
+        if exponent == 0.0:
+            return (0.0, 0.0, 0.0)
+        raise SceneError("shading.shininess", f"is 0, so the Ns {exponent:g} of material "
+                                              f"{material.name!r} ({material.file}:"
+                                              f"{material.line}) cannot be reached", scene.source)
+    gloss = exponent / shininess
+    return (gloss, gloss, gloss)
+
+
+def _label(part: Part, name: str, definition: MtlMaterial | None) -> str:
+    if definition is not None:
+        return f"{name!r} ({definition.file}:{definition.line})"
+    if name:
+        return f"{name!r} of {part.mesh} (no .mtl defines it)"
+    return str(part.mesh)
+
+
+def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Material]]:
+    """The vehicle's merged mesh (triangle_materials set) and one Material per material slot,
+    each with an image or a constant for every kind in `kinds` and None for the others.
+
+    Raises SceneError listing, per material, every needed kind it lacks; MeshError for a bad
+    OBJ or .mtl (file and line); SceneError naming the key or .mtl line of an unreadable map.
+    """
+    geometry = load_geometry(scene)
+    vehicle = scene.vehicle
+    pieces = vehicle.pieces()
+    libraries: dict[int, dict[str, MtlMaterial]] = {}
+    result: list[Material] = []
+    missing: list[tuple[str, list[str]]] = []
+    for index, name in geometry.slots:
+        part, mesh = pieces[index], geometry.parts[index]
+        given = {**vehicle.textures.given(), **part.textures.given()}
+        definition = None
+        if any(kind not in given for kind in kinds) and mesh.material_libraries:
+            if index not in libraries:
+                libraries[index] = _libraries(scene, index, part, mesh)
+            definition = libraries[index].get(name)
+            if definition is None and name:
+                line = mesh.material_lines[mesh.material_names.index(name)]
+                shown = ", ".join(text for text, _ in mesh.material_libraries)
+                raise MeshError(str(part.mesh), f"usemtl {name!r}: no such material in {shown}",
+                                line)
+        values: dict[str, MapValue] = {}
+        lacking = []
+        for kind in kinds:
+            values[kind] = _value(scene, index, part, kind, given, definition)
+            if values[kind] is None:
+                lacking.append(kind)
+        if lacking:
+            missing.append((_label(part, name, definition), lacking))
+        result.append(Material(name=name, **values))
+    if missing:
+        raise _missing_error(scene, kinds, missing)
+    return geometry.mesh, result
+
+
+def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Path | Vec3],
+           definition: MtlMaterial | None) -> MapValue:
+    """One kind of one material: the scene's value, else the .mtl's map, else its constant."""
+    if kind in given:
+        value = given[kind]
+        if not isinstance(value, Path):
+            return value
+        key = (f"{_part_key(scene.vehicle, index)}.textures.{kind}" if kind in
+               part.textures.given() else f"vehicle.textures.{kind}")
+        return _image(value, lambda message: SceneError(key, message, scene.source))
+    if definition is None:
+        return None
+    if kind in definition.maps:
+        line = definition.map_lines[kind]
+        return _image(definition.maps[kind],
+                      lambda message: MeshError(definition.file, message, line))
+    if kind in definition.colours:
+        return definition.colours[kind]
+    if kind == "gloss" and definition.exponent is not None:
+        return _gloss_of_exponent(scene, definition.exponent, definition)
+    return None
+
+
+def _missing_error(scene: Scene, kinds: tuple[str, ...],
+                   missing: list[tuple[str, list[str]]]) -> SceneError:
+    mode = f"shading.mode = {scene.shading.mode!r}"
+    if "normal" in kinds:
+        mode += " with shading.normal_map on"
+    listed = "; ".join(f"{label} lacks {', '.join(lacking)}" for label, lacking in missing)
+    kinds_lacking = [k for k in TEXTURE_KINDS if any(k in lacking for _, lacking in missing)]
+    in_mtl = ", ".join(f"{MTL_STATEMENTS[k]}" for k in kinds_lacking)
+    example = '"map.png"' if kinds_lacking[0] == "normal" else "[0.5, 0.5, 0.5]"
+    how = (f"give each in the material's .mtl ({in_mtl}) or for every material in "
+           f"[vehicle.textures] as an image file or a constant (such as "
+           f"{kinds_lacking[0]} = {example})")
+    if "normal" in kinds_lacking:
+        how += ", or set shading.normal_map = false"
+    return SceneError("vehicle.textures", f"{mode} needs maps the materials lack: {listed}; "
+                                          f"{how}", scene.source)
+
+
+def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
+    """Per material slot, its label and the kinds it would have in any mode (reads the OBJ
+    files and .mtl files, no images)."""
+    geometry = load_geometry(scene)
+    pieces = scene.vehicle.pieces()
+    libraries: dict[int, dict[str, MtlMaterial]] = {}
+    found = []
+    for index, name in geometry.slots:
+        part, mesh = pieces[index], geometry.parts[index]
+        if index not in libraries:
+            libraries[index] = (_libraries(scene, index, part, mesh) if mesh.material_libraries
+                                else {})
+        definition = libraries[index].get(name)
+        kinds = set(scene.vehicle.textures.given()) | set(part.textures.given())
+        if definition is not None:
+            kinds |= set(definition.maps) | set(definition.colours)
+            if definition.exponent is not None:
+                kinds.add("gloss")
+        found.append((_label(part, name, definition), kinds))
+    return found
+
+
+def scene_for_mesh(path: str | Path) -> tuple[Scene, list[str]]:
+    """A scene that shows one OBJ as it is: its materials, the default light, the model turning
+    about its centre, the camera framing the whole turn from 15° above.
+
+    The mode is the richest every material can give: combined with specular and gloss, else
+    diffuse, else observed area; the normal map is on when every material has one. Returns the
+    (unresolved) scene and one line per decision that leaves something out, to tell the user.
+    """
+    mesh_path = Path(path)
+    scene = Scene(camera=Camera(frame=True),
+                  vehicle=Vehicle(mesh=mesh_path, position=(0.0, 0.0, 0.0), pivot="center",
+                                  textures=Textures()),
+                  name=mesh_path.stem)
+    kinds = material_kinds(scene)
+    lacking = {kind: [label for label, has in kinds if kind not in has] for kind in TEXTURE_KINDS}
+    notes = []
+    if not lacking["specular"] and not lacking["gloss"] and not lacking["diffuse"]:
+        mode = "combined"
+    elif not lacking["diffuse"]:
+        mode = "diffuse"
+        short = [k for k in ("specular", "gloss") if lacking[k]]
+        notes.append(f"diffuse mode: no {' or '.join(short)} in {lacking[short[0]][0]}"
+                     + (f" and {len(lacking[short[0]]) - 1} more" if len(lacking[short[0]]) > 1
+                        else ""))
+    else:
+        mode = "observed-area"
+        notes.append(f"observed-area mode: no diffuse in {lacking['diffuse'][0]}")
+    normal_map = not lacking["normal"]
+    if not normal_map:
+        notes.append(f"normal map off: no norm or map_Bump in {lacking['normal'][0]}")
+    shading = dataclasses.replace(scene.shading, mode=mode, normal_map=normal_map)
+    return dataclasses.replace(scene, shading=shading), notes
