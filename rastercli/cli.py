@@ -61,7 +61,7 @@ def scene_options(allow_all: bool) -> Callable:
 
     def decorate(command: Callable) -> Callable:
         options = [
-            click.argument("scene_path", metavar="[SCENE]", required=False,
+            click.argument("scene_path", metavar="[SCENE | MODEL.obj]", required=False,
                            type=click.Path(exists=True, dir_okay=False, path_type=Path)),
             click.option("--mode", type=click.Choice(modes), help=mode_help),
             click.option("--normal-map/--no-normal-map", default=None,
@@ -85,11 +85,22 @@ def scene_options(allow_all: bool) -> Callable:
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
                 texture_filter: str | None = None) -> Scene:
-    """Load the scene (or the default) and apply the command-line overrides."""
+    """Load the scene (or the default, or a scene made for a bare .obj), apply the command-line
+    overrides, and resolve what needs the mesh (a "center" pivot, a framed camera)."""
+    from rastercli.assets import resolve_scene, scene_for_mesh
+
     with library_errors():
-        scene = load_scene(scene_path)
-        return override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
-                        samples=int(samples) if samples else None, filter=texture_filter)
+        if scene_path is not None and scene_path.suffix.lower() == ".obj":
+            scene, notes = scene_for_mesh(scene_path)
+            overridden = {"mode": mode, "normal_map": normal_map}
+            for what, note in notes.items():
+                if overridden[what] is None:
+                    click.echo(f"{scene_path}: {note}", err=True)
+        else:
+            scene = load_scene(scene_path)
+        scene = override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
+                          samples=int(samples) if samples else None, filter=texture_filter)
+        return resolve_scene(scene)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -142,24 +153,82 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                f"in {time.perf_counter() - started:.2f} s")
 
 
+_INIT_HEADER = """rastercli scene for {mesh}, written by `rastercli init --mesh`: every value
+it decided is a key below, to pin or change. The camera frames the model's whole turn (set
+camera.frame = true and remove position, target, near and far to place it again from elevation
+and margin); pivot is the centre of the mesh's bounding box, in the OBJ file's coordinates;
+shading.mode and normal_map are the richest that every material of the .mtl can give."""
+
+
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--force", is_flag=True, help="Overwrite files of the same names in FOLDER.")
-def init(folder: Path, force: bool) -> None:
-    """Write the default scene (scene.toml) and its vehicle into FOLDER, to edit."""
-    assets = sorted(p for p in DATA_DIR.iterdir() if p.name.startswith("vehicle") and p.is_file())
-    targets = [folder / "scene.toml"] + [folder / p.name for p in assets]
-    existing = [str(p) for p in targets if p.exists()]
-    if existing and not force:
-        raise click.ClickException(f"{existing[0]} exists already; use --force to overwrite")
+@click.option("--mesh", "mesh_path", metavar="MODEL.obj",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Write a scene.toml for this OBJ (and its .mtl and maps, where they are) "
+                   "instead of the default scene and vehicle; no file of the model is copied.")
+@click.option("--force", is_flag=True,
+              help="Replace FOLDER/scene.toml if it exists. init never replaces any other "
+                   "file: a vehicle.obj or vehicle_*.png already in FOLDER that differs from "
+                   "the template's is refused, with or without --force.")
+def init(folder: Path, mesh_path: Path | None, force: bool) -> None:
+    """Write a scene to edit into FOLDER: the default scene (scene.toml) with a copy of its
+    vehicle, or with --mesh a scene.toml that shows MODEL.obj framed.
+
+    Every file is checked before any is written, and all are written or none.
+    """
+    from rastercli.output import temporary_file
+
+    scene_file = folder / "scene.toml"
+    if mesh_path is None:
+        assets = sorted(p for p in DATA_DIR.iterdir() if p.name.startswith("vehicle") and p.is_file())
+        files = {scene_file: DEFAULT_SCENE_PATH.read_bytes()}
+        files.update({folder / p.name: p.read_bytes() for p in assets})
+    else:
+        from rastercli.assets import resolve_scene, scene_for_mesh
+        from rastercli.scene import scene_to_toml
+
+        with library_errors():
+            scene = resolve_scene(scene_for_mesh(mesh_path)[0])
+        header = _INIT_HEADER.format(mesh=mesh_path.name)
+        text = scene_to_toml(scene, folder.resolve() if folder.exists() else
+                             Path.cwd() / folder, header)
+        files = {scene_file: text.encode()}
+    # The template's own files already there are left as they are; anything else of theirs is
+    # the user's, and is never replaced.
+    kept = [p for p in files if p != scene_file and p.is_file() and p.read_bytes() == files[p]]
+    theirs = [p for p in files if p != scene_file and p.exists() and p not in kept]
+    replaced = [scene_file] if scene_file.exists() else []
+    if theirs:
+        named = ", ".join(str(p) for p in replaced + theirs)
+        raise click.ClickException(
+            f"{named} exist already; init never replaces "
+            f"{', '.join(p.name for p in theirs)}, which differ from the template's files: "
+            f"use another folder")
+    if replaced and (not force or scene_file.is_dir()):
+        raise click.ClickException(f"{scene_file} exists already; use --force to overwrite")
+    for path in kept:
+        del files[path]
+    created = not folder.exists()
+    temporaries: list[Path] = []
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for source, target in zip([DEFAULT_SCENE_PATH] + assets, targets):
-            shutil.copyfile(source, target)
+        for path, data in files.items():
+            fd, temporary = temporary_file(path)
+            temporaries.append(temporary)
+            with open(fd, "wb") as handle:
+                handle.write(data)
+        for temporary, path in zip(temporaries, files):
+            temporary.replace(path)
     except OSError as exc:
+        for temporary in temporaries:
+            temporary.unlink(missing_ok=True)
+        if created:
+            shutil.rmtree(folder, ignore_errors=True)
         raise click.ClickException(f"cannot write into {str(folder)!r}: {exc.strerror or exc}")
-    click.echo(f"wrote {targets[0]} and {len(assets)} vehicle files; "
-               f"render it with: rastercli render {targets[0]}")
+    what = (f"for {mesh_path}" if mesh_path is not None
+            else f"and {len(files) - 1} vehicle files" if len(files) > 1 else "")
+    click.echo(f"wrote {scene_file} {what}".rstrip()
+               + f"; render it with: rastercli render {scene_file}")
 
 
 @main.command()

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import json
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -509,6 +511,49 @@ def load_scene(path: str | Path | None = None) -> Scene:
     except SceneError as exc:
         raise exc.with_file(shown) from None
     return dataclasses.replace(scene, source=scene_path)
+
+
+def _toml_value(value: Any, folder: Path) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, Path):
+        return json.dumps(Path(os.path.relpath(value, folder)).as_posix())
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v, folder) for v in value) + "]"
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def scene_to_toml(scene: Scene, folder: Path, header: str = "") -> str:
+    """The scene as a TOML file in `folder` that loads back to the same scene: every key with its
+    value, paths relative to the folder. `header` goes first, as comment lines."""
+    lines = [f"# {line}".rstrip() for line in header.splitlines()] + [f"version = {SCENE_VERSION}"]
+
+    def table(name: str, obj: Any, skip: tuple[str, ...] = ()) -> None:
+        lines.extend(["", f"[{name}]"])
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if f.name not in skip and value is not None:
+                lines.append(f"{f.name} = {_toml_value(value, folder)}")
+
+    for name in _TABLES:
+        part = getattr(scene, name)
+        if name != "vehicle":
+            table(name, part)
+            continue
+        table(name, part, skip=("textures", "parts") + (("mesh",) if part.parts else ()))
+        if part.textures.given():
+            table("vehicle.textures", part.textures)
+        for piece in part.parts:
+            lines.extend(["", "[[vehicle.parts]]"])
+            lines.append(f"mesh = {_toml_value(piece.mesh, folder)}")
+            lines.append(f"offset = {_toml_value(piece.offset, folder)}")
+            if piece.textures.given():
+                lines.append("textures = { " + ", ".join(
+                    f"{k} = {_toml_value(v, folder)}" for k, v in piece.textures.given().items())
+                    + " }")
+    return "\n".join(lines) + "\n"
 
 
 def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None = None,
