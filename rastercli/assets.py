@@ -38,7 +38,8 @@ MTL_STATEMENTS = {"diffuse": "Kd or map_Kd", "normal": "norm or map_Bump",
 
 
 class _ContentCache:
-    """The last few values built from files, keyed by the files' contents."""
+    """The last few values built from files, keyed by the files' contents (and, where the
+    value holds paths resolved from the file's folder or its name, by that too)."""
 
     def __init__(self, size: int):
         self._size = size
@@ -97,7 +98,7 @@ def _with_normals(mesh: Mesh, source: str) -> Mesh:
 def _read_part(scene: Scene, index: int, part: Part) -> Mesh:
     data = _read(f"{_part_key(scene.vehicle, index)}.mesh", part.mesh, scene)
     shown = str(part.mesh)
-    mesh = _MESHES.get(data, lambda: parse_obj(data, shown))
+    mesh = _MESHES.get(shown.encode() + b"\0" + data, lambda: parse_obj(data, shown))
     return _with_normals(mesh, scene.vehicle.normals)  # type: ignore[arg-type]
 
 
@@ -179,7 +180,8 @@ def _libraries(scene: Scene, index: int, part: Part, mesh: Mesh) -> dict[str, Mt
         except OSError as exc:
             raise MeshError(str(part.mesh), f"mtllib {text!r}: cannot read {str(path)!r}: "
                                             f"{exc.strerror or exc}", line) from None
-        library = _LIBRARIES.get(data, lambda: parse_mtl(data, path))
+        library = _LIBRARIES.get(str(path.resolve()).encode() + b"\0" + data,
+                                 lambda: parse_mtl(data, path))
         for name, material in library.items():  # type: ignore[union-attr]
             found.setdefault(name, material)
     return found
@@ -323,13 +325,14 @@ def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
     return found
 
 
-def scene_for_mesh(path: str | Path) -> tuple[Scene, list[str]]:
+def scene_for_mesh(path: str | Path) -> tuple[Scene, dict[str, str]]:
     """A scene that shows one OBJ as it is: its materials, the default light, the model turning
     about its centre, the camera framing the whole turn from 15° above.
 
     The mode is the richest every material can give: combined with specular and gloss, else
     diffuse, else observed area; the normal map is on when every material has one. Returns the
-    (unresolved) scene and one line per decision that leaves something out, to tell the user.
+    (unresolved) scene and, for "mode" and "normal_map" where the choice leaves something out,
+    a line that says why, to tell the user.
     """
     mesh_path = Path(path)
     scene = Scene(camera=Camera(frame=True),
@@ -338,20 +341,24 @@ def scene_for_mesh(path: str | Path) -> tuple[Scene, list[str]]:
                   name=mesh_path.stem)
     kinds = material_kinds(scene)
     lacking = {kind: [label for label, has in kinds if kind not in has] for kind in TEXTURE_KINDS}
-    notes = []
-    if not lacking["specular"] and not lacking["gloss"] and not lacking["diffuse"]:
+
+    def first(kind: str) -> str:
+        more = len(lacking[kind]) - 1
+        return lacking[kind][0] + (f" and {more} more" if more else "")
+
+    notes = {}
+    if not lacking["diffuse"] and not lacking["specular"] and not lacking["gloss"]:
         mode = "combined"
     elif not lacking["diffuse"]:
         mode = "diffuse"
         short = [k for k in ("specular", "gloss") if lacking[k]]
-        notes.append(f"diffuse mode: no {' or '.join(short)} in {lacking[short[0]][0]}"
-                     + (f" and {len(lacking[short[0]]) - 1} more" if len(lacking[short[0]]) > 1
-                        else ""))
+        notes["mode"] = (f"diffuse mode: no {' or '.join(MTL_STATEMENTS[k] for k in short)} "
+                         f"in {first(short[0])}")
     else:
         mode = "observed-area"
-        notes.append(f"observed-area mode: no diffuse in {lacking['diffuse'][0]}")
+        notes["mode"] = f"observed-area mode: no Kd or map_Kd in {first('diffuse')}"
     normal_map = not lacking["normal"]
     if not normal_map:
-        notes.append(f"normal map off: no norm or map_Bump in {lacking['normal'][0]}")
+        notes["normal_map"] = f"normal map off: no norm or map_Bump in {first('normal')}"
     shading = dataclasses.replace(scene.shading, mode=mode, normal_map=normal_map)
     return dataclasses.replace(scene, shading=shading), notes

@@ -108,7 +108,7 @@ def _map_file(path: str, line: int, keyword: str, tokens: list[str]) -> str:
                                       f"supported (only {option} {shown}, which leaves the map "
                                       f"as it is)", line)
         i += 1 + count
-    if i >= len(tokens):
+    if i >= len(tokens) or (i == len(tokens) - 1 and tokens[i] in _NEUTRAL):
         raise MeshError(path, f"'{keyword}' needs a file name", line)
     return " ".join(tokens[i:]).replace("\\", "/")
 

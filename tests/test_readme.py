@@ -4,7 +4,9 @@ import dataclasses
 import re
 import tomllib
 
-from rastercli.scene import Scene, Textures
+from pathlib import Path
+
+from rastercli.scene import Part, Scene, Textures
 from tests.conftest import REPO
 
 
@@ -33,11 +35,13 @@ def test_every_key_is_listed_once_with_its_default():
             if field.name != "textures":
                 expected.add((part, field.name))
     expected |= {("vehicle.textures", f.name) for f in dataclasses.fields(Textures)}
+    expected |= {("vehicle.parts", f.name) for f in dataclasses.fields(Part)}
     assert set(listed) == expected
+    tables = {"vehicle.parts": Part(Path("part.obj")), "vehicle.textures": scene.vehicle.textures}
     for (table, key), shown in listed.items():
         literal = re.fullmatch(r"`([^`]+)`", shown)
         if literal is None:
             continue  # described in words: the embedded vehicle, position + [0, 0, 1]
         value = tomllib.loads(f"x = {literal.group(1)}")["x"]
-        actual = getattr(getattr(scene, table), key)
+        actual = getattr(tables[table] if table in tables else getattr(scene, table), key)
         assert (list(actual) if isinstance(actual, tuple) else actual) == value, (table, key)
