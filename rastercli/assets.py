@@ -305,23 +305,28 @@ def _missing_error(scene: Scene, kinds: tuple[str, ...],
 
 def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
     """Per material slot, its label and the kinds it would have in any mode (reads the OBJ
-    files and .mtl files, no images)."""
+    files and .mtl files, no images). A .mtl that cannot be read gives its materials nothing,
+    and their labels say why."""
     geometry = load_geometry(scene)
     pieces = scene.vehicle.pieces()
     libraries: dict[int, dict[str, MtlMaterial]] = {}
+    unreadable: dict[int, str] = {}
     found = []
     for index, name in geometry.slots:
         part, mesh = pieces[index], geometry.parts[index]
         if index not in libraries:
-            libraries[index] = (_libraries(scene, index, part, mesh) if mesh.material_libraries
-                                else {})
+            try:
+                libraries[index] = _libraries(scene, index, part, mesh)
+            except MeshError as exc:
+                libraries[index], unreadable[index] = {}, str(exc)
         definition = libraries[index].get(name)
         kinds = set(scene.vehicle.textures.given()) | set(part.textures.given())
         if definition is not None:
             kinds |= set(definition.maps) | set(definition.colours)
             if definition.exponent is not None:
                 kinds.add("gloss")
-        found.append((_label(part, name, definition), kinds))
+        label = _label(part, name, definition)
+        found.append((f"{label} [{unreadable[index]}]" if index in unreadable else label, kinds))
     return found
 
 

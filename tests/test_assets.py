@@ -276,3 +276,15 @@ def test_resolving_a_center_pivot_and_a_framed_camera(tmp_path):
     assert not scene.camera.frame and scene.camera.target == (0.0, 0.0, 0.0)
     assert resolve_scene(scene) == scene
     assert resolve_scene(load_scene()) == load_scene()
+
+
+def test_a_parts_textures_win_over_the_vehicles(tmp_path):
+    from tests.models import write_sphere
+
+    write_sphere(tmp_path / "a.obj")
+    (tmp_path / "scene.toml").write_text(
+        '[vehicle.textures]\ndiffuse = [1.0, 1.0, 1.0]\n'
+        '[[vehicle.parts]]\nmesh = "a.obj"\ntextures = { diffuse = [0.25, 0.5, 0.75] }\n'
+        '[[vehicle.parts]]\nmesh = "a.obj"\noffset = [3, 0, 0]\n')
+    _, (first, second) = load_vehicle(load_scene(tmp_path / "scene.toml"), ("diffuse",))
+    assert first.diffuse == (0.25, 0.5, 0.75) and second.diffuse == (1.0, 1.0, 1.0)

@@ -1,0 +1,77 @@
+"""A bare OBJ on the command line: render, animate and init --mesh make the same framed scene."""
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from rastercli.cli import main
+from tests.models import write_offset_box
+
+
+@pytest.fixture
+def run(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+
+    def invoke(*args):
+        return CliRunner().invoke(main, [str(a) for a in args])
+
+    return invoke
+
+
+def covered(path):
+    image = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    return (np.abs(image - 100) > 0).any(axis=2)
+
+
+def test_render_a_bare_obj_framed_and_say_what_it_left_out(run, tmp_path):
+    model = write_offset_box(tmp_path / "speck.obj")
+    result = run("render", model, "--size", "64x48", "--time", "2")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert result.stdout.startswith("wrote speck.png (64×48, observed-area, t = 2 s)")
+    assert "observed-area mode: no Kd or map_Kd" in result.stderr
+    assert "normal map off" in result.stderr
+    mask = covered(tmp_path / "speck.png")
+    rows, columns = np.nonzero(mask)
+    assert rows.min() > 0 and columns.min() > 0 and rows.max() < 47 and columns.max() < 63
+    assert np.ptp(columns) + 1 >= 32 or np.ptp(rows) + 1 >= 24
+    # Asked for a mode, it says nothing of the mode it would have chosen.
+    result = run("render", model, "--size", "64x48", "--mode", "depth", "--no-normal-map")
+    assert result.exit_code == 0 and result.stderr == ""
+
+
+def test_init_mesh_writes_the_scene_render_makes(run, tmp_path):
+    model = write_offset_box(tmp_path / "models" / "speck.obj")
+    assert run("init", "work", "--mesh", model).exit_code == 0
+    assert run("render", model, "--time", "1.5", "-o", "direct.png").exit_code == 0
+    result = run("render", "work/scene.toml", "--time", "1.5", "-o", "pinned.png")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert result.stderr == ""
+    assert (tmp_path / "direct.png").read_bytes() == (tmp_path / "pinned.png").read_bytes()
+
+
+def test_animate_a_bare_obj(run, tmp_path):
+    model = write_offset_box(tmp_path / "speck.obj")
+    result = run("animate", model, "--seconds", "0.2", "--fps", "10", "--size", "32x24",
+                 "-o", "frames/", "-q")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == ["frame_0000.png",
+                                                                     "frame_0001.png"]
+    assert all(covered(p).any() for p in (tmp_path / "frames").iterdir())
+
+
+def test_a_bad_obj_is_one_line(run, tmp_path):
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nf 1 2 3\n")
+    result = run("render", tmp_path / "bad.obj")
+    assert result.exit_code == 1
+    assert result.stderr.count("\n") == 1 and "bad.obj:2: v index 2 is out of range" in \
+        result.stderr
+
+
+def test_a_bare_obj_whose_mtl_is_missing_still_renders_and_says_so(run, tmp_path):
+    model = write_offset_box(tmp_path / "speck.obj")
+    model.write_text("mtllib gone.mtl\nusemtl paint\n" + model.read_text())
+    result = run("render", model, "--size", "32x24")
+    assert result.exit_code == 0, result.output
+    assert "observed-area mode: no Kd or map_Kd in 'paint'" in result.stderr
+    assert "speck.obj:1: mtllib 'gone.mtl': cannot read" in result.stderr
