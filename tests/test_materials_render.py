@@ -91,8 +91,12 @@ def test_parts_keep_their_own_materials(tmp_path):
     covered = frame.triangle_ids >= 0
     material = mesh.triangle_materials[frame.triangle_ids[covered]]
     pixels = frame.image[covered].astype(int)
-    body = pixels[material == 0]
-    assert len(body) and (body[:, 2] >= body[:, 0]).all()  # blue-ish [0.2, 0.3, 0.8]
-    head = pixels[material == 1]
-    assert len(head) and (head[:, 0] >= head[:, 2]).all()  # skin.png
+    lit = pixels.max(axis=1) > 8
+    body = pixels[lit & (material == 0)]
+    assert len(body) and (body[:, 2] > 2 * body[:, 0]).all()  # [0.2, 0.3, 0.8]
+    head = pixels[lit & (material == 1)]
+    assert len(head) and (head[:, 0] > head[:, 2]).all()  # skin.png, (220, 180, 140)
+    eyes = pixels[(material >= 2)]
+    assert len(eyes) and (eyes[:, 0] == eyes[:, 2]).all()  # gray, [0.05, 0.05, 0.05]
+    assert eyes.mean() < head.mean() / 4
 
