@@ -179,7 +179,8 @@ def test_the_embedded_vehicle_through_an_mtl_loads_as_the_default_scene(tmp_path
                                                            ("norm", "normal"))))
     (tmp_path / "car.obj").write_text("mtllib car.mtl\nusemtl paint\n" + EMBEDDED_MESH.read_text())
     default_mesh, (default,) = load_vehicle(load_scene(), ALL)
-    scene = dataclasses.replace(Scene(), vehicle=Vehicle(mesh=tmp_path / "car.obj"))
+    scene = dataclasses.replace(Scene(), vehicle=Vehicle(mesh=tmp_path / "car.obj",
+                                                         textures=Textures()))
     mesh, (material,) = load_vehicle(scene, ALL)
     for name in ("positions", "uvs", "normals", "triangles", "triangle_materials"):
         np.testing.assert_array_equal(getattr(mesh, name), getattr(default_mesh, name))

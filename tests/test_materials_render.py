@@ -15,7 +15,7 @@ import pytest
 from rastercli import load_scene
 from rastercli.assets import load_vehicle, resolve_scene, scene_for_mesh
 from rastercli.pipeline import Renderer, maps_needed
-from rastercli.scene import DATA_DIR, EMBEDDED_MESH, Vehicle, override
+from rastercli.scene import DATA_DIR, EMBEDDED_MESH, Textures, Vehicle, override
 from tests.models import MATERIAL_COLOURS, write_materials_model
 
 pytestmark = pytest.mark.skipif(
@@ -44,7 +44,7 @@ def car_through_mtl(folder, names=("paint",), split=None):
         lines.insert(faces[len(faces) // 2], f"usemtl {names[1]}")
     (folder / "car.obj").write_text(f"mtllib car.mtl\nusemtl {names[0]}\n" + "\n".join(lines))
     return dataclasses.replace(override(load_scene(), size=SMALL),
-                               vehicle=Vehicle(mesh=folder / "car.obj"))
+                               vehicle=Vehicle(mesh=folder / "car.obj", textures=Textures()))
 
 
 @pytest.mark.parametrize("t", [i * 2 * math.pi / 8 for i in range(8)])
