@@ -132,12 +132,17 @@ def load_geometry(scene: Scene) -> Geometry:
         triangles.append(mesh.triangles + vertex_base)
         vertex_base += mesh.vertex_count
     first = meshes[0]
+    if len(meshes) == 1 and not any(scene.vehicle.pieces()[0].offset):
+        # One mesh where it stands: its own arrays, as the file gave them.
+        return Geometry(dataclasses.replace(
+            first, triangle_materials=np.ascontiguousarray(materials[0], dtype=np.int32),
+            material_names=tuple(name for _, name in slots)), slots, meshes)
     merged = Mesh(
         positions=np.ascontiguousarray(np.concatenate(positions), dtype=np.float32),
         uvs=np.ascontiguousarray(np.concatenate(uvs), dtype=np.float32),
         normals=np.ascontiguousarray(np.concatenate(normals), dtype=np.float32),
         triangles=np.ascontiguousarray(np.concatenate(triangles), dtype=np.int32),
-        source=first.source if len(meshes) == 1 else ", ".join(m.source for m in meshes),
+        source=", ".join(m.source for m in meshes),
         triangle_materials=np.ascontiguousarray(np.concatenate(materials), dtype=np.int32),
         material_names=tuple(name for _, name in slots))
     return Geometry(merged, slots, meshes)

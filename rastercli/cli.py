@@ -61,7 +61,7 @@ def scene_options(allow_all: bool) -> Callable:
 
     def decorate(command: Callable) -> Callable:
         options = [
-            click.argument("scene_path", metavar="[SCENE | MODEL.obj]", required=False,
+            click.argument("scene_path", metavar="[SCENE]", required=False,
                            type=click.Path(exists=True, dir_okay=False, path_type=Path)),
             click.option("--mode", type=click.Choice(modes), help=mode_help),
             click.option("--normal-map/--no-normal-map", default=None,
@@ -125,7 +125,10 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
            texture_filter: str | None, output: Path | None, t: float) -> None:
     """Render one frame of SCENE to a PNG.
 
-    Without SCENE, the embedded default: the course's final-result scene and vehicle.
+    Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
+    be a model (.obj) instead: it is shown with its .mtl materials, framed at every angle of its
+    turn, in the richest mode its materials allow (`rastercli init DIR --mesh MODEL.obj` writes
+    that scene out to edit).
     """
     from rastercli.output import PNG_SUFFIX, check_writable, contact_sheet, write_png
     from rastercli.pipeline import Renderer, check_buffer_memory
@@ -364,6 +367,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     terminal; a one-line summary ends every run.
 
     Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
+    SCENE may be a model (.obj), shown as `rastercli render MODEL.obj` shows it.
     """
     from rastercli.animate import FrameFiles, VideoFile, animate as run_animation, \
         check_output, parse_output, plan_frames
