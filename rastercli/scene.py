@@ -379,7 +379,9 @@ class Scene:
     source: Path | None = None
 
     def texture_path(self, kind: str) -> Path | None:
-        return getattr(self.vehicle.textures, kind)
+        """The image file [vehicle.textures] names for a kind; None for a constant or nothing."""
+        value = getattr(self.vehicle.textures, kind)
+        return value if isinstance(value, Path) else None
 
 
 _TABLES: dict[str, type] = {

@@ -188,3 +188,21 @@ def test_windows_and_old_mac_line_endings(tmp_path, text):
     path = tmp_path / "crlf.obj"
     path.write_bytes(text.encode())
     assert read_obj(path).triangle_count == 1
+
+
+def test_usemtl_per_triangle_on_the_careful_pass_and_polygons(tmp_path):
+    # Negative indices take the careful pass; a quad is two triangles of its usemtl.
+    path = tmp_path / "m.obj"
+    path.write_text("mtllib  my lib.mtl \nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                    "usemtl glass # a comment\nf -4 -3 -2 -1\nusemtl steel\nf 1 2 3\n")
+    mesh = read_obj(path)
+    assert mesh.material_names == ("glass", "steel") and mesh.material_lines == (6, 8)
+    assert mesh.material_libraries == (("my lib.mtl", 1),)
+    np.testing.assert_array_equal(mesh.triangle_materials, [0, 0, 1])
+
+
+def test_usemtl_without_a_name_names_its_line(tmp_path):
+    path = tmp_path / "m.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl\nf 1 2 3\n")
+    with pytest.raises(MeshError, match=r"m.obj:4: 'usemtl' needs a name"):
+        read_obj(path)

@@ -137,3 +137,24 @@ def test_yaw_follows_time_only_while_rotating():
     vehicle = Vehicle(yaw=0.5, rotation_speed=2.0)
     assert vehicle.yaw_at(1.5) == 0.5 + 3.0
     assert dataclasses.replace(vehicle, rotate=False).yaw_at(1.5) == 0.5
+
+
+def test_scene_to_toml_writes_every_key_back_to_the_same_scene(tmp_path):
+    from rastercli.assets import resolve_scene
+    from rastercli.scene import scene_to_toml
+    from tests.models import write_figure
+
+    original = resolve_scene(load_scene(write_figure(tmp_path / "models")))
+    (tmp_path / "elsewhere").mkdir()
+    path = tmp_path / "elsewhere" / "scene.toml"
+    path.write_text(scene_to_toml(original, path.parent, "a header\nof two lines"))
+    assert path.read_text().startswith("# a header\n# of two lines\nversion = 1\n")
+    again = load_scene(path)
+
+    def normalized(scene):
+        parts = tuple(dataclasses.replace(p, mesh=p.mesh.resolve()) for p in scene.vehicle.parts)
+        return dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle, parts=parts),
+                                   source=None, name="scene")
+
+    assert normalized(again) == normalized(original)
+    assert len(again.vehicle.parts) == 4 and again.vehicle.parts[2].textures.gloss == (2.0,) * 3
