@@ -206,6 +206,10 @@ def _image(value: Path, where: Callable[[str], Exception]) -> np.ndarray:
     return view
 
 
+def _is_gray(image: np.ndarray) -> bool:
+    return bool((image == image[:, :, :1]).all())
+
+
 def _gloss_of_exponent(scene: Scene, exponent: float, material: MtlMaterial) -> Vec3:
     """Ns is the Phong exponent itself; the renderer's exponent is gloss × shininess."""
     shininess = scene.shading.shininess
@@ -281,8 +285,15 @@ def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Pat
         return None
     if kind in definition.maps:
         line = definition.map_lines[kind]
-        return _image(definition.maps[kind],
-                      lambda message: MeshError(definition.file, message, line))
+        image = _image(definition.maps[kind],
+                       lambda message: MeshError(definition.file, message, line))
+        if kind == "normal" and _is_gray(image):
+            # bump and map_Bump often name a height map, which is no normal map: every texel
+            # would tilt the normal the same way.
+            raise MeshError(definition.file, f"{definition.maps[kind].name!r} is a gray image, "
+                                             f"a height map: rastercli reads tangent-space "
+                                             f"normal maps (RGB) only", line)
+        return image
     if kind in definition.colours:
         return definition.colours[kind]
     if kind == "gloss" and definition.exponent is not None:

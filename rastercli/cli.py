@@ -183,7 +183,8 @@ def init(folder: Path, mesh_path: Path | None, force: bool) -> None:
 
     scene_file = folder / "scene.toml"
     if mesh_path is None:
-        assets = sorted(p for p in DATA_DIR.iterdir() if p.name.startswith("vehicle") and p.is_file())
+        assets = sorted(p for p in DATA_DIR.iterdir()
+                        if p.name.startswith("vehicle") and p.is_file())
         files = {scene_file: DEFAULT_SCENE_PATH.read_bytes()}
         files.update({folder / p.name: p.read_bytes() for p in assets})
     else:

@@ -275,7 +275,8 @@ class Part:
         _set(self, "mesh", _path("vehicle.parts.mesh", self.mesh))
         _set(self, "offset", _vec3("vehicle.parts.offset", self.offset))
         if not isinstance(self.textures, Textures):
-            raise SceneError("vehicle.parts.textures", f"must be a table, got {_show(self.textures)}")
+            raise SceneError("vehicle.parts.textures",
+                             f"must be a table, got {_show(self.textures)}")
 
 
 @dataclass(frozen=True)

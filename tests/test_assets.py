@@ -289,3 +289,13 @@ def test_a_parts_textures_win_over_the_vehicles(tmp_path):
         '[[vehicle.parts]]\nmesh = "a.obj"\noffset = [3, 0, 0]\n')
     _, (first, second) = load_vehicle(load_scene(tmp_path / "scene.toml"), ("diffuse",))
     assert first.diffuse == (0.25, 0.5, 0.75) and second.diffuse == (1.0, 1.0, 1.0)
+
+
+def test_a_gray_bump_map_is_a_height_map_and_refused(tmp_path):
+    model = write_materials_model(tmp_path)
+    from PIL import Image
+
+    Image.fromarray(np.full((4, 4), 128, np.uint8)).save(tmp_path / "tilted normal.png")
+    with pytest.raises(MeshError, match=r"boxes.mtl:12: 'tilted normal.png' is a gray image, a "
+                                        r"height map"):
+        load_vehicle(mesh_scene(model), ALL)
