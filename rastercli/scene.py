@@ -520,7 +520,11 @@ def _toml_value(value: Any, folder: Path) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, Path):
-        return json.dumps(Path(os.path.relpath(value, folder)).as_posix())
+        # Relative to the scene where the two share a folder below the root; else absolute.
+        target, base = os.path.abspath(value), os.path.abspath(folder)
+        common = Path(os.path.commonpath([target, base]))
+        shared = common != Path(common.anchor)
+        return json.dumps(Path(os.path.relpath(target, base) if shared else target).as_posix())
     if isinstance(value, str):
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
