@@ -104,3 +104,27 @@ def test_init_mesh_refuses_a_missing_mesh_and_an_existing_scene(run, tmp_path):
     result = run("init", "work", "--mesh", model)
     assert result.exit_code == 1 and "scene.toml" in result.output
     assert (tmp_path / "work" / "scene.toml").read_text() == "# mine\n"
+
+
+def test_a_write_that_fails_half_way_leaves_nothing(run, tmp_path, monkeypatch):
+    import rastercli.output
+
+    real = rastercli.output.temporary_file
+    calls = []
+
+    def failing(path):
+        calls.append(path)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(path)
+
+    monkeypatch.setattr(rastercli.output, "temporary_file", failing)
+    result = run("init", "start")
+    assert result.exit_code == 1 and "No space left on device" in result.output
+    assert not (tmp_path / "start").exists()
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("keep")
+    calls.clear()
+    result = run("init", "mine")
+    assert result.exit_code == 1
+    assert [p.name for p in (tmp_path / "mine").iterdir()] == ["notes.txt"]
