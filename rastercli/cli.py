@@ -398,6 +398,16 @@ def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) 
                f"{fps:g} fps) in {result.seconds:.2f} s")
 
 
+DEFAULT_MAX_FLIP = 0.02
+
+
+class CannotJudge(click.ClickException):
+    """compare could not judge the images (its environment, not the images, is at fault): exit 2,
+    since 1 means that the images differ."""
+
+    exit_code = 2
+
+
 @main.command()
 @click.argument("expected_path", metavar="EXPECTED",
                 type=click.Path(exists=True, dir_okay=False, path_type=Path))
@@ -414,9 +424,11 @@ def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) 
               help="Fail when a larger share of the pixels (0…1) is over the tolerance.")
 @click.option("--min-psnr", type=click.FloatRange(min=0.0), default=36.0, show_default=True,
               callback=finite_float, help="Fail when the PSNR (dB, over every channel) is lower.")
-@click.option("--max-flip", type=click.FloatRange(0.0, 1.0), default=0.02, show_default=True,
+@click.option("--max-flip", type=click.FloatRange(0.0, 1.0),
+              show_default=f"{DEFAULT_MAX_FLIP} where flip-evaluator is installed",
               callback=finite_float,
-              help="Fail when the mean FLIP error (NVIDIA ꟻLIP, 0…1) is higher.")
+              help="Fail when the mean FLIP error (NVIDIA ꟻLIP, 0…1) is higher. Without the "
+                   "flip-evaluator package FLIP is not computed, and giving this exits 2.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print every metric, the thresholds and the verdict as JSON (PSNR null when "
                    "the images are identical).")
@@ -427,25 +439,31 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
     Prints one line: the worst channel difference, the share of pixels over the tolerance, RMSE,
     PSNR, the mean FLIP error, and PASS or FAIL with the thresholds that failed. Images of any
     mode are compared as 8-bit RGB (alpha is dropped). FLIP needs the flip-evaluator package
-    (pip install 'rastercli[compare]').
+    (pip install 'rastercli[compare]'); without it the other metrics are judged alone.
 
-    Exit status: 0 when every threshold holds, 1 when one fails, 2 on usage errors (a missing or
-    unreadable file, different sizes). Other errors (flip-evaluator missing, DIFF.png not
-    written) exit 1 with one line on stderr.
+    Exit status: 0 when every threshold holds, 1 when one fails (only the images can cause it),
+    2 when the images could not be judged: a usage error (a missing or unreadable file,
+    different sizes), --max-flip without flip-evaluator, or DIFF.png not written.
     """
     import json
 
-    from rastercli.compare import Thresholds, compare_images, heat_map
+    from rastercli.compare import FLIP_MISSING, Thresholds, compare_images, flip_available, \
+        heat_map
     from rastercli.errors import AssetError
     from rastercli.output import PNG_SUFFIX, check_writable, write_png
     from rastercli.textures import load_texture
 
+    flip = flip_available()
+    if max_flip is not None and not flip:
+        raise CannotJudge(f"--max-flip: {FLIP_MISSING}")
+    if max_flip is None and flip:
+        max_flip = DEFAULT_MAX_FLIP
     flip_path = None
     if diff_path is not None:
         if diff_path.suffix.lower() != PNG_SUFFIX:
             raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(diff_path)!r}",
                                      param_hint="'--diff'")
-        flip_path = diff_path.with_suffix(f".flip{PNG_SUFFIX}") if as_json else None
+        flip_path = diff_path.with_suffix(f".flip{PNG_SUFFIX}") if as_json and flip else None
         try:
             for path in (diff_path, flip_path or diff_path):
                 check_writable(path)
@@ -465,13 +483,15 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
                                f"{expected_width}×{expected_height}, {str(actual_path)!r} is "
                                f"{actual_width}×{actual_height}")
 
-    with library_errors():
-        comparison = compare_images(expected, actual,
-                                    Thresholds(tolerance, max_over, min_psnr, max_flip))
+    comparison = compare_images(expected, actual,
+                                Thresholds(tolerance, max_over, min_psnr, max_flip))
+    try:
         if diff_path is not None:
             write_png(diff_path, heat_map(expected, actual))
         if flip_path is not None:
             write_png(flip_path, comparison.flip_map)
+    except RastercliError as exc:
+        raise CannotJudge(str(exc)) from None
     if as_json:
         height, width = expected.shape[:2]
         report = {"expected": str(expected_path), "actual": str(actual_path),

@@ -3,7 +3,8 @@
 Differences are in 1/255 steps of the 8-bit channels. PSNR is over all channels of all pixels;
 identical images have PSNR = inf. The mean FLIP error (NVIDIA's perceptual metric, through the
 optional `flip-evaluator` package, imported only when asked for) is 0 for identical images and
-grows towards 1 with how visible the difference is.
+grows towards 1 with how visible the difference is. Without that package every other metric is
+still computed, and FLIP is reported as not computed (None) rather than as a failure.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ class Thresholds:
     tolerance: int  # in 1/255: a pixel is over it when any channel differs by more
     max_over: float  # the largest share of pixels over the tolerance
     min_psnr: float  # dB
-    max_flip: float  # the largest mean FLIP error
+    max_flip: float | None  # the largest mean FLIP error; None: FLIP is not checked
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,8 +77,8 @@ class Comparison:
     """Every metric of `actual` against `expected`, and which thresholds they break."""
 
     difference: ImageDifference
-    mean_flip: float
-    flip_map: np.ndarray  # (H, W, 3) uint8: the per-pixel FLIP error through the magma colour map
+    mean_flip: float | None  # None: flip-evaluator is not installed
+    flip_map: np.ndarray | None  # (H, W, 3) uint8: the per-pixel FLIP error in magma colours
     thresholds: Thresholds
 
     def failed(self) -> list[str]:
@@ -85,7 +86,8 @@ class Comparison:
         limits, difference = self.thresholds, self.difference
         failing = {"max_over": difference.share_over_tolerance > limits.max_over,
                    "min_psnr": difference.psnr_db < limits.min_psnr,
-                   "max_flip": self.mean_flip > limits.max_flip}
+                   "max_flip": (limits.max_flip is not None and self.mean_flip is not None
+                                and self.mean_flip > limits.max_flip)}
         return [name for name, fails in failing.items() if fails]
 
     @property
@@ -96,14 +98,18 @@ class Comparison:
         """One line: every metric, then PASS or FAIL and the thresholds crossed."""
         limits = self.thresholds
         crossed = {"max_over": f"above max-over {limits.max_over:g}",
-                   "min_psnr": f"below min-psnr {limits.min_psnr:g} dB",
-                   "max_flip": f"above max-flip {limits.max_flip:g}"}
+                   "min_psnr": f"below min-psnr {limits.min_psnr:g} dB"}
+        if limits.max_flip is not None:
+            crossed["max_flip"] = f"above max-flip {limits.max_flip:g}"
         failed = self.failed()
         verdict = "FAIL: " + ", ".join(crossed[name] for name in failed) if failed else "PASS"
-        return f"{self.difference.summary()}, mean FLIP {self.mean_flip:.4f}: {verdict}"
+        flip = ("mean FLIP not computed (no flip-evaluator)" if self.mean_flip is None
+                else f"mean FLIP {self.mean_flip:.4f}")
+        return f"{self.difference.summary()}, {flip}: {verdict}"
 
     def as_dict(self) -> dict:
-        """The metrics, thresholds and verdict as plain JSON values (infinite PSNR is None)."""
+        """The metrics, thresholds and verdict as plain JSON values (infinite PSNR is None, and
+        so are the mean FLIP and its threshold when FLIP was not computed)."""
         difference = self.difference
         return {
             "metrics": {
@@ -119,6 +125,18 @@ class Comparison:
         }
 
 
+FLIP_MISSING = "the FLIP metric needs the flip-evaluator package: pip install 'rastercli[compare]'"
+
+
+def flip_available() -> bool:
+    """Whether the optional flip-evaluator package can be imported here."""
+    try:
+        import flip_evaluator  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def flip_error(expected: np.ndarray, actual: np.ndarray) -> tuple[float, np.ndarray]:
     """The mean FLIP error of `actual` against `expected`, and its map as an (H, W, 3) uint8
     picture in the magma colour map (near black where the images agree).
@@ -130,8 +148,7 @@ def flip_error(expected: np.ndarray, actual: np.ndarray) -> tuple[float, np.ndar
     try:
         import flip_evaluator
     except ImportError:
-        raise RastercliError("the FLIP metric needs the flip-evaluator package: "
-                             "pip install 'rastercli[compare]'") from None
+        raise RastercliError(FLIP_MISSING) from None
     error_map, mean, _parameters = flip_evaluator.evaluate(
         expected.astype(np.float32) / 255.0, actual.astype(np.float32) / 255.0, "LDR",
         inputsRGB=True, applyMagma=True)
@@ -146,7 +163,8 @@ def mean_flip(expected: np.ndarray, actual: np.ndarray) -> float:
 
 def compare_images(expected: np.ndarray, actual: np.ndarray,
                    thresholds: Thresholds) -> Comparison:
-    """Every metric of two (H, W, 3) uint8 images of one size, judged against `thresholds`."""
-    mean_flip, flip_map = flip_error(expected, actual)
+    """Every metric of two (H, W, 3) uint8 images of one size, judged against `thresholds`;
+    FLIP only where flip-evaluator is installed (else mean_flip and flip_map are None)."""
+    mean_flip, flip_map = flip_error(expected, actual) if flip_available() else (None, None)
     return Comparison(difference(expected, actual, thresholds.tolerance), mean_flip, flip_map,
                       thresholds)

@@ -11,6 +11,7 @@ from PIL import Image
 
 from rastercli.cli import main
 from rastercli.compare import mean_flip
+from rastercli.errors import RastercliError
 from tests.conftest import write_png
 
 # A textured 32×24 picture (FLIP and PSNR have something to see) and a region to change in it.
@@ -152,11 +153,53 @@ def test_usage_errors_exit_2(tmp_path):
     assert not list(tmp_path.glob("d*"))
 
 
-def test_a_missing_flip_package_is_one_clear_line(tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "flip_evaluator", None)  # makes the import fail
-    image = write_png(tmp_path / "a.png", picture())
-    result = compare(image, image)
-    assert result.exit_code == 1
+@pytest.fixture
+def without_flip(monkeypatch):
+    """A plain install: importing flip_evaluator fails."""
+    monkeypatch.setitem(sys.modules, "flip_evaluator", None)
+
+
+def test_without_flip_every_other_metric_still_judges(tmp_path, without_flip):
+    same = write_png(tmp_path / "a.png", picture())
+    result = compare(same, same)
+    assert result.exit_code == 0, result.output
     assert result.output.strip().splitlines() == [
-        "Error: the FLIP metric needs the flip-evaluator package: "
+        f"{same}: max difference 0/255, 0.000 % of pixels over 2/255, RMSE 0.000/255, "
+        "PSNR inf dB, mean FLIP not computed (no flip-evaluator): PASS"]
+
+    changed = write_png(tmp_path / "b.png", brightened(picture(), 40))
+    result = compare(same, changed, "--diff", tmp_path / "d.png")
+    assert result.exit_code == 1, result.output
+    assert "FAIL: above max-over 0.001" in result.output
+    assert (tmp_path / "d.png").exists()
+
+    code, report = compare_json(same, changed, "--diff", tmp_path / "j.png")
+    assert code == 1
+    assert report["metrics"]["mean_flip"] is None
+    assert report["metrics"]["max_difference"] == 40
+    assert report["thresholds"]["max_flip"] is None
+    assert report["failed"] == ["max_over", "min_psnr"]
+    assert report["flip_map"] is None and not (tmp_path / "j.flip.png").exists()
+
+
+def test_without_flip_asking_for_it_is_not_exit_1(tmp_path, without_flip):
+    image = write_png(tmp_path / "a.png", picture())
+    result = compare(image, image, "--max-flip", "0.05")
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines() == [
+        "Error: --max-flip: the FLIP metric needs the flip-evaluator package: "
         "pip install 'rastercli[compare]'"]
+
+
+def test_a_diff_that_cannot_be_written_is_not_exit_1(tmp_path, monkeypatch):
+    import rastercli.output
+
+    def full_disk(path, image):
+        raise RastercliError(f"cannot write {str(path)!r}: No space left on device")
+
+    monkeypatch.setattr(rastercli.output, "write_png", full_disk)
+    image = write_png(tmp_path / "a.png", picture())
+    result = compare(image, image, "--diff", tmp_path / "d.png")
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines() == [
+        f"Error: cannot write {str(tmp_path / 'd.png')!r}: No space left on device"]
