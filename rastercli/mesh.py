@@ -97,13 +97,13 @@ def _face_indices_fast(tokens: list[str]) -> np.ndarray | None:
             column = table[:, k]
             if k == 0 or (column != "").all():
                 raw[:, k] = column.astype(np.int64)
+                if (raw[:, k] == 0).any():  # a written 0 is malformed, not absent
+                    return None
             elif (column == "").all():
                 continue
             else:
                 return None
     except (ValueError, OverflowError):
-        return None
-    if (raw[:, 0] == 0).any():
         return None
     return raw
 
@@ -122,6 +122,9 @@ def _face_indices_checked(path: str, faces: list[list[str]], line_numbers: list[
                 for k, part in enumerate(parts):
                     if part:
                         raw[corner, k] = int(part)
+                        if raw[corner, k] == 0 and k > 0:
+                            raise MeshError(path, f"face vertex {token!r}: {_KINDS[k]} index 0 is "
+                                                  f"malformed (OBJ indices start at 1)", line)
             except ValueError:
                 raise MeshError(path, f"face vertex {token!r} is not of the form v, v/vt, v//vn "
                                       f"or v/vt/vn", line) from None

@@ -8,6 +8,7 @@ from rastercli.mesh import compute_tangents, read_obj
 from tests.conftest import write_obj
 
 SQUARE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+UVN = SQUARE + "vt 0 0\nvn 0 0 1\n"
 
 
 def obj(tmp_path, text, name="m.obj"):
@@ -136,6 +137,16 @@ def test_other_statements_and_comments_are_skipped(tmp_path):
     (SQUARE + "\nf 1 2 9\n", 6, "v index 9 is out of range (4 defined in the file)"),
     (SQUARE + "f -5 1 2\n", 5, "v index -5 is out of range (4 defined before this face)"),
     (SQUARE + "f 1/3 2/1 3/1\nvt 0 0\n", 5, "vt index 3 is out of range (1 defined in the file)"),
+    # Index 0 is never "absent": that is an empty field. One bad corner, and every corner bad
+    # (a face the fast pass parses whole).
+    (UVN + "f 1/0/1 2/1/1 3/1/1\n", 7, "face vertex '1/0/1': vt index 0 is malformed (OBJ "
+                                      "indices start at 1)"),
+    (UVN + "f 1/0/1 2/0/1 3/0/1\n", 7, "face vertex '1/0/1': vt index 0 is malformed (OBJ "
+                                      "indices start at 1)"),
+    (UVN + "f 1/1/1 2/1/1 3/1/0\n", 7, "face vertex '3/1/0': vn index 0 is malformed (OBJ "
+                                      "indices start at 1)"),
+    (UVN + "f 1//0 2//0 3//0\n", 7, "face vertex '1//0': vn index 0 is malformed (OBJ "
+                                   "indices start at 1)"),
 ])
 def test_malformed_lines_name_file_and_line(tmp_path, text, line, message):
     path = obj(tmp_path, text)
