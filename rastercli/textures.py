@@ -1,7 +1,8 @@
 """Image files to compact uint8 RGB arrays (render spec, "Textures").
 
-Any mode Pillow reads is converted to RGB; 16-bit and 32-bit integer images are scaled to 8 bits
-rather than clipped. Sampling itself is done per pixel by the shading kernel
+Any mode Pillow reads is converted to RGB; wide integer images are scaled from 16 bits to 8
+rather than clipped, by their mode alone (a 16-bit map that happens to hold only values up to 255
+is a dark map, not an 8-bit one). Sampling itself is done per pixel by the shading kernel
 (`rastercli.kernels.shade`), which reads these arrays with row 0 at the top of the image.
 """
 
@@ -15,7 +16,8 @@ from PIL import Image, UnidentifiedImageError
 
 from rastercli.errors import AssetError
 
-# Pillow's wide integer modes, and the largest value each can hold.
+# Pillow's wide integer modes, and the value each maps to full scale. Mode I (32-bit) is how
+# Pillow reads 16-bit PGM and, in some versions, 16-bit PNG files: 16 bits too; more clips.
 _WIDE_MODES = {"I;16": 65535, "I;16B": 65535, "I;16L": 65535, "I;16N": 65535, "I": 65535}
 
 
@@ -23,8 +25,6 @@ def _to_rgb_uint8(image: Image.Image) -> np.ndarray:
     if image.mode in _WIDE_MODES or image.mode == "F":
         values = np.asarray(image, dtype=np.float64)
         top = 1.0 if image.mode == "F" else _WIDE_MODES[image.mode]
-        if image.mode == "I" and values.max(initial=0.0) <= 255.0:
-            top = 255.0  # an 8-bit image stored as 32-bit integers
         gray = np.rint(np.clip(values / top, 0.0, 1.0) * 255.0).astype(np.uint8)
         return np.repeat(gray[:, :, None], 3, axis=2)
     return np.asarray(image.convert("RGB"), dtype=np.uint8)

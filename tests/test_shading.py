@@ -169,6 +169,21 @@ def test_textures_of_any_mode_become_rgb_bytes(tmp_path, mode, pixels, expected)
     np.testing.assert_array_equal(texture[0], expected)
 
 
+@pytest.mark.parametrize("mode, fmt", [("I;16", "PNG"), ("I", "TIFF")])
+def test_a_wide_map_is_scaled_by_its_mode_not_its_values(tmp_path, mode, fmt):
+    # A 16-bit map whose values all lie in 0…255 is a very dark 16-bit map, not an 8-bit one.
+    from PIL import Image
+
+    path = tmp_path / f"dark.{fmt.lower()}"
+    values = np.array([[0, 128, 255]], dtype=np.uint16 if mode == "I;16" else np.int32)
+    Image.fromarray(values).save(path, fmt)
+    with Image.open(path) as reread:
+        assert reread.mode == mode
+    texture = load_texture(path)
+    np.testing.assert_array_equal(texture[0, :, 0], [0, 0, 1])  # round(v / 257)
+    np.testing.assert_array_equal(texture[0], np.repeat(texture[0, :, :1], 3, axis=1))
+
+
 def test_palette_textures_become_rgb(tmp_path):
     from PIL import Image
 
