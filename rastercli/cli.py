@@ -30,6 +30,18 @@ def library_errors() -> Iterator[None]:
         raise click.ClickException(str(exc)) from None
 
 
+def warn_if_never_in_view(scene: Scene, times: list[float], consequence: str) -> None:
+    """One line on stderr when the model is outside the view at every one of `times`: once for
+    a whole sequence, since a turntable may leave the view for a while. The exit status stays 0."""
+    from rastercli.pipeline import Renderer
+
+    with library_errors():
+        renderer = Renderer(scene)  # the mesh comes from the asset cache
+    if not any(renderer.in_view(t) for t in times):
+        click.echo("warning: the model is outside the view (behind the camera, past camera.far "
+                   f"or beyond an image edge) {consequence}", err=True)
+
+
 def parse_size(ctx: click.Context | None, param: click.Parameter | None,
                value: str | None) -> tuple[int, int] | None:
     """--size WxH → (width, height)."""
@@ -138,6 +150,7 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         write_png(out, image)
     height, width = image.shape[:2]
     what = "the four handout modes" if sheet else scene.shading.mode
+    warn_if_never_in_view(scene, [t], f"at t = {t:g} s: {out} shows only the background")
     click.echo(f"wrote {out} ({width}×{height}, {what}, t = {t:g} s) "
                f"in {time.perf_counter() - started:.2f} s")
 
@@ -345,6 +358,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                                crf=DEFAULT_CRF if crf is None else crf, scheduler=scheduler,
                                on_start=progress.start, on_frame=frame_done)
     count = len(plan.frames)
+    warn_if_never_in_view(scene, [plan.seconds_of(frame) for frame in plan.frames],
+                          "in every frame: each shows only the background")
     kept = f", {result.kept} kept from before" if result.kept else ""
     rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
     where = f" on {scheduler}" if scheduler else ""

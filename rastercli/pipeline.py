@@ -250,6 +250,17 @@ class Renderer:
         return Frame(image=image, depth=self._depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
                      coverage=coverage if count_coverage else None)
 
+    def in_view(self, t: float = 0.0) -> bool:
+        """Whether any of the model can reach the image at time t. False when every vertex lies
+        beyond one and the same plane of the view volume (all nearer than the near plane, which
+        includes behind the camera; all past far; all beyond one image edge): then so does every
+        triangle, and the frame is the background alone."""
+        clip_from_object = world_from_object(self.scene.vehicle, t) @ self._view_projection
+        x, y, z, w = (self.mesh.positions.astype(np.float64) @ clip_from_object[:3]
+                      + clip_from_object[3]).T
+        return not ((z < 0).all() or (z > w).all() or (x > w).all() or (x < -w).all()
+                    or (y > w).all() or (y < -w).all())
+
     def _run(self, t: float, count_coverage: bool):
         """Run every stage, once per sample; returns the image, the last pass's screen
         triangles and the coverage of the last pass."""

@@ -172,3 +172,62 @@ def test_the_package_ships_the_default_scene(tmp_path):
     for data in ("default.toml", "vehicle.obj", "vehicle_diffuse.png", "vehicle_normal.png",
                  "vehicle_specular.png", "vehicle_gloss.png"):
         assert f"rastercli/data/{data}" in names
+
+
+# A square of side 2 at the world origin, facing a camera on -z; only where the camera is set
+# differs between the cases.
+OUT_OF_VIEW = {
+    "behind the camera": "position = [0.0, 0.0, 5.0]\ntarget = [0.0, 0.0, 10.0]\n",
+    "past far": "position = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\nfar = 4.0\n",
+    "beside the image": "position = [10.0, 0.0, -5.0]\ntarget = [10.0, 0.0, 0.0]\n",
+}
+IN_VIEW = "position = [0.0, 0.0, -5.0]\ntarget = [0.0, 0.0, 0.0]\n"
+
+
+def square_scene(folder: Path, camera: str) -> Path:
+    (folder / "square.obj").write_text("v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nf 1 2 3 4\n")
+    return scene_file(folder, '[render]\nwidth = 8\nheight = 8\ncull = "none"\n'
+                              f'[camera]\n{camera}'
+                              '[vehicle]\nmesh = "square.obj"\nposition = [0.0, 0.0, 0.0]\n'
+                              '[shading]\nmode = "observed-area"\n')
+
+
+@pytest.mark.parametrize("camera", OUT_OF_VIEW.values(), ids=OUT_OF_VIEW.keys())
+def test_a_model_outside_the_view_is_said_on_stderr_with_exit_0(run, tmp_path, camera):
+    square_scene(tmp_path, camera)
+    result = run("render", "scene.toml", "-o", "out.png", "--time", "0.5")
+    assert result.exit_code == 0, result.output
+    assert result.stderr.splitlines() == [
+        "warning: the model is outside the view (behind the camera, past camera.far or beyond "
+        "an image edge) at t = 0.5 s: out.png shows only the background"]
+    assert result.stdout.startswith("wrote out.png")
+    assert (read(tmp_path / "out.png") == 100).all()  # the default background, 100/255
+
+    result = run("animate", "scene.toml", "--seconds", "0.1", "-o", "frames/", "--quiet")
+    assert result.exit_code == 0, result.output
+    assert len(list((tmp_path / "frames").iterdir())) == 3
+    assert result.stderr.splitlines() == [
+        "warning: the model is outside the view (behind the camera, past camera.far or beyond "
+        "an image edge) in every frame: each shows only the background"]
+
+
+def test_a_model_in_view_gets_no_warning(run, tmp_path):
+    square_scene(tmp_path, IN_VIEW)
+    result = run("render", "scene.toml", "-o", "out.png")
+    assert result.exit_code == 0 and result.stderr == ""
+    assert (read(tmp_path / "out.png") != 100).any()
+    result = run("animate", "scene.toml", "--seconds", "0.1", "-o", "frames/", "--quiet")
+    assert result.exit_code == 0 and result.stderr == ""
+
+
+def test_in_view_holds_when_only_some_frames_see_the_model(tmp_path):
+    # The square sits 3 units off its own origin and turns about it: at t = 0 it is in front of
+    # the camera, half a turn later behind it. The animation is not warned about; the frame is.
+    (tmp_path / "square.obj").write_text("v -1 -1 3\nv 1 -1 3\nv 1 1 3\nv -1 1 3\nf 1 2 3 4\n")
+    scene = load_scene(scene_file(tmp_path, '[camera]\nposition = [0.0, 0.0, 0.0]\n'
+                                            'target = [0.0, 0.0, -1.0]\nfov = 60.0\n'
+                                            '[vehicle]\nmesh = "square.obj"\n'
+                                            'position = [0.0, 0.0, 0.0]\nrotation_speed = 1.0\n'
+                                            '[shading]\nmode = "observed-area"\n'))
+    renderer = Renderer(scene)
+    assert renderer.in_view(0.0) and not renderer.in_view(np.pi)
