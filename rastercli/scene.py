@@ -177,7 +177,9 @@ class Camera:
         fov = _number("camera.fov", self.fov)
         if not 0.0 < fov < 180.0:
             raise SceneError("camera.fov", f"must be in (0, 180), got {_show(self.fov)}")
-        if math.tan(math.radians(fov) / 2.0) == 0.0:
+        # The projection holds 1/(tan(fov/2)·aspect): finite even for the narrowest image.
+        tangent = math.tan(math.radians(fov) / 2.0)
+        if tangent == 0.0 or not math.isfinite(MAX_IMAGE_SIDE / tangent):
             raise SceneError("camera.fov", f"is too small to project, got {_show(self.fov)}")
         _set(self, "fov", fov)
         _set(self, "near", _positive("camera.near", self.near))

@@ -63,6 +63,9 @@ def test_paths_are_relative_to_the_scene_file(tmp_path):
 @pytest.mark.parametrize("text, message", [
     ("[camera]\nfov = 190\n", "scene.toml: camera.fov: must be in (0, 180), got 190"),
     ("[camera]\nfov = 0\n", "scene.toml: camera.fov: must be in (0, 180), got 0"),
+    # tan(fov/2) > 0 but 1/tan overflows: the projection would hold inf.
+    ("[camera]\nfov = 1.1125369292536007e-308\n",
+     "scene.toml: camera.fov: is too small to project, got 1.1125369292536007e-308"),
     ("[camera]\nfov = 'wide'\n", "scene.toml: camera.fov: must be a number, got 'wide'"),
     ("[camera]\nnear = 0\n", "scene.toml: camera.near: must be > 0, got 0"),
     ("[camera]\nnear = 5.0\nfar = 5.0\n", "scene.toml: camera.far: must be > camera.near (5.0), got 5.0"),
