@@ -82,3 +82,19 @@ def default_scene():
     from rastercli import load_scene
 
     return load_scene()
+
+
+
+_SUMMARY_LINES: list[str] = []
+
+
+@pytest.fixture(scope="session")
+def summary_lines() -> list[str]:
+    """Lines a test module leaves for the end of the run (the fuzz tests' count of valid cases):
+    append to this list."""
+    return _SUMMARY_LINES
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    for line in _SUMMARY_LINES:
+        terminalreporter.write_line(line)

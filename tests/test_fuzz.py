@@ -8,6 +8,9 @@ vertices behind the camera, on the near plane, far outside the screen), keeps it
 and consistent.
 
 `make test` runs a few thousand cases in all, derandomized so that every run sees the same ones.
+Input a property does not cover is rejected with hypothesis' assume/reject, never skipped by an
+early return, and the run ends with a line saying how many valid cases ran; a test that ran fewer
+than VALID_SHARE_FLOOR of the cases asked fails.
 RASTERCLI_FUZZ_EXAMPLES=N runs N cases per test with fresh random seeds (and keeps failures in
 .hypothesis/ to replay), e.g. `RASTERCLI_FUZZ_EXAMPLES=100000 .venv/bin/python -m pytest
 tests/test_fuzz.py`.
@@ -23,6 +26,7 @@ import atexit
 import collections
 import contextlib
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -37,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, assume, example, given, reject, settings
 from hypothesis import strategies as st
 
 from rastercli import Renderer
@@ -54,16 +58,58 @@ _REQUESTED = os.environ.get("RASTERCLI_FUZZ_EXAMPLES")
 TIME_LIMIT_S = 10.0  # per case: far above any real one (milliseconds); a hang fails with its input
 
 
+# Per fuzz test that ran: the cases asked for, the cases tried, and the valid ones (the test ran
+# to its end: neither rejected by assume/reject nor failed). A strategy whose input is mostly
+# rejected would test nothing and still pass; `fuzz_report` says how many ran and sets a floor.
+ASKED: dict[str, int] = {}
+TRIED: collections.Counter[str] = collections.Counter()
+VALID: collections.Counter[str] = collections.Counter()
+VALID_SHARE_FLOOR = 0.9  # of the cases asked, per test
+
+
 def fuzz(examples: int):
     """Settings for one fuzz test: `examples` cases by default (derandomized), or
-    RASTERCLI_FUZZ_EXAMPLES of them with random seeds."""
-    return settings(
+    RASTERCLI_FUZZ_EXAMPLES of them with random seeds; and the count of its valid cases."""
+    fuzz_settings = settings(
         max_examples=int(_REQUESTED) if _REQUESTED else examples,
         derandomize=_REQUESTED is None,
         deadline=timedelta(seconds=5),
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                HealthCheck.filter_too_much],
     )
+
+    def apply(test):
+        name = test.__name__
+        ASKED[name] = fuzz_settings.max_examples
+        inner = test.hypothesis.inner_test  # hypothesis lets a wrapper replace it
+
+        @functools.wraps(inner)
+        def counted(*args, **kwargs):
+            TRIED[name] += 1
+            inner(*args, **kwargs)
+            VALID[name] += 1
+
+        test.hypothesis.inner_test = counted
+        return fuzz_settings(test)
+
+    return apply
+
+
+@pytest.fixture(scope="module", autouse=True)
+def fuzz_report(summary_lines):
+    """After the module: a line at the end of the run of how many valid cases ran, and a failure
+    naming every fuzz test that ran fewer than VALID_SHARE_FLOOR of the cases asked."""
+    yield
+    ran = [name for name in ASKED if TRIED[name]]
+    if not ran:
+        return
+    fewest = min(ran, key=lambda name: VALID[name] / ASKED[name])
+    summary_lines.append(
+        f"fuzz: {sum(VALID[n] for n in ran)} valid cases of {sum(TRIED[n] for n in ran)} tried "
+        f"in {len(ran)} tests; fewest valid: {fewest}, {VALID[fewest]} of {ASKED[fewest]} asked")
+    starved = {name: f"{VALID[name]} valid of {ASKED[name]} asked ({TRIED[name]} tried)"
+               for name in ran if VALID[name] < VALID_SHARE_FLOOR * ASKED[name]}
+    assert not starved, starved
 
 
 @contextlib.contextmanager
@@ -464,12 +510,13 @@ def test_a_nul_in_a_mesh_path_is_a_scene_error(name):
        st.floats(0.0, 180.0, exclude_min=True, exclude_max=True),
        st.floats(min_value=5e-324, allow_infinity=False), st.floats(1.0, 1e10))
 @example(direction=[1e-320, 0.0, 0.0], fov=45.0, near=0.1, ratio=1000.0)
+@example(direction=[0.0, 0.0, 1.0], fov=1.1125369292536007e-308, near=1.0, ratio=2.0)
 def test_a_scene_that_loads_has_a_unit_light_and_finite_matrices(direction, fov, near, ratio):
     try:
         light = Light(direction=tuple(direction))
         camera = Camera(fov=fov, near=near, far=near * ratio)
     except SceneError:
-        return
+        reject()  # the property is of scenes that load
     unit = np.asarray(light.unit_direction)
     assert np.isfinite(unit).all() and abs(np.linalg.norm(unit) - 1.0) < 1e-9
     assert np.isfinite(view_from_world(camera)).all()
@@ -661,8 +708,7 @@ def screen_partitions(draw):
 @given(screen_partitions(), st.integers(0, 2**32 - 1))
 def test_a_random_triangulation_covers_its_hull_exactly_once(warm_kernels, partition, seed):
     size, points, triangles = partition
-    if len(triangles) == 0:
-        return
+    assume(len(triangles) > 0)
     depths = np.random.default_rng(seed).integers(4, 17, len(points)) / 4.0
     path = write_obj(new_file(b"", ".obj"), screen_to_view(points / GEN.SUBPIXEL, size, depths),
                      triangles)
@@ -677,7 +723,7 @@ def test_a_random_triangulation_covers_its_hull_exactly_once(warm_kernels, parti
     try:
         GEN.check_partition(snapped, clockwise)
     except ValueError:
-        return  # qhull left a degenerate triangulation, or a snap folded a sliver: no partition
+        reject()  # qhull left a degenerate triangulation, or a snap folded a sliver: no partition
     result = Renderer(tiny_scene(path, size=size, cull="none")).render_frame(count_coverage=True)
     expected = convex_coverage(GEN.convex_hull(snapped), size)
     np.testing.assert_array_equal(result.coverage, expected)
