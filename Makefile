@@ -16,7 +16,7 @@ $(BIN)/python:
 # files stay in site-packages after pip removes the package, and the empty rastercli/ left there
 # hides the editable one. tests/test_cli.py checks what a plain install's wheel ships.
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,distributed]'
+	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@ $(VENV)/.installed-demo
 
 $(VENV)/.installed-demo: pyproject.toml | $(BIN)/python

@@ -231,3 +231,19 @@ def test_in_view_holds_when_only_some_frames_see_the_model(tmp_path):
                                             '[shading]\nmode = "observed-area"\n'))
     renderer = Renderer(scene)
     assert renderer.in_view(0.0) and not renderer.in_view(np.pi)
+
+
+def test_the_test_extra_installs_every_optional_package_the_tests_use():
+    # `pip install -e '.[test]'` runs the whole suite: without distributed the Dask tests would
+    # skip, without flip-evaluator the FLIP tests fail.
+    import re
+    import tomllib
+
+    extras = tomllib.loads((REPO / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"]
+
+    def names(requirements):
+        return {re.split(r"[<>=!~\[; ]", r, maxsplit=1)[0].lower() for r in requirements}
+
+    for extra in ("compare", "distributed"):
+        assert names(extras[extra]) <= names(extras["test"]), extra
