@@ -19,7 +19,7 @@ SUBPIXEL_HALF = SUBPIXEL_ONE // 2  # pixel (i, j) is sampled at its centre (i + 
 GUARD_BAND_PIXELS = 1 << 20
 
 # Rows of pixels per raster band: one band is one unit of parallel work, 16-32 rows measured best
-# on this machine (shared/NUMBA_NOTES.md).
+# on a 2-core machine.
 BAND_ROWS = 16
 
 

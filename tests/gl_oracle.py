@@ -1,4 +1,4 @@
-"""An oracle nobody here wrote: RENDER_SPEC.md on OpenGL (Mesa's llvmpipe through moderngl).
+"""An oracle nobody here wrote: docs/render-spec.md on OpenGL (Mesa's llvmpipe through moderngl).
 
 A test helper, not a runtime dependency. The rasterization (clipping, snapping, coverage, depth
 test, perspective-correct interpolation) is Mesa's; the shaders below implement the spec's
@@ -326,7 +326,7 @@ class GLRenderer:
 
     `output="float"` (default) is the oracle: RGBA32F target quantized in numpy. `output="unorm8"`
     lets GL convert to an RGBA8 target itself, as an ordinary GL application would; it is there
-    for timing (issue 5) and is not used by the cross-check. Depth mode is always float.
+    for timing (tests/gl_timing.py) and is not used by the cross-check. Depth mode is always float.
     Raises GLUnavailable when no context can be made.
     """
 

@@ -1,4 +1,4 @@
-"""rastercli against OpenGL on Mesa's llvmpipe, frame for frame: the speed anchor of issue 5.
+"""rastercli against OpenGL on Mesa's llvmpipe, frame for frame: the anchor of rastercli's speed.
 
     .venv/bin/python tests/gl_timing.py [--frames 60] [--sizes 640x480,1920x1080] [--json OUT]
 

@@ -1,6 +1,6 @@
-"""Independent reference renderer for RENDER_SPEC.md: a test oracle, pure numpy float64.
+"""Independent reference renderer for docs/render-spec.md: a test oracle, pure numpy float64.
 
-Written from `/work/shared/RENDER_SPEC.md` (the authority) and the course handout only, without
+Written from the render spec (docs/render-spec.md, the authority) and the course handout only, without
 looking at rastercli, so that the two can disagree. Speed is secondary: triangles are looped over in
 Python and each triangle's pixel bounding box is evaluated with numpy; shading is deferred (the depth
 pass stores, per pixel, the winning primitive and its screen barycentrics; the visible pixels are shaded
@@ -19,7 +19,7 @@ Public API
 
 Readings of the spec
 --------------------
-Where RENDER_SPEC.md leaves a choice open, this module makes these (each is a place where rastercli
+Where the render spec leaves a choice open, this module makes these (each is a place where rastercli
 may legitimately differ; a disagreement there is a spec question, not necessarily a bug):
 
 OBJ reading
@@ -208,7 +208,7 @@ def _any_perpendicular(n):
 
 
 def load_obj_reference(path) -> dict:
-    """Read an OBJ per RENDER_SPEC 'OBJ, as read'.
+    """Read an OBJ per the render spec, 'OBJ, as read'.
 
     Returns a dict of float64 / int64 arrays, N deduplicated vertices, M triangles:
       positions (N,3), uvs (N,2), normals (N,3) unit (or zero), tangents (N,3) unit,

@@ -1,7 +1,7 @@
 """rastercli against the independent float64 reference (tests/reference_renderer.py), written
 from the render spec alone, on models and views it was not tuned on: the embedded vehicle, a lumpy
 blob with mirrored UVs and TGA maps, and a camera inside the blob so that triangles cross the near
-plane and every screen edge. The bar is the faithful-implementation one of the render issue:
+plane and every screen edge. The bar is that of a faithful implementation:
 ≥ 99.9 % of pixels within 2/255 and PSNR ≥ 38 dB."""
 
 import dataclasses

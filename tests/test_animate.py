@@ -418,7 +418,7 @@ def test_encode_usage_errors(tmp_path, args, message):
 # --- On a terminal ------------------------------------------------------------------------------
 
 def test_the_default_turntable_with_a_progress_bar(scenes, tmp_path):
-    """The issue's first case: 6 s of the default scene, a 180-frame 640×480 H.264 MP4."""
+    """The first use of animate: 6 s of the default scene, a 180-frame 640×480 H.264 MP4."""
     leader, follower = pty.openpty()
     process = subprocess.Popen([BIN / "rastercli", "animate", "--seconds", "6"], cwd=tmp_path,
                                stdout=subprocess.PIPE, stderr=follower, text=True)

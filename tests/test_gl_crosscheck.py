@@ -1,6 +1,6 @@
 """rastercli against OpenGL (Mesa's llvmpipe, tests/gl_oracle.py): an oracle nobody here wrote.
 
-The bar of issue 4: ≥ 99.7 % of pixels within 2/255 and PSNR ≥ 36 dB, on the default scene in
+The bar: ≥ 99.7 % of pixels within 2/255 and PSNR ≥ 36 dB, on the default scene in
 every mode with the normal map on and off, and with the camera inside a mesh (near-plane clipping).
 
 What is left between the two, and why (each measured; see gl_oracle.py's docstring for the

@@ -1,4 +1,4 @@
-"""The hard cases of issue 4: one scene under scenes/hard/ per case, one test per property, each
+"""The hard cases: one scene under scenes/hard/ per case, one test per property, each
 asserting the property exactly (coverage counts, rows, texels, bytes) rather than a tolerance
 where an exact answer exists. scenes/hard/make_hard_cases.py writes the scenes and knows the facts
 the tests check (texel truths, the ground's geometry); the first test checks that the committed
@@ -524,9 +524,9 @@ def test_max_to_one_is_continuous_at_its_edge():
                                               ("specular", True), ("combined", True),
                                               ("depth", True), ("combined", False)])
 def test_precision_against_the_float64_reference(mode, normal_map):
-    """The issue asks for the float32 pipeline against a float64 run of the same code. rastercli
-    computes in float64 throughout today (float32 only stores the mesh), and a precision setting
-    is issue 5's; until then this holds rastercli to the independent float64 reference
+    """A float32 pipeline belongs against a float64 run of the same code. rastercli computes in
+    float64 throughout today (float32 only stores the mesh), and has no precision setting yet;
+    until then this holds rastercli to the independent float64 reference
     (tests/reference_renderer.py) at a tighter bar than test_against_reference: ≥ 99.9 % of
     pixels within 1/255, at a time that test does not use. When float32 arrives, run this with
     it against the float64 setting."""

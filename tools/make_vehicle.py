@@ -5,7 +5,7 @@ Usage: python tools/make_vehicle.py [OUTDIR]      (default: rastercli/data)
 Writes vehicle.obj and vehicle_{diffuse,normal,specular,gloss}.png. The output is a pure function of
 this file: fixed seeds, no clock, no unordered iteration, so two runs give byte-identical files.
 
-Conventions (RENDER_SPEC.md, "OBJ, as read" and "PixelShading"):
+Conventions (docs/render-spec.md, "OBJ, as read" and "PixelShading"):
 
 - The OBJ is standard: right-handed, y up, counter-clockwise front faces seen from outside, every
   face outward. Each corner is `p/t/n`. The renderer turns it left-handed itself.

@@ -1,4 +1,4 @@
-"""Write the hard-case scenes of scenes/hard/ (issue 4), each a TOML scene with the assets it needs.
+"""Write the hard-case scenes of scenes/hard/, each a TOML scene with the assets it needs.
 
 Usage: python scenes/hard/make_hard_cases.py [OUTDIR]      (default: scenes/hard)
 
