@@ -16,7 +16,7 @@ from typing import Callable, Iterator
 
 import click
 
-from rastercli.animate import DEFAULT_CRF
+from rastercli.animate.writers.video import DEFAULT_CRF
 from rastercli.errors import RastercliError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
@@ -220,25 +220,38 @@ def positive_finite(ctx: click.Context | None, param: click.Parameter | None,
 
 
 class _Progress:
-    """The progress bar on stderr when it is a terminal (and not --quiet); otherwise nothing."""
+    """click's progress bar on stderr when it is a terminal (and not --quiet): the frames this run
+    renders, the time left and frames per second; otherwise nothing."""
 
     def __init__(self, quiet: bool):
-        self.enabled = not quiet and sys.stderr.isatty()
-        self.bar = None
+        self.hidden = quiet or not sys.stderr.isatty()
+        self.bar: click.progressbar | None = None
+        self._started = 0.0
 
     def start(self, kept: int, total: int) -> None:
-        if self.enabled:
-            from rastercli.animate import ProgressBar
+        label = f"{kept} kept, rendering" if kept else "rendering"
+        self._started = time.perf_counter()
+        self.bar = click.progressbar(length=total - kept, label=label, show_pos=True,
+                                     show_eta=False, item_show_func=self._info, info_sep=" ",
+                                     bar_template="%(label)s [%(bar)s] %(info)s", width=28,
+                                     file=sys.stderr, hidden=self.hidden)
+        self.bar.__enter__()
 
-            self.bar = ProgressBar(sys.stderr, total, kept)
+    def _info(self, _item: object) -> str:
+        """After the position: frames per second so far, and click's estimate of the time left."""
+        bar = self.bar
+        elapsed = time.perf_counter() - self._started
+        rate = bar.pos / elapsed if bar is not None and elapsed > 0 else 0.0
+        left = bar.format_eta() if bar is not None and bar.eta_known else "--:--:--"
+        return f"frames  {rate:5.1f} fps  {left} left"
 
     def frame(self, frame: int) -> None:
         if self.bar is not None:
-            self.bar.update()
+            self.bar.update(1)
 
     def close(self) -> None:
         if self.bar is not None:
-            self.bar.close()
+            self.bar.__exit__(None, None, None)
             self.bar = None
 
 

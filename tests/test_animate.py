@@ -4,6 +4,7 @@ sequence, resumable after SIGINT and SIGKILL, whole MP4s, usage errors, and Dask
 import json
 import os
 import pty
+import re
 import select
 import signal
 import subprocess
@@ -417,10 +418,10 @@ def test_encode_usage_errors(tmp_path, args, message):
 
 # --- On a terminal ------------------------------------------------------------------------------
 
-def test_the_default_turntable_with_a_progress_bar(scenes, tmp_path):
-    """The issue's first case: 6 s of the default scene, a 180-frame 640×480 H.264 MP4."""
+def run_on_a_terminal(args: list, cwd: Path) -> tuple[subprocess.CompletedProcess, str]:
+    """Run rastercli with stderr on a pseudo-terminal: its result, and what the terminal got."""
     leader, follower = pty.openpty()
-    process = subprocess.Popen([BIN / "rastercli", "animate", "--seconds", "6"], cwd=tmp_path,
+    process = subprocess.Popen([BIN / "rastercli", *map(str, args)], cwd=cwd,
                                stdout=subprocess.PIPE, stderr=follower, text=True)
     os.close(follower)
     terminal = b""
@@ -435,15 +436,44 @@ def test_the_default_turntable_with_a_progress_bar(scenes, tmp_path):
         terminal += chunk
     os.close(leader)
     stdout = process.communicate(timeout=60)[0]
-    assert process.returncode == 0, terminal.decode()
-    bar = terminal.decode()
-    assert "\r" in bar and "180/180 frames" in bar and " fps" in bar and " left" in bar
-    assert stdout.startswith("wrote default.mp4 (180 frames, 640×480, combined, 30 fps) in ")
+    return subprocess.CompletedProcess(args, process.returncode, stdout), terminal.decode()
+
+
+def test_the_default_turntable_with_a_progress_bar(scenes, tmp_path):
+    """The issue's first case: 6 s of the default scene, a 180-frame 640×480 H.264 MP4."""
+    result, bar = run_on_a_terminal(["animate", "--seconds", "6"], tmp_path)
+    assert result.returncode == 0, bar
+    lines = bar.removesuffix("\r\n").split("\r")  # the terminal ends the line with \r\n
+    assert len(lines) > 3 and "0/180 frames" in lines[1]
+    assert re.search(r"\] 180/180 frames +\d+\.\d fps  00:00:00 left", lines[-1])
+    # Mid-run, click's estimate of the time left is drawn.
+    assert any(re.search(r"/180 frames +\d+\.\d fps  \d\d:\d\d:\d\d left", line)
+               for line in lines[2:-1])
+    assert result.stdout.startswith("wrote default.mp4 (180 frames, 640×480, combined, 30 fps) "
+                                    "in ")
     meta, frames = video_frames(tmp_path / "default.mp4")
     assert len(frames) == 180 and meta["size"] == (640, 480)
     assert meta["codec"].startswith("h264") and meta["pix_fmt"].startswith("yuv420p")
     expected = Renderer(load_scene()).render(3.0).astype(int)
     assert np.abs(frames[90].astype(int) - expected).mean() < 3  # lossy, but the same picture
+
+
+def test_the_progress_bar_counts_what_it_renders_and_quiet_hides_it(scenes, twelve_frames,
+                                                                     tmp_path):
+    out = tmp_path / "frames"
+    out.mkdir()
+    for name, data in files_of(twelve_frames).items():
+        if name >= "frame_0009.png":
+            (out / name).write_bytes(data)
+    result, bar = run_on_a_terminal(["animate", scenes["vehicle"], "--seconds", "0.4",
+                                     "--resume", "-o", out], tmp_path)
+    assert result.returncode == 0, bar
+    assert "3 kept, rendering [" in bar and "] 9/9 frames" in bar
+    (out / "frame_0000.png").unlink()
+    result, bar = run_on_a_terminal(["animate", scenes["vehicle"], "--seconds", "0.4",
+                                     "--resume", "-q", "-o", out], tmp_path)
+    assert result.returncode == 0 and "11 kept from before" in result.stdout
+    assert bar == ""
 
 
 # --- Dask ---------------------------------------------------------------------------------------

@@ -1,0 +1,174 @@
+"""An H.264 MP4 through the ffmpeg that imageio-ffmpeg bundles, fed raw frames by a thread."""
+
+from __future__ import annotations
+
+import io
+import os
+import queue
+import subprocess
+import tempfile
+import threading
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from PIL import Image
+
+from rastercli.animate.writers import Writer, lower_priority
+from rastercli.errors import RastercliError
+from rastercli.output import temporary_file
+
+DEFAULT_CRF = 18  # x264's scale: 0 lossless … 51 worst; 18 is visually lossless for most content
+# x264's "veryfast" preset: at 640×480, 3.6 ms of CPU per frame against 5.0 for the default
+# "medium" (the encoder shares the cores with the renderer), and the default turntable came out
+# no larger than with "fast" at the same CRF (487 against 498 KiB).
+X264_PRESET = "veryfast"
+# RGB → Y'CbCr with the BT.709 matrix in limited range, 4:2:0, and the stream says so: players that
+# would guess BT.601 for an untagged small video show the same colours as those that guess BT.709.
+_VIDEO_FILTERS = ("scale=out_color_matrix=bt709:out_range=tv,format=yuv420p,"
+                  "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
+
+
+def decode_png(data: bytes) -> np.ndarray:
+    """An (H, W, 3) uint8 array from PNG bytes."""
+    with Image.open(io.BytesIO(data)) as image:
+        return np.asarray(image.convert("RGB"))
+
+
+def ffmpeg_executable() -> str:
+    """The ffmpeg bundled with imageio-ffmpeg (or the one IMAGEIO_FFMPEG_EXE names)."""
+    import imageio_ffmpeg
+
+    try:
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except RuntimeError as exc:
+        raise RastercliError(f"cannot find ffmpeg: {exc}") from None
+
+
+def even_size(width: int, height: int) -> tuple[int, int]:
+    """The video size for frames of this size: odd sides padded by one (yuv420p needs even)."""
+    return width + width % 2, height + height % 2
+
+
+class VideoWriter(Writer):
+    """Encodes frames into an H.264 MP4 (yuv420p, BT.709) through ffmpeg.
+
+    The video is written to a temporary file beside `path` and renamed to `path` by `close()` once
+    ffmpeg has finished it; `abort()` (or an exception inside `with`) stops ffmpeg and deletes the
+    temporary, so an earlier file at `path` survives a failed run. Odd widths and heights are
+    padded to even by repeating the last column or row. `on_frame(frame)` is called once a frame
+    is handed to the encoder.
+    """
+
+    def __init__(self, path: Path, width: int, height: int, fps: float, crf: int = DEFAULT_CRF,
+                 on_frame: Callable[[int], None] | None = None):
+        self.path = path
+        self.width, self.height = width, height
+        self._on_frame = on_frame
+        executable = ffmpeg_executable()
+        fd, self._temporary = temporary_file(path)
+        os.close(fd)
+        video_width, video_height = even_size(width, height)
+        self._pad = ((0, video_height - height), (0, video_width - width), (0, 0))
+        command = [
+            executable, "-hide_banner", "-loglevel", "error", "-y",
+            "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{video_width}x{video_height}",
+            "-framerate", repr(float(fps)), "-i", "pipe:0",
+            "-an", "-vf", _VIDEO_FILTERS, "-c:v", "libx264", "-preset", X264_PRESET,
+            "-crf", str(crf), "-movflags", "+faststart", "-f", "mp4", str(self._temporary),
+        ]
+        # ffmpeg's messages go to an unnamed file (nothing to clean up after a crash); its own
+        # session keeps a terminal's Ctrl-C away from it, so that this process decides what stays.
+        self._log = tempfile.TemporaryFile()
+        self._process: subprocess.Popen | None = None
+        try:
+            self._process = subprocess.Popen(command, stdin=subprocess.PIPE,
+                                             stdout=subprocess.DEVNULL, stderr=self._log,
+                                             start_new_session=True)
+            lower_priority(self._process.pid)  # before it starts its encoding threads
+            self._queue: queue.Queue[bytes | None] = queue.Queue(maxsize=2)
+            self._feed_error: OSError | None = None
+            self._feeder = threading.Thread(target=self._feed, name="ffmpeg-feeder", daemon=True)
+            self._feeder.start()
+        except BaseException as exc:  # Ctrl-C included: leave no process and no temporary
+            if self._process is not None:
+                self._process.kill()
+                self._process.wait()
+            self._log.close()
+            self._temporary.unlink(missing_ok=True)
+            if isinstance(exc, OSError):
+                raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
+            raise
+
+    def _feed(self) -> None:
+        stdin = self._process.stdin
+        while (data := self._queue.get()) is not None:
+            try:
+                stdin.write(data)
+            except OSError as exc:  # ffmpeg died: the error is reported from its own words
+                self._feed_error = exc
+                return
+
+    def add_image(self, frame: int, image: np.ndarray) -> None:
+        if image.shape != (self.height, self.width, 3):
+            raise RastercliError(f"frame {frame} is {image.shape[1]}×{image.shape[0]}, but the "
+                                 f"video is {self.width}×{self.height}")
+        if self._pad != ((0, 0), (0, 0), (0, 0)):
+            image = np.pad(image, self._pad, mode="edge")
+        self._put(np.ascontiguousarray(image, dtype=np.uint8).tobytes())
+        if self._on_frame is not None:
+            self._on_frame(frame)
+
+    def add_png(self, frame: int, data: bytes) -> None:
+        self.add_image(frame, decode_png(data))
+
+    def _put(self, data: bytes | None) -> None:
+        while True:
+            if self._feed_error is not None or not self._feeder.is_alive():
+                self._process.wait()
+                raise self._failure()
+            try:
+                self._queue.put(data, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def _failure(self) -> RastercliError:
+        self._log.seek(0)
+        lines = self._log.read().decode("utf-8", "replace").strip().splitlines()
+        why = lines[-1] if lines else f"exit status {self._process.returncode}"
+        return RastercliError(f"ffmpeg could not write {str(self.path)!r}: {why}")
+
+    def close(self) -> None:
+        """Finish the video and move it into place."""
+        try:
+            self._put(None)
+            self._feeder.join()
+            if self._feed_error is None:
+                self._process.stdin.close()
+            if self._process.wait() != 0 or self._feed_error is not None:
+                raise self._failure()
+            os.replace(self._temporary, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        self._log.close()
+
+    def abort(self) -> None:
+        """Stop ffmpeg and delete the unfinished video."""
+        self._process.kill()
+        self._process.wait()
+        while True:
+            try:
+                self._queue.get_nowait()
+            except queue.Empty:
+                break
+        self._queue.put(None)
+        self._feeder.join()
+        try:
+            self._process.stdin.close()
+        except OSError:
+            pass
+        self._temporary.unlink(missing_ok=True)
+        self._log.close()
+
