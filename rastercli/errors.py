@@ -1,7 +1,8 @@
 """The library's exception types.
 
 Every error a user can cause is a `RastercliError`; its message is one line that names the file
-(and the key or line number) it comes from. The CLI prints it and exits with status 1.
+(and the key or line number) it comes from. The CLI prints it and exits with status 1. Every type survives pickling (a Dask worker's error
+reaches the client that way), so each rebuilds itself from the arguments it was made with.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ class SceneError(RastercliError):
     def with_file(self, file: str | Path | None) -> "SceneError":
         return SceneError(self.key, self.message, file)
 
+    def __reduce__(self):
+        return type(self), (self.key, self.message, self.file)
+
     def __str__(self) -> str:
         parts = [str(p) for p in (self.file, self.key) if p is not None]
         return ": ".join(parts + [self.message])
@@ -35,9 +39,13 @@ class MeshError(RastercliError):
 
     def __init__(self, file: str | Path, message: str, line: int | None = None):
         self.file = file
+        self.message = message
         self.line = line
         where = f"{file}:{line}" if line is not None else str(file)
         super().__init__(f"{where}: {message}")
+
+    def __reduce__(self):
+        return type(self), (self.file, self.message, self.line)
 
 
 class AssetError(RastercliError):
