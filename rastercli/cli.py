@@ -16,10 +16,20 @@ from typing import Callable, Iterator
 
 import click
 
-from rastercli.animate.writers.video import DEFAULT_CRF
 from rastercli.errors import RastercliError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
+
+def check_output_path(path: Path) -> None:
+    """The rule of every command's -o: missing folders are created; a path that cannot be
+    written (a file on the way, a folder not writable) is a usage error, exit 2."""
+    from rastercli.output import check_writable
+
+    try:
+        check_writable(path)
+    except RastercliError as exc:
+        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+
 
 @contextlib.contextmanager
 def library_errors() -> Iterator[None]:
@@ -106,7 +116,8 @@ def main() -> None:
 @main.command()
 @scene_options(allow_all=True)
 @click.option("-o", "--output", type=click.Path(path_type=Path),
-              help="PNG file to write. Default: <scene name>.png in the current folder.")
+              help="PNG file to write; missing folders are created. Default: <scene name>.png "
+                   "in the current folder.")
 @click.option("--time", "t", type=float, default=0.0, show_default=True, callback=finite_float,
               help="Time in seconds: the vehicle has turned by rotation_speed × time.")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
@@ -116,8 +127,9 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle.
     """
-    from rastercli.output import PNG_SUFFIX, check_writable, contact_sheet, write_png
+    from rastercli.output import PNG_SUFFIX, contact_sheet, write_png
     from rastercli.pipeline import Renderer, check_buffer_memory
+    from rastercli.provenance import KEYWORD, frame_text, making_digest, scene_making
 
     sheet = mode == "all"
     scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
@@ -126,16 +138,18 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
                                  param_hint="'-o' / '--output'")
+    check_output_path(out)
     started = time.perf_counter()
     with library_errors():
-        check_writable(out)
         if sheet:
             check_buffer_memory(scene.render.width, scene.render.height, images=len(HANDOUT_MODES))
             images = [Renderer(override(scene, mode=m)).render(t) for m in HANDOUT_MODES]
-            image = contact_sheet(images, list(HANDOUT_MODES))
+            image, text = contact_sheet(images, list(HANDOUT_MODES)), None
         else:
             image = Renderer(scene).render(t)
-        write_png(out, image)
+            # As the frame at t of `animate` carries it (rastercli.provenance).
+            text = {KEYWORD: frame_text(making_digest(scene_making(scene)), t)}
+        write_png(out, image, text)
     height, width = image.shape[:2]
     what = "the four handout modes" if sheet else scene.shading.mode
     click.echo(f"wrote {out} ({width}×{height}, {what}, t = {t:g} s) "
@@ -268,6 +282,27 @@ def _interruptible(progress: _Progress, what_remains: Callable[[], str]) -> Iter
         progress.close()
 
 
+def check_crf(crf: int | None, suffix: str | None) -> None:
+    """--crf applies to MP4 (x264's 0…51) and WebM (VP9's 0…63) only."""
+    from rastercli.animate.writers.video import VIDEO_FORMATS
+
+    if crf is None:
+        return
+    video_format = VIDEO_FORMATS.get(suffix or "")
+    if video_format is None or video_format.crf_range is None:
+        raise click.BadParameter("applies to MP4 and WebM output only", param_hint="'--crf'")
+    low, high = video_format.crf_range
+    if not low <= crf <= high:
+        raise click.BadParameter(f"must be in {low}…{high} for {suffix}, got {crf}",
+                                 param_hint="'--crf'")
+
+
+_VIDEO_HELP = ("a video: .mp4 (H.264, yuv420p, no alpha), .webm (VP9, with alpha when the "
+               "background is transparent), or an animated .gif (one palette for the whole "
+               "sequence, ordered dithering), .webp or .apng, which loop forever; odd sides of "
+               "an .mp4 or .webm are padded to even by repeating the last column or row")
+
+
 @main.command()
 @scene_options(allow_all=False)
 @click.option("--seconds", type=float, required=True, callback=positive_finite,
@@ -275,44 +310,61 @@ def _interruptible(progress: _Progress, what_remains: Callable[[], str]) -> Iter
                    "t = i / fps.")
 @click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
               help="Frames per second.")
+@click.option("--turns", type=click.IntRange(-10000, 10000),
+              help="Whole turns of the vehicle over the sequence, for a seamless loop: the "
+                   "rotation speed becomes 2π·N·fps / frames, so the frame after the last would "
+                   "be the first (negative: the other way). Replaces rotation_speed; with "
+                   "--no-rotate (rotate = false) nothing turns. 0: use rotation_speed. "
+                   "Default: the scene's vehicle.turns.")
 @click.option("-o", "--output", metavar="OUT",
-              help="An .mp4 file (H.264, yuv420p; odd widths and heights are padded to even by "
-                   "repeating the last column or row); a folder, or a path ending in /, for "
+              help=f"Where the frames go: {_VIDEO_HELP}; a folder, or a path ending in /, for "
                    "frame_0000.png, frame_0001.png, …; or a PNG pattern with #### or "
-                   "{frame:04d} for the frame number, e.g. renders/car_####.png. "
-                   "Default: <scene name>.mp4 in the current folder.")
+                   "{frame:04d} for the frame number, e.g. renders/car_####.png. Missing "
+                   "folders are created. Default: <scene name>.mp4 in the current folder.")
 @click.option("--frames", "frame_range", metavar="START:END[:STEP]",
               help="Render only these frames of the sequence, END excluded. Numbers are global, "
-                   "so runs of 0:90 and 90:180 make the same files as one run.")
+                   "so runs of 0:90 and 90:180 make the same files as one run. A video of every "
+                   "STEP-th frame plays at fps / STEP: as long as the whole sequence, at the "
+                   "vehicle's real speed.")
 @click.option("--resume", is_flag=True,
-              help="Keep the frame files that already exist and decode; render the rest "
-                   "(PNG frames only).")
-@click.option("--crf", type=click.IntRange(0, 51),
-              help=f"H.264 quality, 0 (lossless) … 51 (worst); MP4 only.  "
-                   f"[default: {DEFAULT_CRF}]")
+              help="Keep the frame files that are whole and were made exactly as this run "
+                   "would make them (same scene content, options and rastercli version, which "
+                   "every frame records); render the rest again. PNG frames only: a video is "
+                   "written whole or not at all, so render frames with --resume and join them "
+                   "with `rastercli encode`.")
+@click.option("--crf", type=int,
+              help="Quality of an .mp4 (x264, 0 lossless … 51 worst, default 18) or a .webm "
+                   "(VP9, 0 … 63, default 31).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Render on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 "
                    "(needs rastercli[distributed]; workers must see the scene's files at the "
-                   "same paths).")
+                   "same paths, and a worker whose files differ is refused).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
-            texture_filter: str | None, seconds: float, fps: float,
+            texture_filter: str | None, seconds: float, fps: float, turns: int | None,
             output: str | None, frame_range: str | None, resume: bool, crf: int | None,
             scheduler: str | None, quiet: bool) -> None:
-    """Render SCENE over time into an MP4 or a sequence of PNG frames.
+    """Render SCENE over time into a video or a sequence of PNG frames.
 
-    Frame i is exactly `rastercli render --time i/fps`. Every frame file is written whole or not
-    at all, and an MP4 is moved into place only when complete: Ctrl-C (exit 130) or a crash
-    leaves complete frames only, and --resume finishes the sequence. A progress bar shows on a
-    terminal; a one-line summary ends every run.
+    Frame i is exactly `rastercli render --time i/fps` (with --turns or vehicle.turns, of the
+    scene whose rotation_speed is the one the summary names). Every frame file is written whole
+    or not at all and records what made it, and a video is moved into place only when complete:
+    Ctrl-C (exit 130) or a crash leaves complete frames only, and --resume finishes the sequence.
+    A progress bar shows on a terminal; a one-line summary ends every run.
 
     Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
     """
+    import dataclasses
+
     from rastercli.animate import FrameFiles, VideoFile, animate as run_animation, \
-        check_output, parse_output, plan_frames
+        check_output, parse_output, plan_frames, video_fps
+    from rastercli.animate.run import frame_channels
 
     scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter)
+    if turns is not None:
+        scene = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
+                                                                       turns=turns))
     try:
         plan = plan_frames(seconds, fps)
     except ValueError as exc:
@@ -328,10 +380,13 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
     if isinstance(target, VideoFile) and resume:
-        raise click.BadParameter("needs PNG frames: an MP4 is written whole or not at all",
+        raise click.BadParameter("needs PNG frames: a video is written whole or not at all",
                                  param_hint="'--resume'")
-    if isinstance(target, FrameFiles) and crf is not None:
-        raise click.BadParameter("applies to MP4 output only", param_hint="'--crf'")
+    check_crf(crf, target.path.suffix.lower() if isinstance(target, VideoFile) else None)
+    if isinstance(target, VideoFile) and frame_channels(scene) == 4 and not target.has_alpha:
+        raise click.BadParameter(f"{target.path.suffix} has no alpha channel, and the scene's "
+                                 f"background is transparent: write .webm, .webp, .apng, .gif "
+                                 f"or PNG frames", param_hint="'-o' / '--output'")
     if scheduler is not None and not scheduler.strip():
         raise click.BadParameter("must be a scheduler address like tcp://host:8786",
                                  param_hint="'--scheduler'")
@@ -341,46 +396,55 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
 
     progress = _Progress(quiet)
-    written = []
 
     def remains() -> str:
         if isinstance(target, VideoFile):
             return f"{target} was not written"
-        return (f"{len(written)} new frames written to {target}; "
-                f"run again with --resume to finish")
-
-    def frame_done(frame: int) -> None:
-        written.append(frame)
-        progress.frame(frame)
+        # Counted on disk: frames kept from before, and those finished after the interrupt.
+        done = sum(target.path_of(f).is_file() for f in plan.frames)
+        return (f"{done} of {len(plan.frames)} frames are in {target}; run again with --resume "
+                f"to finish")
 
     with _interruptible(progress, remains), library_errors():
-        result = run_animation(scene, plan, target, resume=resume,
-                               crf=DEFAULT_CRF if crf is None else crf, scheduler=scheduler,
-                               on_start=progress.start, on_frame=frame_done)
+        result = run_animation(scene, plan, target, resume=resume, crf=crf, scheduler=scheduler,
+                               on_start=progress.start, on_frame=progress.frame)
     count = len(plan.frames)
     kept = f", {result.kept} kept from before" if result.kept else ""
     rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
     where = f" on {scheduler}" if scheduler else ""
+    vehicle = result.scene.vehicle
+    turning = (f", {vehicle.turns} turn{'s' if abs(vehicle.turns) != 1 else ''} at "
+               f"rotation_speed {vehicle.rotation_speed:.6g}"
+               if vehicle.turns and vehicle.rotate else "")
+    played = f", plays at {video_fps(plan):g} fps" if (
+        isinstance(target, VideoFile) and plan.frames.step > 1) else ""
     click.echo(f"wrote {target} ({count} frame{'s' if count != 1 else ''}{kept}, "
-               f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps) "
-               f"in {result.seconds:.2f} s{rate}{where}")
+               f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps"
+               f"{played}{turning}) in {result.seconds:.2f} s{rate}{where}")
 
 
 @main.command()
 @click.argument("frames", metavar="FRAMES")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
-              help="The .mp4 to write. Default: <folder name>.mp4 in the current folder.")
-@click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
-              help="Frames per second.")
-@click.option("--crf", type=click.IntRange(0, 51), default=DEFAULT_CRF, show_default=True,
-              help="H.264 quality, 0 (lossless) … 51 (worst).")
+              help=f"The file to write: {_VIDEO_HELP}. Missing folders are created. Default: "
+                   "<folder name>.mp4 in the current folder.")
+@click.option("--fps", type=float, callback=positive_finite,
+              help="Frames per second of the sequence. Default: the rate the frames record "
+                   "(frames that `animate` or `render` wrote), else 30.")
+@click.option("--crf", type=int,
+              help="Quality of an .mp4 (x264, 0 lossless … 51 worst, default 18) or a .webm "
+                   "(VP9, 0 … 63, default 31).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) -> None:
-    """Join a finished PNG sequence into an H.264 MP4.
+def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
+           quiet: bool) -> None:
+    """Join a finished PNG sequence into a video.
 
     FRAMES is a folder of frame_0000.png, frame_0001.png, … (what `animate -o FOLDER/` writes)
-    or a pattern such as renders/car_####.png. The numbers must be consecutive; odd widths and
-    heights are padded to even by repeating the last column or row.
+    or a pattern such as renders/car_####.png. The numbers follow one step with none missing:
+    0, 1, 2, … or, as `animate --frames 0:180:10` writes them, 0, 10, 20, …, which plays at
+    fps / 10, as long as the whole sequence. Frames that record what made them must all have
+    been made the same way (one scene, one set of options, one rastercli version); the first
+    that differs is named.
     """
     from rastercli.animate import FrameFiles, VideoFile, check_output, encode_frames, \
         parse_output
@@ -396,11 +460,16 @@ def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) 
         raise click.BadParameter(f"folder {str(files.folder)!r} does not exist",
                                  param_hint="FRAMES")
     out = output if output is not None else Path(f"{files.folder.resolve().name}.mp4")
-    if out.suffix.lower() != ".mp4":
-        raise click.BadParameter(f"must end in .mp4, got {str(out)!r}",
-                                 param_hint="'-o' / '--output'")
     try:
-        check_output(VideoFile(out))
+        target = parse_output(str(out), "frames")
+    except ValueError:
+        target = None
+    if not isinstance(target, VideoFile):
+        raise click.BadParameter(f"must be a .mp4, .webm, .gif, .webp or .apng file, got "
+                                 f"{str(out)!r}", param_hint="'-o' / '--output'")
+    check_crf(crf, out.suffix.lower())
+    try:
+        check_output(target)
     except RastercliError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
     progress = _Progress(quiet)
@@ -408,7 +477,7 @@ def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) 
         result = encode_frames(files, out, fps, crf, on_start=progress.start,
                                on_frame=progress.frame)
     click.echo(f"wrote {out} ({result.frames} frames, {result.width}×{result.height}, "
-               f"{fps:g} fps) in {result.seconds:.2f} s")
+               f"{result.fps:g} fps) in {result.seconds:.2f} s")
 
 
 @main.command()

@@ -15,7 +15,7 @@ from rastercli.errors import RastercliError
 
 PNG_SUFFIX = ".png"
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-_PNG_COLOR_RGB = 2
+_PNG_COLOR_TYPES = {3: 2, 4: 6}  # channels → PNG colour type: RGB, RGBA (PNG spec, 11.2.2)
 _PNG_FILTER_UP = 2
 _TEMPORARY_SUFFIX = ".tmp"
 # The process's umask, for the permissions of new files; os.umask can only read it by setting it.
@@ -24,23 +24,32 @@ os.umask(_UMASK)
 
 
 def check_writable(path: Path) -> None:
-    """Raise RastercliError unless a file can be created at path (checked before any work)."""
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise RastercliError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise RastercliError(f"cannot write {str(path)!r}: folder {str(folder)!r} is not writable")
+    """Raise RastercliError unless a file can be created at path (checked before any work).
+
+    The rule of every output: missing folders are created when the file is written, so the
+    nearest folder on the way that exists must be a writable folder, and path must not be one.
+    """
     if path.is_dir():
         raise RastercliError(f"cannot write {str(path)!r}: it is a folder")
+    ancestor = path.parent if str(path.parent) else Path(".")
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise RastercliError(f"cannot write {str(path)!r}: {str(ancestor)!r} is a file, "
+                             f"not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise RastercliError(f"cannot write {str(path)!r}: folder {str(ancestor)!r} is not "
+                             f"writable")
 
 
 def temporary_file(path: Path) -> tuple[int, Path]:
     """A new empty file beside path to write it under, and its open descriptor.
 
     Named .<name>.<random>.tmp: hidden, and recognised by `temporary_target` when a killed process
-    leaves it behind.
+    leaves it behind. Missing folders on the way are created.
     """
     folder = path.parent if str(path.parent) else Path(".")
+    folder.mkdir(parents=True, exist_ok=True)
     fd, temporary = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=_TEMPORARY_SUFFIX)
     os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp's 0600 would make the finished file private
     return fd, Path(temporary)
@@ -66,21 +75,24 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
         raise
 
 
-def encode_png_fast(image: np.ndarray) -> bytes:
-    """PNG bytes of an (H, W, 3) uint8 image, for sequences: every row Up-filtered, zlib level 1.
+def encode_png_fast(image: np.ndarray, text: dict[str, str] | None = None) -> bytes:
+    """PNG bytes of an (H, W, 3) RGB or (H, W, 4) RGBA uint8 image, for sequences: every row
+    Up-filtered, zlib level 1. `text`: tEXt chunks (Latin-1 keyword → text), before the pixels.
 
     Three to four times faster than Pillow at level 1, which tries five filters on every row, for
     files a few per cent larger; numpy and zlib run without the GIL, so encoding overlaps with
     rendering. Every PNG decoder reads these (PNG spec, 9.2 "Filter types for filter method 0").
     """
-    height, width, _ = image.shape
-    rows = np.ascontiguousarray(image, dtype=np.uint8).reshape(height, width * 3)
-    filtered = np.empty((height, width * 3 + 1), np.uint8)
+    height, width, channels = image.shape
+    rows = np.ascontiguousarray(image, dtype=np.uint8).reshape(height, width * channels)
+    filtered = np.empty((height, width * channels + 1), np.uint8)
     filtered[:, 0] = _PNG_FILTER_UP
     filtered[0, 1:] = rows[0]  # the row above the first is zeros
     np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])  # modulo 256
-    header = struct.pack(">IIBBBBB", width, height, 8, _PNG_COLOR_RGB, 0, 0, 0)
-    return b"".join((_PNG_SIGNATURE, _png_chunk(b"IHDR", header),
+    header = struct.pack(">IIBBBBB", width, height, 8, _PNG_COLOR_TYPES[channels], 0, 0, 0)
+    texts = [_png_chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1"))
+             for key, value in (text or {}).items()]
+    return b"".join((_PNG_SIGNATURE, _png_chunk(b"IHDR", header), *texts,
                      _png_chunk(b"IDAT", zlib.compress(filtered, 1)), _png_chunk(b"IEND", b"")))
 
 
@@ -88,11 +100,11 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
     return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
-def write_png(path: Path, image: np.ndarray) -> None:
-    """Write an (H, W, 3) uint8 image whole or not at all, encoded as animation frames are, so
-    that `rastercli render --time t` and the frame at t of `rastercli animate` are one file."""
+def write_png(path: Path, image: np.ndarray, text: dict[str, str] | None = None) -> None:
+    """Write an (H, W, 3 or 4) uint8 image whole or not at all, encoded as animation frames are,
+    so that `rastercli render --time t` and the frame at t of `rastercli animate` are one file."""
     try:
-        atomic_write_bytes(path, encode_png_fast(image))
+        atomic_write_bytes(path, encode_png_fast(image, text))
     except OSError as exc:
         raise RastercliError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
 

@@ -233,6 +233,7 @@ class Vehicle:
     scale: float = 1.0
     rotation_speed: float = 1.0  # radians per second
     rotate: bool = True  # the handout's F5
+    turns: int = 0  # whole turns over an animated sequence (negative: the other way); 0: none
     textures: Textures = field(default=EMBEDDED_TEXTURES)
 
     def __post_init__(self) -> None:
@@ -242,6 +243,7 @@ class Vehicle:
         _set(self, "scale", _positive("vehicle.scale", self.scale))
         _set(self, "rotation_speed", _number("vehicle.rotation_speed", self.rotation_speed))
         _set(self, "rotate", _boolean("vehicle.rotate", self.rotate))
+        _set(self, "turns", _integer("vehicle.turns", self.turns, -10000, 10000))
         if not isinstance(self.textures, Textures):
             raise SceneError("vehicle.textures", f"must be a table, got {_show(self.textures)}")
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from dataclasses import dataclass
+
+from rastercli.scene import Scene
 
 @dataclass(frozen=True)
 class FramePlan:
@@ -54,3 +57,20 @@ def plan_frames(seconds: float, fps: float, frames: str | None = None) -> FrameP
         raise ValueError(f"--frames: START must be < END ({last}), got {frames!r}")
     return FramePlan(fps, total, range(start, end, step))
 
+
+
+def video_fps(plan: FramePlan) -> float:
+    """The frame rate of a video of the plan's frames: a range with STEP k plays at fps / k, so
+    that the video lasts as long as the sequence and the model turns at its real speed."""
+    return plan.fps / plan.frames.step
+
+
+def with_turns(scene: Scene, plan: FramePlan) -> Scene:
+    """The scene as the plan's sequence shows it: with `vehicle.turns` = N ≠ 0 (and rotation on),
+    rotation_speed = 2π·N·fps / total, so that N whole turns span the sequence and frame `total`,
+    the one after the last, would equal frame 0. turns = 0 keeps rotation_speed."""
+    vehicle = scene.vehicle
+    if vehicle.turns == 0 or not vehicle.rotate:
+        return scene
+    speed = 2.0 * math.pi * vehicle.turns * plan.fps / plan.total
+    return dataclasses.replace(scene, vehicle=dataclasses.replace(vehicle, rotation_speed=speed))

@@ -9,6 +9,9 @@ from typing import Iterable
 from PIL import Image
 
 from rastercli.output import temporary_target
+from rastercli.provenance import read_frame_text
+
+_MODES = {3: "RGB", 4: "RGBA"}
 
 
 def remove_temporaries(folder: Path, names: Iterable[str]) -> int:
@@ -26,14 +29,17 @@ def remove_temporaries(folder: Path, names: Iterable[str]) -> int:
     return removed
 
 
-def is_complete_frame(path: Path, width: int, height: int) -> bool:
-    """Whether path holds a whole PNG of this size that decodes (what --resume keeps)."""
+def is_made_as(path: Path, width: int, height: int, channels: int, text: str) -> bool:
+    """Whether path holds a whole PNG of this size and number of channels that decodes and
+    carries exactly this provenance text (what --resume keeps; see rastercli.provenance)."""
     try:
+        if read_frame_text(path) != text:
+            return False
         with Image.open(path) as image:
-            if image.format != "PNG" or image.size != (width, height) or image.mode != "RGB":
+            if (image.format != "PNG" or image.size != (width, height)
+                    or image.mode != _MODES[channels]):
                 return False
             image.load()
         return True
     except (OSError, SyntaxError, ValueError, Image.DecompressionBombError):
         return False
-

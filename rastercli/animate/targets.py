@@ -1,4 +1,5 @@
-"""Where frames go: an .mp4 file, or one PNG file per frame named by a pattern."""
+"""Where frames go: one video or animated image file, or one PNG file per frame named by a
+pattern."""
 
 from __future__ import annotations
 
@@ -8,18 +9,23 @@ import string
 from dataclasses import dataclass
 from pathlib import Path
 
-from rastercli.errors import RastercliError
+from rastercli.animate.writers.video import VIDEO_FORMATS
 from rastercli.output import PNG_SUFFIX, check_writable
 
-VIDEO_SUFFIX = ".mp4"
+VIDEO_SUFFIX = ".mp4"  # the default output
 DEFAULT_FRAME_NAME = "frame_####.png"
 
 
 @dataclass(frozen=True)
 class VideoFile:
-    """An H.264 MP4 file."""
+    """One file holding the whole sequence: .mp4, .webm, .gif, .webp or .apng (VIDEO_FORMATS)."""
 
     path: Path
+
+    @property
+    def has_alpha(self) -> bool:
+        """Whether the format keeps an alpha channel (all but MP4)."""
+        return VIDEO_FORMATS[self.path.suffix.lower()].alpha
 
     def __str__(self) -> str:
         return str(self.path)
@@ -94,7 +100,7 @@ def _is_pattern(text: str) -> bool:
 
 
 def parse_output(text: str | None, scene_name: str) -> VideoFile | FrameFiles:
-    """What OUT names: an .mp4 file, a folder of frame_0000.png … (an existing folder or a path
+    """What OUT names: a video file (an extension of VIDEO_FORMATS), a folder of frame_0000.png … (an existing folder or a path
     ending in /), or a frame file pattern with #### or {frame:04d}. None: <scene_name>.mp4 here.
 
     Raises ValueError with a one-line reason for anything else.
@@ -111,32 +117,15 @@ def parse_output(text: str | None, scene_name: str) -> VideoFile | FrameFiles:
                          f"not the folder: {text!r}")
     if _is_pattern(path.name):
         return _frame_files(path.parent, path.name)
-    if path.suffix.lower() == VIDEO_SUFFIX:
+    if path.suffix.lower() in VIDEO_FORMATS:
         return VideoFile(path)
     what = f"extension {path.suffix!r}" if path.suffix else "OUT without an extension"
-    raise ValueError(f"unknown {what} in {text!r}: write to an {VIDEO_SUFFIX} file, a folder "
-                     f"(end it in /) or a pattern like frames/####.png")
+    raise ValueError(f"unknown {what} in {text!r}: write to a {'/'.join(VIDEO_FORMATS)} file, "
+                     f"a folder (end it in /) or a pattern like frames/####.png")
 
 
 def check_output(target: VideoFile | FrameFiles) -> None:
-    """Raise RastercliError unless the target can be written (checked before any work).
-
-    An MP4's folder must exist; a frame folder is created, so its nearest existing ancestor must
-    be a writable folder.
-    """
-    if isinstance(target, VideoFile):
-        check_writable(target.path)
-        return
-    folder = target.folder
-    if folder.exists() and not folder.is_dir():
-        raise RastercliError(f"cannot write frames into {str(folder)!r}: it is not a folder")
-    ancestor = folder
-    while not ancestor.exists() and ancestor != ancestor.parent:
-        ancestor = ancestor.parent
-    if not ancestor.is_dir():
-        raise RastercliError(f"cannot write frames into {str(folder)!r}: {str(ancestor)!r} "
-                             f"is not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise RastercliError(f"cannot write frames into {str(folder)!r}: folder "
-                             f"{str(ancestor)!r} is not writable")
-
+    """Raise RastercliError unless the target can be written (checked before any work): the
+    rule of output.check_writable, for the video file or for the frame files' folder."""
+    check_writable(target.path if isinstance(target, VideoFile)
+                   else target.path_of(0))

@@ -18,11 +18,12 @@ from tests.animate.support import files_of, run_cli, run_on_a_terminal, video_fr
     (["--seconds", "1", "--frames", "20:40"], "'--frames': END must be ≤ 30"),
     (["--seconds", "1", "--frames", "9:2"], "'--frames': START must be < END"),
     (["--seconds", "1", "-o", "out.avi"], "unknown extension '.avi'"),
-    (["--seconds", "1", "-o", "a_file/out.mp4"], "folder 'a_file' does not exist"),
-    (["--seconds", "1", "-o", "a_file/frames/"], "'a_file' is not a folder"),
+    (["--seconds", "1", "-o", "a_file/out.mp4"], "'a_file' is a file, not a folder"),
+    (["--seconds", "1", "-o", "a_file/frames/"], "'a_file' is a file, not a folder"),
+    (["--seconds", "1", "-o", "a_file/new/x.gif"], "'a_file' is a file, not a folder"),
     (["--seconds", "1", "-o", "a_file"], "without an extension"),
     (["--seconds", "1", "--resume"], "'--resume': needs PNG frames"),
-    (["--seconds", "1", "-o", "f/", "--crf", "20"], "'--crf': applies to MP4 output only"),
+    (["--seconds", "1", "-o", "f/", "--crf", "20"], "'--crf': applies to MP4 and WebM output only"),
     (["--seconds", "1", "--crf", "60"], "'--crf'"),
     (["--seconds", "1", "--mode", "all"], "'--mode'"),
     (["--seconds", "1", "--scheduler", " "], "'--scheduler'"),
@@ -37,7 +38,9 @@ def test_bad_arguments_exit_2_before_any_work(scenes, tmp_path, args, message):
 
 @pytest.mark.parametrize("args, message", [
     (["missing/"], "does not exist"),
-    (["frames/", "-o", "x.avi"], "must end in .mp4"),
+    (["frames/", "-o", "x.avi"], "must be a .mp4, .webm, .gif, .webp or .apng file"),
+    (["frames/", "-o", "x.gif", "--crf", "20"], "'--crf': applies to MP4 and WebM output only"),
+    (["frames/", "-o", "x.webm", "--crf", "64"], "'--crf': must be in 0…63 for .webm"),
     (["frames/", "--fps", "0"], "Invalid value for '--fps'"),
 ])
 def test_encode_usage_errors(tmp_path, args, message):

@@ -18,16 +18,19 @@ _PNG_THREADS = 2
 
 class FrameFileWriter(Writer):
     """Writes frames as PNG files in a small thread pool of low priority, so that the caller
-    renders the next frame meanwhile. `on_frame(frame)` is called in the caller's thread once a
-    file is complete. Files are only ever written by the pool: a Ctrl-C in the caller's thread
-    cannot stop one half-way.
+    renders the next frame meanwhile, each with the PNG text chunks `text_of(frame)` (its
+    provenance); frames given as PNG bytes are written as they are. `on_frame(frame)` is called
+    in the caller's thread once a file is complete. Files are only ever written by the pool: a
+    Ctrl-C in the caller's thread cannot stop one half-way.
 
     As a context manager: on an exception (Ctrl-C included) the frames not yet started are
     dropped and those being written are finished, so only whole files remain.
     """
 
-    def __init__(self, files: FrameFiles, on_frame: Callable[[int], None] | None = None):
+    def __init__(self, files: FrameFiles, text_of: Callable[[int], dict[str, str]],
+                 on_frame: Callable[[int], None] | None = None):
         self.files = files
+        self._text_of = text_of
         self._on_frame = on_frame
         self._pool = ThreadPoolExecutor(_PNG_THREADS, thread_name_prefix="png-writer",
                                         initializer=lower_priority)
@@ -40,7 +43,7 @@ class FrameFileWriter(Writer):
         self._add(frame, self._pool.submit(self._write, frame, data))
 
     def _encode_and_write(self, frame: int, image: np.ndarray) -> None:
-        self._write(frame, encode_png_fast(image))
+        self._write(frame, encode_png_fast(image, self._text_of(frame)))
 
     def _write(self, frame: int, data: bytes) -> None:
         path = self.files.path_of(frame)

@@ -1,4 +1,10 @@
-"""An H.264 MP4 through the ffmpeg that imageio-ffmpeg bundles, fed raw frames by a thread."""
+"""Video and animated image files through the ffmpeg that imageio-ffmpeg bundles, fed raw frames
+by a thread: H.264 MP4, VP9 WebM, GIF, animated WebP and APNG (the last four loop forever).
+
+Each format is one entry of VIDEO_FORMATS: the ffmpeg muxer, the encoder and its options, and
+whether it keeps an alpha channel. RGB frames are fed as rgb24, RGBA frames (straight alpha) as
+rgba.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +14,7 @@ import queue
 import subprocess
 import tempfile
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -18,21 +25,70 @@ from rastercli.animate.writers import Writer, lower_priority
 from rastercli.errors import RastercliError
 from rastercli.output import temporary_file
 
-DEFAULT_CRF = 18  # x264's scale: 0 lossless … 51 worst; 18 is visually lossless for most content
 # x264's "veryfast" preset: at 640×480, 3.6 ms of CPU per frame against 5.0 for the default
 # "medium" (the encoder shares the cores with the renderer), and the default turntable came out
 # no larger than with "fast" at the same CRF (487 against 498 KiB).
 X264_PRESET = "veryfast"
-# RGB → Y'CbCr with the BT.709 matrix in limited range, 4:2:0, and the stream says so: players that
+# RGB → Y'CbCr with the BT.709 matrix in limited range, and the stream says so: players that
 # would guess BT.601 for an untagged small video show the same colours as those that guess BT.709.
-_VIDEO_FILTERS = ("scale=out_color_matrix=bt709:out_range=tv,format=yuv420p,"
-                  "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
+_BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
+          "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
+# GIF: one palette for the whole sequence (palettegen sees every frame before paletteuse maps
+# the first), so colours do not flicker from frame to frame. Ordered (Bayer) dithering, not error
+# diffusion: its pattern is fixed to the pixel grid, so a still part of the model stays still
+# from frame to frame instead of crawling, and the repeated pattern compresses better; scale 3
+# is a fine pattern that still hides the banding of smooth shading. Pixels under half opacity
+# become the palette's transparent entry; each frame replaces the previous one whole.
+_GIF_FILTERS = ("split[frames][copy];[copy]palettegen=stats_mode=full:"
+                "reserve_transparent={alpha}[palette];"
+                "[frames][palette]paletteuse=dither=bayer:bayer_scale=3:alpha_threshold=128")
+
+
+@dataclass(frozen=True)
+class VideoFormat:
+    """How ffmpeg writes one kind of file: its muxer, the output options, whether frames may
+    keep an alpha channel, and the --crf range and default (None: no --crf)."""
+
+    muxer: str
+    alpha: bool
+    crf_range: tuple[int, int] | None = None
+    default_crf: int | None = None
+    even_size: bool = False  # 4:2:0 chroma needs even sides: odd ones are padded
+
+    def output_options(self, channels: int, crf: int | None) -> list[str]:
+        if self.muxer == "mp4":
+            return ["-vf", _BT709.format(pix_fmt="yuv420p"), "-c:v", "libx264",
+                    "-preset", X264_PRESET, "-crf", str(crf), "-movflags", "+faststart"]
+        if self.muxer == "webm":
+            pix_fmt = "yuva420p" if channels == 4 else "yuv420p"
+            # Constant quality (-b:v 0), two threads of row-based multithreading.
+            return ["-vf", _BT709.format(pix_fmt=pix_fmt), "-c:v", "libvpx-vp9", "-crf",
+                    str(crf), "-b:v", "0", "-row-mt", "1", "-deadline", "good",
+                    "-cpu-used", "4"]
+        if self.muxer == "gif":
+            return ["-filter_complex", _GIF_FILTERS.format(alpha=int(channels == 4)),
+                    "-c:v", "gif", "-loop", "0"]
+        if self.muxer == "webp":
+            # Lossy colour at quality 90, alpha kept exactly (libwebp's alpha is lossless).
+            return ["-c:v", "libwebp_anim", "-lossless", "0", "-quality", "90", "-loop", "0"]
+        return ["-c:v", "apng", "-pred", "mixed", "-plays", "0"]  # lossless, every filter tried
+
+
+VIDEO_FORMATS = {
+    # x264's CRF: 0 lossless … 51 worst; 18 is visually lossless for most content. VP9's: 0 … 63,
+    # 31 is the quality libvpx's documentation suggests for constant-quality encoding.
+    ".mp4": VideoFormat("mp4", alpha=False, crf_range=(0, 51), default_crf=18, even_size=True),
+    ".webm": VideoFormat("webm", alpha=True, crf_range=(0, 63), default_crf=31, even_size=True),
+    ".gif": VideoFormat("gif", alpha=True),
+    ".webp": VideoFormat("webp", alpha=True),
+    ".apng": VideoFormat("apng", alpha=True),
+}
 
 
 def decode_png(data: bytes) -> np.ndarray:
-    """An (H, W, 3) uint8 array from PNG bytes."""
+    """An (H, W, 3) RGB or (H, W, 4) RGBA uint8 array from PNG bytes."""
     with Image.open(io.BytesIO(data)) as image:
-        return np.asarray(image.convert("RGB"))
+        return np.asarray(image.convert("RGBA" if "A" in image.mode else "RGB"))
 
 
 def ffmpeg_executable() -> str:
@@ -51,31 +107,39 @@ def even_size(width: int, height: int) -> tuple[int, int]:
 
 
 class VideoWriter(Writer):
-    """Encodes frames into an H.264 MP4 (yuv420p, BT.709) through ffmpeg.
+    """Encodes frames into one file of a VIDEO_FORMATS format (by the path's extension) through
+    ffmpeg, at `fps` frames per second.
 
-    The video is written to a temporary file beside `path` and renamed to `path` by `close()` once
+    The file is written to a temporary file beside `path` and renamed to `path` by `close()` once
     ffmpeg has finished it; `abort()` (or an exception inside `with`) stops ffmpeg and deletes the
-    temporary, so an earlier file at `path` survives a failed run. Odd widths and heights are
-    padded to even by repeating the last column or row. `on_frame(frame)` is called once a frame
-    is handed to the encoder.
+    temporary, so an earlier file at `path` survives a failed run. Frames are (height, width,
+    channels) uint8; in formats that need even sides, odd widths and heights are padded by
+    repeating the last column or row. `on_frame(frame)` is called once a frame is handed to the
+    encoder.
     """
 
-    def __init__(self, path: Path, width: int, height: int, fps: float, crf: int = DEFAULT_CRF,
-                 on_frame: Callable[[int], None] | None = None):
+    def __init__(self, path: Path, width: int, height: int, fps: float, channels: int = 3,
+                 crf: int | None = None, on_frame: Callable[[int], None] | None = None):
         self.path = path
-        self.width, self.height = width, height
+        self.width, self.height, self.channels = width, height, channels
         self._on_frame = on_frame
+        video_format = VIDEO_FORMATS[path.suffix.lower()]
+        if channels == 4 and not video_format.alpha:
+            raise RastercliError(f"{path.suffix} has no alpha channel: cannot write "
+                                 f"transparent frames to {str(path)!r}")
         executable = ffmpeg_executable()
         fd, self._temporary = temporary_file(path)
         os.close(fd)
-        video_width, video_height = even_size(width, height)
+        video_width, video_height = (even_size(width, height) if video_format.even_size
+                                     else (width, height))
         self._pad = ((0, video_height - height), (0, video_width - width), (0, 0))
+        crf = video_format.default_crf if crf is None else crf
         command = [
             executable, "-hide_banner", "-loglevel", "error", "-y",
-            "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{video_width}x{video_height}",
-            "-framerate", repr(float(fps)), "-i", "pipe:0",
-            "-an", "-vf", _VIDEO_FILTERS, "-c:v", "libx264", "-preset", X264_PRESET,
-            "-crf", str(crf), "-movflags", "+faststart", "-f", "mp4", str(self._temporary),
+            "-f", "rawvideo", "-pix_fmt", "rgba" if channels == 4 else "rgb24",
+            "-s", f"{video_width}x{video_height}", "-framerate", repr(float(fps)),
+            "-i", "pipe:0", "-an", *video_format.output_options(channels, crf),
+            "-f", video_format.muxer, str(self._temporary),
         ]
         # ffmpeg's messages go to an unnamed file (nothing to clean up after a crash); its own
         # session keeps a terminal's Ctrl-C away from it, so that this process decides what stays.
@@ -110,9 +174,10 @@ class VideoWriter(Writer):
                 return
 
     def add_image(self, frame: int, image: np.ndarray) -> None:
-        if image.shape != (self.height, self.width, 3):
-            raise RastercliError(f"frame {frame} is {image.shape[1]}×{image.shape[0]}, but the "
-                                 f"video is {self.width}×{self.height}")
+        if image.shape != (self.height, self.width, self.channels):
+            raise RastercliError(f"frame {frame} is {image.shape[1]}×{image.shape[0]}×"
+                                 f"{image.shape[2]}, but the video is {self.width}×{self.height}×"
+                                 f"{self.channels}")
         if self._pad != ((0, 0), (0, 0), (0, 0)):
             image = np.pad(image, self._pad, mode="edge")
         self._put(np.ascontiguousarray(image, dtype=np.uint8).tobytes())
