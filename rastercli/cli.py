@@ -334,7 +334,7 @@ _VIDEO_HELP = ("a video: .mp4 (H.264, yuv420p, no alpha), .webm (VP9, with alpha
                    "with `rastercli encode`.")
 @click.option("--crf", type=int,
               help="Quality of an .mp4 (x264, 0 lossless … 51 worst, default 18) or a .webm "
-                   "(VP9, 0 … 63, default 31).")
+                   "(VP9, 0 … 63, default 31; a WebM with alpha is lossless).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Render on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 "
                    "(needs rastercli[distributed]; workers must see the scene's files at the "
@@ -383,10 +383,14 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         raise click.BadParameter("needs PNG frames: a video is written whole or not at all",
                                  param_hint="'--resume'")
     check_crf(crf, target.path.suffix.lower() if isinstance(target, VideoFile) else None)
-    if isinstance(target, VideoFile) and frame_channels(scene) == 4 and not target.has_alpha:
-        raise click.BadParameter(f"{target.path.suffix} has no alpha channel, and the scene's "
-                                 f"background is transparent: write .webm, .webp, .apng, .gif "
-                                 f"or PNG frames", param_hint="'-o' / '--output'")
+    if isinstance(target, VideoFile) and frame_channels(scene) == 4:
+        if not target.has_alpha:
+            raise click.BadParameter(f"{target.path.suffix} has no alpha channel, and the "
+                                     f"scene's background is transparent: write .webm, .webp, "
+                                     f".apng, .gif or PNG frames",
+                                     param_hint="'-o' / '--output'")
+        if crf is not None:
+            raise click.BadParameter("a WebM with alpha is lossless", param_hint="'--crf'")
     if scheduler is not None and not scheduler.strip():
         raise click.BadParameter("must be a scheduler address like tcp://host:8786",
                                  param_hint="'--scheduler'")
@@ -425,7 +429,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
 @main.command()
 @click.argument("frames", metavar="FRAMES")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
+@click.option("-o", "--output", type=click.Path(path_type=Path),
               help=f"The file to write: {_VIDEO_HELP}. Missing folders are created. Default: "
                    "<folder name>.mp4 in the current folder.")
 @click.option("--fps", type=float, callback=positive_finite,
@@ -448,6 +452,7 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
     """
     from rastercli.animate import FrameFiles, VideoFile, check_output, encode_frames, \
         parse_output
+    from rastercli.animate.writers.video import VIDEO_FORMATS
 
     try:
         files = parse_output(frames, "frames")
@@ -460,16 +465,12 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
         raise click.BadParameter(f"folder {str(files.folder)!r} does not exist",
                                  param_hint="FRAMES")
     out = output if output is not None else Path(f"{files.folder.resolve().name}.mp4")
-    try:
-        target = parse_output(str(out), "frames")
-    except ValueError:
-        target = None
-    if not isinstance(target, VideoFile):
+    if out.suffix.lower() not in VIDEO_FORMATS:
         raise click.BadParameter(f"must be a .mp4, .webm, .gif, .webp or .apng file, got "
                                  f"{str(out)!r}", param_hint="'-o' / '--output'")
     check_crf(crf, out.suffix.lower())
     try:
-        check_output(target)
+        check_output(VideoFile(out))
     except RastercliError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
     progress = _Progress(quiet)

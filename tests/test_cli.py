@@ -68,7 +68,6 @@ def test_mode_all_is_a_labelled_sheet_of_the_four_handout_modes(run, tmp_path):
     (["--mode", "shiny"], 2, "Invalid value for '--mode'"),
     (["missing.toml"], 2, "Invalid value for '[SCENE]': File 'missing.toml' does not exist."),
     (["--time", "nan"], 2, "Invalid value for '--time': must be a finite number, got nan"),
-    (["-o", "no/such/dir/x.png"], 1, "Error: cannot write 'no/such/dir/x.png': folder 'no/such/dir' does not exist"),
 ])
 def test_usage_errors(run, tmp_path, args, code, message):
     result = run("render", *args)

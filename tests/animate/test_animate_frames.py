@@ -101,9 +101,11 @@ def test_a_killed_run_resumes_to_the_same_files(long_run, tmp_path, how):
         process.send_signal(signal.SIGCONT)
         _, stderr = process.communicate(timeout=60)
         assert process.returncode == 130, stderr
-        assert "interrupted: " in stderr and "run again with --resume" in stderr
         names = os.listdir(out)
         assert all(name.startswith("frame_") for name in names), names  # no temporaries
+        # The frames being written when Ctrl-C came are finished, and counted.
+        assert f"interrupted: {len(names)} of 240 frames are in {out}/frame_####.png; run " \
+               f"again with --resume to finish" in stderr
         for name in names:
             assert (out / name).read_bytes() == (reference / name).read_bytes()
     else:

@@ -68,3 +68,24 @@ def test_a_failed_run_keeps_the_earlier_video(scenes, tmp_path):
         animate(scene, plan_frames(1, FPS), VideoFile(video), on_frame=interrupt_at_frame_3)
     assert os.listdir(tmp_path) == ["turn.mp4"] and video.read_bytes() == before
     assert not stale.exists()
+
+
+def test_a_stepped_range_plays_at_the_real_speed(scenes, tmp_path):
+    """Every 3rd frame of a 30 fps sequence plays at 10 fps, from animate and from encode of
+    the frames animate wrote: the same video."""
+    result = run_cli("animate", scenes["box"], "--seconds", "0.4", "--frames", "0:12:3",
+                     "-o", tmp_path / "direct.mp4")
+    assert result.exit_code == 0, result.output
+    assert "(4 frames, 64×48, observed-area, 30 fps, plays at 10 fps)" in result.stdout
+    meta, frames = video_frames(tmp_path / "direct.mp4")
+    assert len(frames) == 4 and meta["fps"] == 10
+    result = run_cli("animate", scenes["box"], "--seconds", "0.4", "--frames", "0:12:3",
+                     "-o", f"{tmp_path}/frames/")
+    assert result.exit_code == 0, result.output
+    result = run_cli("encode", tmp_path / "frames", "-o", tmp_path / "joined.mp4")
+    assert result.exit_code == 0, result.output
+    assert "(4 frames, 64×48, 10 fps)" in result.stdout
+    assert (tmp_path / "joined.mp4").read_bytes() == (tmp_path / "direct.mp4").read_bytes()
+    (tmp_path / "frames" / "frame_0006.png").unlink()
+    result = run_cli("encode", tmp_path / "frames", "-o", tmp_path / "gap.mp4")
+    assert result.exit_code == 1 and "lacks frame_0006.png" in result.output

@@ -60,11 +60,14 @@ class VideoFormat:
             return ["-vf", _BT709.format(pix_fmt="yuv420p"), "-c:v", "libx264",
                     "-preset", X264_PRESET, "-crf", str(crf), "-movflags", "+faststart"]
         if self.muxer == "webm":
+            # Constant quality (-b:v 0), row-based multithreading. VP9 codes alpha as a second
+            # stream at the colour's quality, and a lossy alpha leaves halos (on the default
+            # turntable at CRF 31: 10 % of the model's pixels not opaque, 0.8 % of the rest not
+            # transparent), so with alpha the video is lossless (about 3.4 times the size).
             pix_fmt = "yuva420p" if channels == 4 else "yuv420p"
-            # Constant quality (-b:v 0), two threads of row-based multithreading.
-            return ["-vf", _BT709.format(pix_fmt=pix_fmt), "-c:v", "libvpx-vp9", "-crf",
-                    str(crf), "-b:v", "0", "-row-mt", "1", "-deadline", "good",
-                    "-cpu-used", "4"]
+            quality = ["-lossless", "1"] if channels == 4 else ["-crf", str(crf), "-b:v", "0"]
+            return ["-vf", _BT709.format(pix_fmt=pix_fmt), "-c:v", "libvpx-vp9", *quality,
+                    "-row-mt", "1", "-deadline", "good", "-cpu-used", "4"]
         if self.muxer == "gif":
             return ["-filter_complex", _GIF_FILTERS.format(alpha=int(channels == 4)),
                     "-c:v", "gif", "-loop", "0"]

@@ -1,0 +1,149 @@
+"""Shareable outputs: GIF, WebP, APNG and WebM decode to the right frames, frame duration and
+loop count; transparent frames keep their alpha in PNG frames and every format that has one."""
+
+import subprocess
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+from PIL import Image
+
+from rastercli.animate.writers.video import VIDEO_FORMATS
+from tests.animate.support import files_of, run_cli, video_frames
+
+ANIMATED = [".gif", ".webp", ".apng"]
+WIDTH, HEIGHT = 48, 36
+
+
+def pillow_frames(path) -> tuple[list[np.ndarray], list[float], int]:
+    """Every frame as Pillow composes it, as RGBA; the durations in ms; the loop count."""
+    frames, durations = [], []
+    with Image.open(path) as image:
+        for index in range(image.n_frames):
+            image.seek(index)
+            image.load()
+            frames.append(np.asarray(image.convert("RGBA")))
+            durations.append(image.info["duration"])
+        loop = image.info["loop"]
+    return frames, durations, loop
+
+
+def webm_frames(path, alpha: bool) -> list[np.ndarray]:
+    """The frames of a WebM decoded by the bundled ffmpeg (libvpx's decoder, which reads the
+    alpha channel that ffmpeg's own VP9 decoder drops), as RGBA or RGB."""
+    channels = 4 if alpha else 3
+    decoded = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-c:v",
+                              "libvpx-vp9", "-i", str(path), "-f", "rawvideo", "-pix_fmt",
+                              "rgba" if alpha else "rgb24", "pipe:1"],
+                             capture_output=True, check=True).stdout
+    frame_bytes = WIDTH * HEIGHT * channels
+    assert len(decoded) % frame_bytes == 0
+    return [np.frombuffer(decoded[i:i + frame_bytes], np.uint8).reshape(HEIGHT, WIDTH, channels)
+            for i in range(0, len(decoded), frame_bytes)]
+
+
+@pytest.mark.parametrize("suffix", ANIMATED)
+def test_animated_images_loop_forever_at_the_frame_rate(scenes, tmp_path, suffix):
+    out = tmp_path / f"turn{suffix}"
+    result = run_cli("animate", scenes["box"], "--seconds", "0.35", "--fps", "20",
+                     "--size", f"{WIDTH}x{HEIGHT}", "-o", out)
+    assert result.exit_code == 0, result.output
+    assert [p.name for p in tmp_path.iterdir()] == [out.name]  # no temporary left
+    frames, durations, loop = pillow_frames(out)
+    assert len(frames) == 7 and frames[0].shape == (HEIGHT, WIDTH, 4)
+    assert durations == [50] * 7 and loop == 0
+    assert all((frame[..., 3] == 255).all() for frame in frames)  # opaque background
+    assert not np.array_equal(frames[0], frames[6])
+
+
+def test_webm_is_vp9_at_the_frame_rate(scenes, tmp_path):
+    out = tmp_path / "turn.webm"
+    result = run_cli("animate", scenes["box"], "--seconds", "0.35", "--fps", "20",
+                     "--size", f"{WIDTH}x{HEIGHT}", "-o", out)
+    assert result.exit_code == 0, result.output
+    meta, frames = video_frames(out)
+    assert len(frames) == 7 and meta["size"] == (WIDTH, HEIGHT) and meta["fps"] == 20
+    assert meta["codec"].startswith("vp9")
+    assert len(webm_frames(out, alpha=False)) == 7
+
+
+def test_encode_writes_every_format_from_frames(twelve_frames, tmp_path):
+    for suffix in VIDEO_FORMATS:
+        out = tmp_path / f"joined{suffix}"
+        result = run_cli("encode", twelve_frames, "-o", out)
+        assert result.exit_code == 0, result.output
+        assert "(12 frames, 64×48, 30 fps)" in result.stdout
+    frames, durations, loop = pillow_frames(tmp_path / "joined.apng")
+    assert len(frames) == 12 and loop == 0
+    # APNG is lossless: the frames themselves, each 1/30 s.
+    assert durations == pytest.approx([1000 / 30] * 12)
+    for frame, name in zip(frames, sorted(files_of(twelve_frames))):
+        reference = np.asarray(Image.open(twelve_frames / name).convert("RGBA"))
+        np.testing.assert_array_equal(frame, reference)
+
+
+# --- Transparent frames -------------------------------------------------------------------------
+
+def disk(t: float) -> np.ndarray:
+    """A synthetic RGBA frame as the Renderer gives one for a transparent background: a disk
+    that moves with t, alpha 255 inside and 0 outside, colour 0 where alpha is 0."""
+    y, x = np.mgrid[0:HEIGHT, 0:WIDTH]
+    inside = (x - 12 - 40 * t) ** 2 + (y - 18) ** 2 <= 9 ** 2
+    image = np.zeros((HEIGHT, WIDTH, 4), np.uint8)
+    image[inside] = (200, 60 + int(100 * t), 30, 255)
+    return image
+
+
+class TransparentRenderer:
+    """Stands in for Renderer with render.background = "transparent"."""
+
+    def __init__(self, scene):
+        self.scene = scene
+
+    def render(self, t: float = 0.0) -> np.ndarray:
+        return disk(t)
+
+
+@pytest.fixture
+def transparent(monkeypatch):
+    monkeypatch.setattr("rastercli.animate.run.Renderer", TransparentRenderer)
+    monkeypatch.setattr("rastercli.animate.run.frame_channels", lambda scene: 4)
+
+
+@pytest.mark.parametrize("suffix", ["/", *ANIMATED, ".webm"])
+def test_transparent_frames_keep_their_alpha(scenes, tmp_path, transparent, suffix):
+    out = f"{tmp_path}/frames/" if suffix == "/" else tmp_path / f"turn{suffix}"
+    result = run_cli("animate", scenes["box"], "--seconds", "0.35", "--fps", "20",
+                     "--size", f"{WIDTH}x{HEIGHT}", "-o", out)
+    assert result.exit_code == 0, result.output
+    if suffix == "/":
+        paths = sorted((tmp_path / "frames").iterdir())
+        frames = [np.asarray(Image.open(p)) for p in paths]
+        assert all(Image.open(p).mode == "RGBA" for p in paths)
+    elif suffix == ".webm":
+        frames = webm_frames(out, alpha=True)
+    else:
+        frames = pillow_frames(out)[0]
+    assert len(frames) == 7
+    for index, frame in enumerate(frames):
+        expected = disk(index / 20)
+        inside = expected[..., 3] == 255
+        assert (frame[..., 3][inside] == 255).all() and (frame[..., 3][~inside] == 0).all()
+        if suffix in ("/", ".apng"):  # lossless
+            np.testing.assert_array_equal(frame, expected)
+        else:
+            # Lossy colour, and WebM's 4:2:0 chroma mixes the model's edge with the zero colour
+            # outside: compare the colour two pixels in from the edge.
+            core = inside.copy()
+            for axis in (0, 1):
+                for shift in (-2, 2):
+                    core &= np.roll(inside, shift, axis)
+            assert core.sum() > 100
+            assert np.abs(frame[core][:, :3].astype(int) - expected[core][:, :3]).max() <= 24
+
+
+def test_mp4_refuses_transparent_frames(scenes, tmp_path, transparent):
+    result = run_cli("animate", scenes["box"], "--seconds", "0.1", "-o", tmp_path / "x.mp4")
+    assert result.exit_code == 2
+    assert ".mp4 has no alpha channel" in result.output
+    assert list(tmp_path.iterdir()) == []
