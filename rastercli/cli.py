@@ -20,6 +20,7 @@ from rastercli.errors import RastercliError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
 
+
 def check_output_path(path: Path) -> None:
     """The rule of every command's -o: missing folders are created; a path that cannot be
     written (a file on the way, a folder not writable) is a usage error, exit 2."""
@@ -357,8 +358,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     """
     import dataclasses
 
-    from rastercli.animate import FrameFiles, VideoFile, animate as run_animation, \
-        check_output, parse_output, plan_frames, video_fps
+    from rastercli.animate import VideoFile, animate as run_animation, check_output, \
+        parse_output, plan_frames, video_fps
     from rastercli.animate.run import frame_channels
 
     scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter)
@@ -450,8 +451,7 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
     been made the same way (one scene, one set of options, one rastercli version); the first
     that differs is named.
     """
-    from rastercli.animate import FrameFiles, VideoFile, check_output, encode_frames, \
-        parse_output
+    from rastercli.animate import FrameFiles, encode_frames, parse_output
     from rastercli.animate.writers.video import VIDEO_FORMATS
 
     try:
@@ -469,10 +469,7 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
         raise click.BadParameter(f"must be a .mp4, .webm, .gif, .webp or .apng file, got "
                                  f"{str(out)!r}", param_hint="'-o' / '--output'")
     check_crf(crf, out.suffix.lower())
-    try:
-        check_output(VideoFile(out))
-    except RastercliError as exc:
-        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+    check_output_path(out)
     progress = _Progress(quiet)
     with _interruptible(progress, lambda: f"{out} was not written"), library_errors():
         result = encode_frames(files, out, fps, crf, on_start=progress.start,

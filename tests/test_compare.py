@@ -147,7 +147,9 @@ def test_usage_errors_exit_2(tmp_path):
     unreadable = compare(not_an_image, image)
     assert unreadable.exit_code == 2 and "'EXPECTED'" in unreadable.output
     assert compare(image, image, "--diff", tmp_path / "d.jpg").exit_code == 2
-    assert compare(image, image, "--diff", tmp_path / "no" / "d.png").exit_code == 2
+    # The rule of every output: missing folders are created, a file on the way is refused.
+    in_the_way = compare(image, image, "--diff", tmp_path / "notes.png" / "d.png")
+    assert in_the_way.exit_code == 2 and "is a file, not a folder" in in_the_way.output
     assert compare(image, image, "--max-flip", "nan").exit_code == 2
     assert not list(tmp_path.glob("d*"))
 

@@ -131,7 +131,10 @@ class VideoWriter(Writer):
             raise RastercliError(f"{path.suffix} has no alpha channel: cannot write "
                                  f"transparent frames to {str(path)!r}")
         executable = ffmpeg_executable()
-        fd, self._temporary = temporary_file(path)
+        try:
+            fd, self._temporary = temporary_file(path)
+        except OSError as exc:
+            raise RastercliError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
         os.close(fd)
         video_width, video_height = (even_size(width, height) if video_format.even_size
                                      else (width, height))
