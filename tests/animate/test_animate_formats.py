@@ -73,6 +73,12 @@ def test_encode_writes_every_format_from_frames(twelve_frames, tmp_path):
         result = run_cli("encode", twelve_frames, "-o", out)
         assert result.exit_code == 0, result.output
         assert "(12 frames, 64×48, 30 fps)" in result.stdout
+    # Whole hundredths (GIF: 30 and 40 ms) or milliseconds (WebP: 33 and 34), rounded so that
+    # the loop lasts the sequence's 400 ms (WebP's last frame gets 33).
+    for suffix, total in ((".gif", 400), (".webp", 399)):
+        frames, durations, loop = pillow_frames(tmp_path / f"joined{suffix}")
+        assert len(frames) == 12 and loop == 0 and sum(durations) == total, suffix
+        assert all(abs(d - 1000 / 30) < 10 for d in durations), (suffix, durations)
     frames, durations, loop = pillow_frames(tmp_path / "joined.apng")
     assert len(frames) == 12 and loop == 0
     # APNG is lossless: the frames themselves, each 1/30 s.
