@@ -1,8 +1,9 @@
 """The library's exception types.
 
 Every error a user can cause is a `RastercliError`; its message is one line that names the file
-(and the key or line number) it comes from. The CLI prints it and exits with status 1. Every type survives pickling (a Dask worker's error
-reaches the client that way), so each rebuilds itself from the arguments it was made with.
+(and the key or line number) it comes from. The CLI prints it and exits with status 1.
+Every type survives pickling (a Dask worker's error reaches the client that way), so each
+rebuilds itself from the arguments it was made with.
 """
 
 from __future__ import annotations

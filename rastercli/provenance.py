@@ -49,6 +49,8 @@ def _plain(value: Any) -> Any:
         return _file_digest(value)
     if isinstance(value, (tuple, list)):
         return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
     return value
 
 

@@ -1,4 +1,5 @@
-"""Rendering frames on a Dask cluster: chunks of frames out, PNG bytes back, in order to a writer."""
+"""Rendering frames on a Dask cluster: chunks of frames out, PNG bytes back, in order to the
+writer."""
 
 from __future__ import annotations
 

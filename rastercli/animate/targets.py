@@ -100,8 +100,9 @@ def _is_pattern(text: str) -> bool:
 
 
 def parse_output(text: str | None, scene_name: str) -> VideoFile | FrameFiles:
-    """What OUT names: a video file (an extension of VIDEO_FORMATS), a folder of frame_0000.png … (an existing folder or a path
-    ending in /), or a frame file pattern with #### or {frame:04d}. None: <scene_name>.mp4 here.
+    """What OUT names: a video file (an extension of VIDEO_FORMATS), a folder of
+    frame_0000.png … (an existing folder or a path ending in /), or a frame file pattern with
+    #### or {frame:04d}. None: <scene_name>.mp4 here.
 
     Raises ValueError with a one-line reason for anything else.
     """

@@ -7,6 +7,7 @@ import pytest
 
 from rastercli import Renderer, load_scene
 from rastercli.animate import VideoFile, animate, plan_frames
+from rastercli.animate.writers.video import VIDEO_FORMATS
 from rastercli.output import temporary_file
 from rastercli.scene import override
 from tests.animate.support import FPS, files_of, run_cli, video_frames
@@ -51,8 +52,9 @@ def test_encode_refuses_a_gap(twelve_frames, tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["frames"]
 
 
-def test_a_failed_run_keeps_the_earlier_video(scenes, tmp_path):
-    video = tmp_path / "turn.mp4"
+@pytest.mark.parametrize("suffix", VIDEO_FORMATS)
+def test_a_failed_run_keeps_the_earlier_video(scenes, tmp_path, suffix):
+    video = tmp_path / f"turn{suffix}"
     result = run_cli("animate", scenes["box"], "--seconds", "0.2", "-o", video)
     assert result.exit_code == 0, result.output
     before = video.read_bytes()
@@ -66,7 +68,7 @@ def test_a_failed_run_keeps_the_earlier_video(scenes, tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         animate(scene, plan_frames(1, FPS), VideoFile(video), on_frame=interrupt_at_frame_3)
-    assert os.listdir(tmp_path) == ["turn.mp4"] and video.read_bytes() == before
+    assert os.listdir(tmp_path) == [video.name] and video.read_bytes() == before
     assert not stale.exists()
 
 
