@@ -469,6 +469,15 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
         raise click.BadParameter(f"must be a .mp4, .webm, .gif, .webp or .apng file, got "
                                  f"{str(out)!r}", param_hint="'-o' / '--output'")
     check_crf(crf, out.suffix.lower())
+    first = next(iter(files.existing().values()), None)
+    if first is not None and not VIDEO_FORMATS[out.suffix.lower()].alpha:
+        from PIL import Image
+
+        with contextlib.suppress(OSError, SyntaxError, ValueError), Image.open(first) as image:
+            if "A" in image.mode:
+                raise click.BadParameter(f"{out.suffix} has no alpha channel, and the frames "
+                                         f"have one: write .webm, .webp, .apng or .gif",
+                                         param_hint="'-o' / '--output'")
     check_output_path(out)
     progress = _Progress(quiet)
     with _interruptible(progress, lambda: f"{out} was not written"), library_errors():

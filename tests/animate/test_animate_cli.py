@@ -53,7 +53,7 @@ def test_encode_usage_errors(tmp_path, args, message):
 
 
 def test_the_default_turntable_with_a_progress_bar(scenes, tmp_path):
-    """The issue's first case: 6 s of the default scene, a 180-frame 640×480 H.264 MP4."""
+    """The first use of animate: 6 s of the default scene, a 180-frame 640×480 H.264 MP4."""
     result, bar = run_on_a_terminal(["animate", "--seconds", "6"], tmp_path)
     assert result.returncode == 0, bar
     lines = bar.removesuffix("\r\n").split("\r")  # the terminal ends the line with \r\n

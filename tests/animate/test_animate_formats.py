@@ -153,3 +153,18 @@ def test_mp4_refuses_transparent_frames(scenes, tmp_path, transparent):
     assert result.exit_code == 2
     assert ".mp4 has no alpha channel" in result.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_encode_keeps_the_alpha_of_frames_and_refuses_it_for_mp4(scenes, tmp_path, transparent):
+    result = run_cli("animate", scenes["box"], "--seconds", "0.35", "--fps", "20",
+                     "--size", f"{WIDTH}x{HEIGHT}", "-o", f"{tmp_path}/frames/")
+    assert result.exit_code == 0, result.output
+    result = run_cli("encode", tmp_path / "frames", "-o", tmp_path / "x.mp4")
+    assert result.exit_code == 2 and ".mp4 has no alpha channel" in result.output
+    result = run_cli("encode", tmp_path / "frames", "-o", tmp_path / "x.apng")
+    assert result.exit_code == 0, result.output
+    frames, durations, _ = pillow_frames(tmp_path / "x.apng")
+    assert durations == [50] * 7
+    for index, frame in enumerate(frames):
+        np.testing.assert_array_equal(frame, disk(index / 20))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frames", "x.apng"]
