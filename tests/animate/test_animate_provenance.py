@@ -5,6 +5,7 @@ import os
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from rastercli import RastercliError, Renderer, load_scene
 from rastercli.animate.cluster import render_png_chunk
@@ -110,3 +111,22 @@ def test_encode_plays_frames_at_the_rate_they_record(scenes, tmp_path):
     assert result.exit_code == 0 and "(4 frames, 64×48, 20 fps)" in result.stdout
     result = run_cli("encode", out, "--fps", "10", "-o", tmp_path / "y.mp4")
     assert result.exit_code == 0 and "(4 frames, 64×48, 10 fps)" in result.stdout
+
+
+def test_encode_takes_frames_without_provenance_but_not_a_mixture(twelve_frames, tmp_path):
+    """PNG files of the user's own (no provenance) join at --fps; one such file among frames
+    that record their making is refused."""
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    for name in files_of(twelve_frames):
+        Image.open(twelve_frames / name).save(theirs / name)  # Pillow writes no tEXt chunk
+    result = run_cli("encode", theirs, "-o", tmp_path / "theirs.mp4")
+    assert result.exit_code == 0 and "(12 frames, 64×48, 30 fps)" in result.stdout
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    for name, data in files_of(twelve_frames).items():
+        (mixed / name).write_bytes(data)
+    (mixed / "frame_0005.png").write_bytes((theirs / "frame_0005.png").read_bytes())
+    result = run_cli("encode", mixed, "-o", tmp_path / "mixed.mp4")
+    assert result.exit_code == 1
+    assert "frame_0005.png was made differently from frame_0000.png" in result.output
