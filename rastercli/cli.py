@@ -300,7 +300,7 @@ def check_crf(crf: int | None, suffix: str | None) -> None:
 
 _VIDEO_HELP = ("a video: .mp4 (H.264, yuv420p, no alpha), .webm (VP9, with alpha when the "
                "background is transparent), or an animated .gif (one palette for the whole "
-               "sequence, ordered dithering), .webp or .apng, which loop forever; odd sides of "
+               "sequence, Floyd–Steinberg dithering), .webp or .apng, which loop forever; odd sides of "
                "an .mp4 or .webm are padded to even by repeating the last column or row")
 
 

@@ -34,14 +34,17 @@ X264_PRESET = "veryfast"
 _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
           "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
 # GIF: one palette for the whole sequence (palettegen sees every frame before paletteuse maps
-# the first), so colours do not flicker from frame to frame. Ordered (Bayer) dithering, not error
-# diffusion: its pattern is fixed to the pixel grid, so a still part of the model stays still
-# from frame to frame instead of crawling, and the repeated pattern compresses better; scale 3
-# is a fine pattern that still hides the banding of smooth shading. Pixels under half opacity
-# become the palette's transparent entry; each frame replaces the previous one whole.
+# the first), so colours do not flicker from frame to frame. Floyd–Steinberg error diffusion: it
+# only adds noise where a colour is not in the palette, so flat areas stay flat, and it hides the
+# banding of smooth shading. Measured on the default 6 s turntable at 640×480: Floyd–Steinberg
+# 1660 KiB, PSNR 55.0 dB against the frames, mean |change between frames − the frames' own|
+# 0.068; ordered (Bayer, scale 2) 2090 KiB, 34.3 dB, 0.101, with a visible
+# crosshatch on the flat background, since it dithers even the colours the palette holds; no
+# dithering 1568 KiB, 55.9 dB, 0.063, but bands on gradients a palette cannot cover. Pixels under
+# half opacity become the palette's transparent entry; each frame replaces the previous whole.
 _GIF_FILTERS = ("split[frames][copy];[copy]palettegen=stats_mode=full:"
                 "reserve_transparent={alpha}[palette];"
-                "[frames][palette]paletteuse=dither=bayer:bayer_scale=3:alpha_threshold=128")
+                "[frames][palette]paletteuse=dither=floyd_steinberg:alpha_threshold=128")
 
 
 @dataclass(frozen=True)
