@@ -1,5 +1,7 @@
 """The texture pool and its sampler: layout, sharing, mipmap levels and every filter, exactly."""
 
+import math
+
 import numpy as np
 import pytest
 from numba import njit
@@ -261,7 +263,7 @@ def derivatives_for(image, rho_x, rho_y=0.0):
     return (rho_x / width, 0.0, 0.0, rho_y / height)
 
 
-@pytest.mark.parametrize("rho", [0.0, 0.25, 1.0, np.nan])
+@pytest.mark.parametrize("rho", [0.0, 0.25, 0.75, 1.0, np.nan])
 def test_trilinear_magnified_is_bilinear_on_level_zero(mipmapped, rho):
     image, pool, u, v = mipmapped
     assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR,
@@ -288,6 +290,15 @@ def test_trilinear_halfway_between_levels_blends_them_equally(mipmapped):
     expected = 0.5 * level_bilinear(image, 1, u, v) + 0.5 * level_bilinear(image, 2, u, v)
     assert_same_bits(result, expected)
     assert not np.array_equal(result, level_bilinear(image, 1, u, v))
+
+
+def test_trilinear_weighs_the_nearer_level_more(mipmapped):
+    image, pool, u, v = mipmapped
+    rho = 2.0 * 2.0 ** 0.1  # λ = 1.1
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives_for(image, rho))
+    frac = math.log2(rho) - 1.0
+    expected = (1.0 - frac) * level_bilinear(image, 1, u, v) + frac * level_bilinear(image, 2, u, v)
+    np.testing.assert_allclose(result, expected, rtol=0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("rho", [2.0 ** 3, 2.0 ** 3.5, 1e6, 1e200, np.inf])

@@ -91,6 +91,37 @@ def _bilinear(texels, offset, width, height, u, v):
 
 
 @njit(inline="always")
+def _trilinear(texels, offset, width, height, levels, u, v, du_dx, dv_dx, du_dy, dv_dy):
+    """Bilinear on the two levels around λ = log2 ρ, blended by λ - floor(λ); level 0 alone for
+    λ ≤ 0 (and NaN derivatives), the last level alone from λ ≥ levels - 1 on. ρ is the larger
+    footprint in level-0 texels of a pixel step in x and in y; λ is taken as ½·log2 ρ² (one
+    logarithm, no square root)."""
+    sx = du_dx * width
+    tx = dv_dx * height
+    sy = du_dy * width
+    ty = dv_dy * height
+    rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
+    lod = 0.5 * math.log2(rho2) if rho2 > 1.0 else 0.0
+    last = levels - 1
+    base = last if lod >= last else np.int64(math.floor(lod))
+    frac = 0.0 if base == last else lod - base
+    for _ in range(base):
+        offset += width * height
+        width = max(1, width >> 1)
+        height = max(1, height >> 1)
+    r, g, b = _bilinear(texels, offset, width, height, u, v)
+    if frac > 0.0:
+        offset += width * height
+        width = max(1, width >> 1)
+        height = max(1, height >> 1)
+        r1, g1, b1 = _bilinear(texels, offset, width, height, u, v)
+        r = (1.0 - frac) * r + frac * r1
+        g = (1.0 - frac) * g + frac * g1
+        b = (1.0 - frac) * b + frac * b1
+    return r, g, b
+
+
+@njit(inline="always")
 def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
                du_dx, dv_dx, du_dy, dv_dy):
     """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
@@ -98,41 +129,24 @@ def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
 
     texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
     float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
-    derivatives (uv units per pixel) are read for trilinear only: λ = log2 ρ, taken as
-    ½·log2 ρ² (one logarithm, no square root), chooses and blends two levels.
+    derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
+    mipmaps is bilinear.
     """
-    width = maps[material, kind, MAP_WIDTH]
-    if width == 0:
-        return constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    # Every read of maps and constants first, and one return: an array whose last use lies in
+    # one branch only keeps numba's reference counting (two atomic operations) in the caller's
+    # loop, where a pair that spans the whole function is pruned.
     offset = maps[material, kind, MAP_OFFSET]
+    width = maps[material, kind, MAP_WIDTH]
     height = maps[material, kind, MAP_HEIGHT]
-    if filter_mode == FILTER_NEAREST:
-        return _nearest(texels, offset, width, height, u, v)
     levels = maps[material, kind, MAP_LEVELS]
-    if filter_mode == FILTER_BILINEAR or levels == 1:
-        return _bilinear(texels, offset, width, height, u, v)
-    # Trilinear: ρ² in level-0 texels per pixel, the larger of the x and y footprints.
-    sx = du_dx * width
-    tx = dv_dx * height
-    sy = du_dy * width
-    ty = dv_dy * height
-    rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
-    if not rho2 > 1.0:  # λ ≤ 0 (and NaN derivatives): magnified, level 0
-        return _bilinear(texels, offset, width, height, u, v)
-    lod = 0.5 * math.log2(rho2)
-    last = levels - 1
-    base = last if lod >= last else np.int64(math.floor(lod))
-    for _ in range(base):
-        offset += width * height
-        width = max(1, width >> 1)
-        height = max(1, height >> 1)
-    r0, g0, b0 = _bilinear(texels, offset, width, height, u, v)
-    if base == last:  # both levels clamp to the last one
-        return r0, g0, b0
-    frac = lod - base
-    offset += width * height
-    width = max(1, width >> 1)
-    height = max(1, height >> 1)
-    r1, g1, b1 = _bilinear(texels, offset, width, height, u, v)
-    return ((1.0 - frac) * r0 + frac * r1, (1.0 - frac) * g0 + frac * g1,
-            (1.0 - frac) * b0 + frac * b1)
+    r, g, b = constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    if width == 0:
+        pass
+    elif filter_mode == FILTER_NEAREST:
+        r, g, b = _nearest(texels, offset, width, height, u, v)
+    elif filter_mode == FILTER_BILINEAR or levels == 1:
+        r, g, b = _bilinear(texels, offset, width, height, u, v)
+    else:
+        r, g, b = _trilinear(texels, offset, width, height, levels, u, v,
+                             du_dx, dv_dx, du_dy, dv_dy)
+    return r, g, b
