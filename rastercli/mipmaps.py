@@ -15,8 +15,8 @@ import numpy as np
 
 
 def _weighted_halves(values: np.ndarray, axis: int) -> tuple[np.ndarray, int]:
-    """The weighted sums of `values` (int64) along `axis` for the next level's texels, and the
-    common denominator of their weights."""
+    """The weighted sums of `values` (integers) along `axis` for the next level's texels, and
+    the common denominator of their weights."""
     n = values.shape[axis]
     if n == 1:
         return values, 1
@@ -36,15 +36,24 @@ def _weighted_halves(values: np.ndarray, axis: int) -> tuple[np.ndarray, int]:
 
 
 def _round_half_even(numerator: np.ndarray, denominator: int) -> np.ndarray:
-    """numerator / denominator rounded to the nearest integer, ties to even (integers, exact)."""
-    quotient, remainder = np.divmod(numerator, denominator)
-    up = (2 * remainder > denominator) | ((2 * remainder == denominator) & (quotient % 2 == 1))
-    return quotient + up
+    """numerator / denominator rounded to the nearest integer, ties to even, exactly."""
+    if denominator == 1:
+        return numerator
+    if denominator & (denominator - 1) == 0:  # by shifts: S + D/2 - 1 + (the quotient's parity)
+        shift = denominator.bit_length() - 1
+        return (numerator + (denominator // 2 - 1) + ((numerator >> shift) & 1)) >> shift
+    # Exact in float64 for numerators below 2^40: a tie k + ½ is representable and the division
+    # correctly rounded, so it stays a tie for rint; any other quotient lies at least
+    # 1/(2·denominator) from a tie, far beyond the division's error (below 2^-44 up to 255).
+    return np.rint(numerator / denominator)
 
 
 def next_level(level: np.ndarray) -> np.ndarray:
     """The level after `level`, (h, w, 3) uint8 -> (max(1, h//2), max(1, w//2), 3) uint8."""
-    sums, rows_denominator = _weighted_halves(level.astype(np.int64), 0)
+    # Sums of up to 2×2 bytes fit 16 bits (the common case: every level of a power-of-two map);
+    # odd sizes weigh up to 3 × 3 texels by factors up to size/2.
+    even = all(n % 2 == 0 or n == 1 for n in level.shape[:2])
+    sums, rows_denominator = _weighted_halves(level.astype(np.uint16 if even else np.int64), 0)
     sums, cols_denominator = _weighted_halves(sums, 1)
     return _round_half_even(sums, rows_denominator * cols_denominator).astype(np.uint8)
 

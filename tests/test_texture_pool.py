@@ -226,6 +226,12 @@ def test_levels_of_a_5x3_image_weigh_the_overlap_of_each_footprint():
     np.testing.assert_array_equal(levels[2], [[[17, 10, 255]]])
 
 
+def test_levels_of_a_2x3_image_round_ties_to_even():
+    image = np.zeros((3, 2, 3), np.uint8)
+    image[2, 1] = (3, 15, 21)  # sums over 6 texels: 0.5, 2.5 and 3.5
+    np.testing.assert_array_equal(next_level(image), [[[0, 2, 4]]])
+
+
 def test_a_level_of_the_transposed_image_is_the_transposed_level():
     for shape in [(5, 7), (9, 4), (1, 5), (6, 1), (11, 13)]:
         image = random_image(*shape)
