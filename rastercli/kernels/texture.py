@@ -5,6 +5,11 @@ map is a row of the (n_materials, 4, 4) int64 descriptor table, its columns the 
 Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major with row 0 at the
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
+
+Only sample_map and the texel gather are inlined into the caller (they read arrays; a call
+would keep numba's reference counting in the per-pixel loop); the address and weight
+arithmetic are separate compiled functions over scalars. Inlining all of it made a kernel with
+four sample_map calls take 85 s of CPU to compile, instead of 5.
 """
 
 import math
@@ -12,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rastercli.kernels import FILTER_BILINEAR, FILTER_NEAREST
+from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR
 
 # Columns of the descriptor table.
 MAP_OFFSET = 0  # row of level 0's first texel in the pool
@@ -46,19 +51,18 @@ def _wrap(index, size):
     return wrapped if 0 <= wrapped < size else np.int64(0)
 
 
-@njit(inline="always")
-def _nearest(texels, offset, width, height, u, v):
-    """Texel (floor(u·W) mod W, floor(v·H) mod H) of the level at `offset`, as floats in [0, 1]."""
+@njit(cache=True)
+def _nearest_texel(offset, width, height, u, v):
+    """The pool row of texel (floor(u·W) mod W, floor(v·H) mod H) of the level at `offset`."""
     col = _wrap(np.floor(u * width), width)
     row = _wrap(np.floor(v * height), height)
-    t = offset + row * width + col
-    return _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
+    return offset + row * width + col
 
 
-@njit(inline="always")
-def _bilinear(texels, offset, width, height, u, v):
-    """The four texels of the level at `offset` around (u·W - ½, v·H - ½), each wrapped,
-    weighted by distance, as floats in [0, 1]."""
+@njit(cache=True)
+def _bilinear_taps(offset, width, height, u, v):
+    """The pool rows of the four texels of the level at `offset` around (u·W - ½, v·H - ½),
+    each wrapped, and their weights by distance: (t00, t01, t10, t11, w00, w01, w10, w11)."""
     x = u * width - 0.5
     y = v * height - 0.5
     x_floor = np.floor(x)
@@ -73,29 +77,17 @@ def _bilinear(texels, offset, width, height, u, v):
     r1 = r0 + 1
     if r1 == height:
         r1 = 0
-    t00 = offset + r0 * width + c0
-    t01 = offset + r0 * width + c1
-    t10 = offset + r1 * width + c0
-    t11 = offset + r1 * width + c1
-    w00 = (1.0 - fx) * (1.0 - fy)
-    w01 = fx * (1.0 - fy)
-    w10 = (1.0 - fx) * fy
-    w11 = fx * fy
-    red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
-           + w11 * texels[t11, 0]) / 255.0
-    green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
-             + w11 * texels[t11, 1]) / 255.0
-    blue = (w00 * texels[t00, 2] + w01 * texels[t01, 2] + w10 * texels[t10, 2]
-            + w11 * texels[t11, 2]) / 255.0
-    return red, green, blue
+    return (offset + r0 * width + c0, offset + r0 * width + c1, offset + r1 * width + c0,
+            offset + r1 * width + c1, (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy,
+            fx * fy)
 
 
-@njit(inline="always")
-def _trilinear(texels, offset, width, height, levels, u, v, du_dx, dv_dx, du_dy, dv_dy):
-    """Bilinear on the two levels around λ = log2 ρ, blended by λ - floor(λ); level 0 alone for
-    λ ≤ 0 (and NaN derivatives), the last level alone from λ ≥ levels - 1 on. ρ is the larger
-    footprint in level-0 texels of a pixel step in x and in y; λ is taken as ½·log2 ρ² (one
-    logarithm, no square root)."""
+@njit(cache=True)
+def _trilinear_level(offset, width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
+    """The finer of the two levels trilinear blends, (offset, width, height), and the weight of
+    the next one. λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square root), with ρ the
+    larger footprint in level-0 texels of a pixel step in x and in y. Level 0 alone (weight 0)
+    for λ ≤ 0 and NaN derivatives, the last level alone from λ ≥ levels - 1 on."""
     sx = du_dx * width
     tx = dv_dx * height
     sy = du_dy * width
@@ -109,16 +101,19 @@ def _trilinear(texels, offset, width, height, levels, u, v, du_dx, dv_dx, du_dy,
         offset += width * height
         width = max(1, width >> 1)
         height = max(1, height >> 1)
-    r, g, b = _bilinear(texels, offset, width, height, u, v)
-    if frac > 0.0:
-        offset += width * height
-        width = max(1, width >> 1)
-        height = max(1, height >> 1)
-        r1, g1, b1 = _bilinear(texels, offset, width, height, u, v)
-        r = (1.0 - frac) * r + frac * r1
-        g = (1.0 - frac) * g + frac * g1
-        b = (1.0 - frac) * b + frac * b1
-    return r, g, b
+    return offset, width, height, frac
+
+
+@njit(inline="always")
+def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
+    """Σ weight · texel over four pool rows, as floats in [0, 1]."""
+    red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
+           + w11 * texels[t11, 0]) / 255.0
+    green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
+             + w11 * texels[t11, 1]) / 255.0
+    blue = (w00 * texels[t00, 2] + w01 * texels[t01, 2] + w10 * texels[t10, 2]
+            + w11 * texels[t11, 2]) / 255.0
+    return red, green, blue
 
 
 @njit(inline="always")
@@ -143,10 +138,22 @@ def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
     if width == 0:
         pass
     elif filter_mode == FILTER_NEAREST:
-        r, g, b = _nearest(texels, offset, width, height, u, v)
-    elif filter_mode == FILTER_BILINEAR or levels == 1:
-        r, g, b = _bilinear(texels, offset, width, height, u, v)
+        t = _nearest_texel(offset, width, height, u, v)
+        r, g, b = _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
     else:
-        r, g, b = _trilinear(texels, offset, width, height, levels, u, v,
-                             du_dx, dv_dx, du_dy, dv_dy)
+        frac = 0.0
+        if filter_mode == FILTER_TRILINEAR and levels > 1:
+            offset, width, height, frac = _trilinear_level(offset, width, height, levels,
+                                                           du_dx, dv_dx, du_dy, dv_dy)
+        t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
+        r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
+        if frac > 0.0:  # blend with the next level: (1 - frac)·this + frac·next
+            offset += width * height
+            width = max(1, width >> 1)
+            height = max(1, height >> 1)
+            t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
+            r1, g1, b1 = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
+            r = (1.0 - frac) * r + frac * r1
+            g = (1.0 - frac) * g + frac * g1
+            b = (1.0 - frac) * b + frac * b1
     return r, g, b
