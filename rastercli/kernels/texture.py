@@ -9,7 +9,8 @@ and kind.
 Only sample_map and the texel gather are inlined into the caller (they read arrays; a call
 would keep numba's reference counting in the per-pixel loop); the address and weight
 arithmetic are separate compiled functions over scalars. Inlining all of it made a kernel with
-four sample_map calls take 85 s of CPU to compile, instead of 5.
+four sample_map calls take 85 s of CPU to compile, instead of 5-8; inlining the nearest texel's
+address alone saved about 1 ns per fetch and cost 7 s.
 """
 
 import math
