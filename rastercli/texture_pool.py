@@ -19,8 +19,9 @@ from rastercli.kernels.texture import MAP_HEIGHT, MAP_LEVELS, MAP_OFFSET, MAP_WI
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels
 
-# Mipmap chains of the last few distinct images, by content.
-_CHAIN_CACHE_SIZE = 32
+# Mipmap chains of the last few distinct images, by content: as many as the renderer keeps
+# decoded images (a 1024² map's chain is 4 MB).
+_CHAIN_CACHE_SIZE = 16
 _chains: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
 
 
