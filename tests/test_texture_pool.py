@@ -1,5 +1,7 @@
 """The texture pool and its sampler: layout, sharing, mipmap levels and every filter, exactly."""
 
+import math
+
 import numpy as np
 import pytest
 from numba import njit
@@ -224,6 +226,12 @@ def test_levels_of_a_5x3_image_weigh_the_overlap_of_each_footprint():
     np.testing.assert_array_equal(levels[2], [[[17, 10, 255]]])
 
 
+def test_levels_of_a_2x3_image_round_ties_to_even():
+    image = np.zeros((3, 2, 3), np.uint8)
+    image[2, 1] = (3, 15, 21)  # sums over 6 texels: 0.5, 2.5 and 3.5
+    np.testing.assert_array_equal(next_level(image), [[[0, 2, 4]]])
+
+
 def test_a_level_of_the_transposed_image_is_the_transposed_level():
     for shape in [(5, 7), (9, 4), (1, 5), (6, 1), (11, 13)]:
         image = random_image(*shape)
@@ -261,7 +269,7 @@ def derivatives_for(image, rho_x, rho_y=0.0):
     return (rho_x / width, 0.0, 0.0, rho_y / height)
 
 
-@pytest.mark.parametrize("rho", [0.0, 0.25, 1.0, np.nan])
+@pytest.mark.parametrize("rho", [0.0, 0.25, 0.75, 1.0, np.nan])
 def test_trilinear_magnified_is_bilinear_on_level_zero(mipmapped, rho):
     image, pool, u, v = mipmapped
     assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR,
@@ -288,6 +296,15 @@ def test_trilinear_halfway_between_levels_blends_them_equally(mipmapped):
     expected = 0.5 * level_bilinear(image, 1, u, v) + 0.5 * level_bilinear(image, 2, u, v)
     assert_same_bits(result, expected)
     assert not np.array_equal(result, level_bilinear(image, 1, u, v))
+
+
+def test_trilinear_weighs_the_nearer_level_more(mipmapped):
+    image, pool, u, v = mipmapped
+    rho = 2.0 * 2.0 ** 0.1  # λ = 1.1
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives_for(image, rho))
+    frac = math.log2(rho) - 1.0
+    expected = (1.0 - frac) * level_bilinear(image, 1, u, v) + frac * level_bilinear(image, 2, u, v)
+    np.testing.assert_allclose(result, expected, rtol=0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("rho", [2.0 ** 3, 2.0 ** 3.5, 1e6, 1e200, np.inf])

@@ -5,6 +5,12 @@ map is a row of the (n_materials, 4, 4) int64 descriptor table, its columns the 
 Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major with row 0 at the
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
+
+Only sample_map and the texel gather are inlined into the caller (they read arrays; a call
+would keep numba's reference counting in the per-pixel loop); the address and weight
+arithmetic are separate compiled functions over scalars. Inlining all of it made a kernel with
+four sample_map calls take 85 s of CPU to compile, instead of 5-8; inlining the nearest texel's
+address alone saved about 1 ns per fetch and cost 7 s.
 """
 
 import math
@@ -12,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rastercli.kernels import FILTER_BILINEAR, FILTER_NEAREST
+from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR
 
 # Columns of the descriptor table.
 MAP_OFFSET = 0  # row of level 0's first texel in the pool
@@ -46,19 +52,18 @@ def _wrap(index, size):
     return wrapped if 0 <= wrapped < size else np.int64(0)
 
 
-@njit(inline="always")
-def _nearest(texels, offset, width, height, u, v):
-    """Texel (floor(u·W) mod W, floor(v·H) mod H) of the level at `offset`, as floats in [0, 1]."""
+@njit(cache=True)
+def _nearest_texel(offset, width, height, u, v):
+    """The pool row of texel (floor(u·W) mod W, floor(v·H) mod H) of the level at `offset`."""
     col = _wrap(np.floor(u * width), width)
     row = _wrap(np.floor(v * height), height)
-    t = offset + row * width + col
-    return _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
+    return offset + row * width + col
 
 
-@njit(inline="always")
-def _bilinear(texels, offset, width, height, u, v):
-    """The four texels of the level at `offset` around (u·W - ½, v·H - ½), each wrapped,
-    weighted by distance, as floats in [0, 1]."""
+@njit(cache=True)
+def _bilinear_taps(offset, width, height, u, v):
+    """The pool rows of the four texels of the level at `offset` around (u·W - ½, v·H - ½),
+    each wrapped, and their weights by distance: (t00, t01, t10, t11, w00, w01, w10, w11)."""
     x = u * width - 0.5
     y = v * height - 0.5
     x_floor = np.floor(x)
@@ -73,14 +78,36 @@ def _bilinear(texels, offset, width, height, u, v):
     r1 = r0 + 1
     if r1 == height:
         r1 = 0
-    t00 = offset + r0 * width + c0
-    t01 = offset + r0 * width + c1
-    t10 = offset + r1 * width + c0
-    t11 = offset + r1 * width + c1
-    w00 = (1.0 - fx) * (1.0 - fy)
-    w01 = fx * (1.0 - fy)
-    w10 = (1.0 - fx) * fy
-    w11 = fx * fy
+    return (offset + r0 * width + c0, offset + r0 * width + c1, offset + r1 * width + c0,
+            offset + r1 * width + c1, (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy), (1.0 - fx) * fy,
+            fx * fy)
+
+
+@njit(cache=True)
+def _trilinear_level(offset, width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
+    """The finer of the two levels trilinear blends, (offset, width, height), and the weight of
+    the next one. λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square root), with ρ the
+    larger footprint in level-0 texels of a pixel step in x and in y. Level 0 alone (weight 0)
+    for λ ≤ 0 and NaN derivatives, the last level alone from λ ≥ levels - 1 on."""
+    sx = du_dx * width
+    tx = dv_dx * height
+    sy = du_dy * width
+    ty = dv_dy * height
+    rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
+    lod = 0.5 * math.log2(rho2) if rho2 > 1.0 else 0.0
+    last = levels - 1
+    base = last if lod >= last else np.int64(math.floor(lod))
+    frac = 0.0 if base == last else lod - base
+    for _ in range(base):
+        offset += width * height
+        width = max(1, width >> 1)
+        height = max(1, height >> 1)
+    return offset, width, height, frac
+
+
+@njit(inline="always")
+def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
+    """Σ weight · texel over four pool rows, as floats in [0, 1]."""
     red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
            + w11 * texels[t11, 0]) / 255.0
     green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
@@ -98,41 +125,36 @@ def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
 
     texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
     float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
-    derivatives (uv units per pixel) are read for trilinear only: λ = log2 ρ, taken as
-    ½·log2 ρ² (one logarithm, no square root), chooses and blends two levels.
+    derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
+    mipmaps is bilinear.
     """
-    width = maps[material, kind, MAP_WIDTH]
-    if width == 0:
-        return constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    # Every read of maps and constants first, and one return: an array whose last use lies in
+    # one branch only keeps numba's reference counting (two atomic operations) in the caller's
+    # loop, where a pair that spans the whole function is pruned.
     offset = maps[material, kind, MAP_OFFSET]
+    width = maps[material, kind, MAP_WIDTH]
     height = maps[material, kind, MAP_HEIGHT]
-    if filter_mode == FILTER_NEAREST:
-        return _nearest(texels, offset, width, height, u, v)
     levels = maps[material, kind, MAP_LEVELS]
-    if filter_mode == FILTER_BILINEAR or levels == 1:
-        return _bilinear(texels, offset, width, height, u, v)
-    # Trilinear: ρ² in level-0 texels per pixel, the larger of the x and y footprints.
-    sx = du_dx * width
-    tx = dv_dx * height
-    sy = du_dy * width
-    ty = dv_dy * height
-    rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
-    if not rho2 > 1.0:  # λ ≤ 0 (and NaN derivatives): magnified, level 0
-        return _bilinear(texels, offset, width, height, u, v)
-    lod = 0.5 * math.log2(rho2)
-    last = levels - 1
-    base = last if lod >= last else np.int64(math.floor(lod))
-    for _ in range(base):
-        offset += width * height
-        width = max(1, width >> 1)
-        height = max(1, height >> 1)
-    r0, g0, b0 = _bilinear(texels, offset, width, height, u, v)
-    if base == last:  # both levels clamp to the last one
-        return r0, g0, b0
-    frac = lod - base
-    offset += width * height
-    width = max(1, width >> 1)
-    height = max(1, height >> 1)
-    r1, g1, b1 = _bilinear(texels, offset, width, height, u, v)
-    return ((1.0 - frac) * r0 + frac * r1, (1.0 - frac) * g0 + frac * g1,
-            (1.0 - frac) * b0 + frac * b1)
+    r, g, b = constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    if width == 0:
+        pass
+    elif filter_mode == FILTER_NEAREST:
+        t = _nearest_texel(offset, width, height, u, v)
+        r, g, b = _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
+    else:
+        frac = 0.0
+        if filter_mode == FILTER_TRILINEAR and levels > 1:
+            offset, width, height, frac = _trilinear_level(offset, width, height, levels,
+                                                           du_dx, dv_dx, du_dy, dv_dy)
+        t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
+        r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
+        if frac > 0.0:  # blend with the next level: (1 - frac)·this + frac·next
+            offset += width * height
+            width = max(1, width >> 1)
+            height = max(1, height >> 1)
+            t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
+            r1, g1, b1 = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
+            r = (1.0 - frac) * r + frac * r1
+            g = (1.0 - frac) * g + frac * g1
+            b = (1.0 - frac) * b + frac * b1
+    return r, g, b
