@@ -501,7 +501,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         result = run_animation(scene, plan, target, resume=resume, crf=crf, scheduler=scheduler,
                                on_start=progress.start, on_frame=progress.frame)
     count = len(plan.frames)
-    warn_if_never_in_view(scene, [plan.seconds_of(frame) for frame in plan.frames],
+    warn_if_never_in_view(result.scene, [plan.seconds_of(frame) for frame in plan.frames],
                           "in every frame: each shows only the background")
     kept = f", {result.kept} kept from before" if result.kept else ""
     rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
