@@ -50,14 +50,23 @@ How the spec's conventions map to GL
   uncovered pixels. numpy then does `round(clamp(c, 0, 1) · 255)` (np.rint, as rastercli) and the
   background, and, in depth mode, zmin/zmax of z/w over the covered pixels: GL's own 8-bit
   conversion plays no part.
-- Textures. Integer (usampler2D) RGB8 textures, row 0 of the image uploaded first, read with
-  texelFetch at `(floor(u·W) mod W, floor(v·H) mod H)`: exactly the spec's nearest sampling with
-  repeat wrapping, row 0 at the top; values / 255.
+- Textures. Nearest (the default): integer (usampler2D) RGB8 textures, row 0 of the image
+  uploaded first, read with texelFetch at `(floor(u·W) mod W, floor(v·H) mod H)`: exactly the
+  spec's nearest sampling with repeat wrapping, row 0 at the top; values / 255. Bilinear and
+  trilinear are GL's own: normalized RGB8 textures, repeat wrapping, GL_LINEAR, or
+  GL_LINEAR_MIPMAP_LINEAR on the mipmaps glGenerateMipmap makes (GL 4.6 §8.14: the same λ and the
+  same blend of levels floor(λ) and floor(λ) + 1 as the spec, but with llvmpipe's own LOD, taken
+  from finite differences over 2×2 pixel quads rather than analytic derivatives, and its own
+  fixed-point filter weights). So these agree with rastercli to a bar, not to the byte.
 - PixelShading as the spec writes it, edge rules included: 0^0 = 1 explicitly (GLSL leaves
   pow(0, 0) undefined); a zero-length interpolated normal falls back to the face normal (the
   object-space cross(p1 - p0, p2 - p0) per triangle in a float texture, fetched by
   gl_PrimitiveID, which survives clipping, and turned by the World 3×3); a zero tangent to the
-  perpendicular rastercli.mesh picks; observed area reads no normal map and no uv.
+  perpendicular rastercli.mesh picks. The maps each mode reads are the spec's ("PixelShading"):
+  observed area reads the normal map when it is on (and only it), and no map when it is off.
+- Multisampling (`samples` > 1, unorm8 output only, for timing): a multisampled RGBA8 target
+  resolved into a single-sampled one by a blit, as a GL application does; GL's sample positions,
+  not rastercli's.
 - Precision. Everything on the GL side is float32 (rastercli shades in float64).
 """
 
@@ -71,7 +80,7 @@ import numpy as np
 
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Scene
-from rastercli.pipeline import MODE_TAGS, maps_needed
+from rastercli.pipeline import MODE_TAGS
 from rastercli.textures import load_texture
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
@@ -81,6 +90,17 @@ _GL_ZERO_TO_ONE = 0x935F
 _GL_CLIP_DEPTH_MODE = 0x935D
 _GL_DEPTH_COMPONENT32F = 0x8CAC
 _FACE_TEXTURE_WIDTH = 1024
+_FILTERS = ("nearest", "bilinear", "trilinear")
+_SURFACE_MAPS = {"observed-area": (), "depth": (), "diffuse": ("diffuse",),
+                 "specular": ("specular", "gloss"), "combined": ("diffuse", "specular", "gloss")}
+
+
+def spec_maps(mode: str, normal_map: bool) -> tuple[str, ...]:
+    """The maps a mode reads (render spec, "PixelShading"): the normal map in every mode that
+    shades with n when it is on, observed area included; depth reads none."""
+    if mode == "depth":
+        return ()
+    return _SURFACE_MAPS[mode] + (("normal",) if normal_map else ())
 
 
 class GLUnavailable(RuntimeError):
@@ -213,10 +233,15 @@ uniform float shininess;
 uniform vec3 ambient;
 uniform vec3 camera_position;
 uniform mat4 world_from_object;
-uniform usampler2D diffuse_map;
-uniform usampler2D normal_map;
-uniform usampler2D specular_map;
-uniform usampler2D gloss_map;
+#if FILTERED
+#define MAP sampler2D
+#else
+#define MAP usampler2D
+#endif
+uniform MAP diffuse_map;
+uniform MAP normal_map;
+uniform MAP specular_map;
+uniform MAP gloss_map;
 uniform sampler2D face_normals;  // object-space cross(p1 - p0, p2 - p0) per triangle
 
 in vec3 v_normal;
@@ -237,6 +262,12 @@ layout(location = 1) out int frag_id;
 
 const float INV_PI = 0.31830988618379067;
 
+#if FILTERED
+// GL's own filtering (GL_LINEAR or GL_LINEAR_MIPMAP_LINEAR), repeat wrapping.
+vec3 texel(sampler2D map, vec2 uv) {
+    return texture(map, uv).rgb;
+}
+#else
 // Nearest texel, repeat wrapping, row 0 at the top (row 0 of the image is uploaded first).
 // floor(x) - size·floor(x/size) is the non-negative modulo, exact for |x| < 2^24.
 vec3 texel(usampler2D map, vec2 uv) {
@@ -247,6 +278,7 @@ vec3 texel(usampler2D map, vec2 uv) {
     ivec2 ij = clamp(ivec2(cell), ivec2(0), size - 1);
     return vec3(texelFetch(map, ij, 0).rgb) / 255.0;
 }
+#endif
 
 bool normalize_into(inout vec3 a) {
     float length_a = length(a);
@@ -326,14 +358,22 @@ class GLRenderer:
 
     `output="float"` (default) is the oracle: RGBA32F target quantized in numpy. `output="unorm8"`
     lets GL convert to an RGBA8 target itself, as an ordinary GL application would; it is there
-    for timing (issue 5) and is not used by the cross-check. Depth mode is always float.
-    Raises GLUnavailable when no context can be made.
+    for timing (tests/gl_timing.py) and is not used by the cross-check. Depth mode is always
+    float. The texture filter is the scene's render.filter; `samples` > 1 (unorm8 only)
+    multisamples. Raises GLUnavailable when no context can be made.
     """
 
     def __init__(self, scene: Scene, output: str = "float", with_ids: bool = False,
-                 reversed_z: bool = True, presnap: bool = False):
+                 reversed_z: bool = True, presnap: bool = False, samples: int = 1):
         if output not in ("float", "unorm8"):
             raise ValueError(f"output must be 'float' or 'unorm8', got {output!r}")
+        if samples > 1 and (output != "unorm8" or with_ids or scene.shading.mode == "depth"):
+            raise ValueError("multisampling is for unorm8 colour output only")
+        texture_filter = scene.render.filter
+        if texture_filter not in _FILTERS:
+            raise ValueError(f"no GL filter for {texture_filter!r}")
+        filtered = texture_filter != "nearest"
+        self.samples = samples
         self.scene = scene
         self.reversed_z = reversed_z
         self.gl = _shared_context()
@@ -343,7 +383,7 @@ class GLRenderer:
         self.mode = mode
         self.width, self.height = scene.render.width, scene.render.height
         self.output = "float" if mode == "depth" else output
-        maps = maps_needed(scene)  # the normal map only with modes that read uv
+        maps = spec_maps(mode, scene.shading.normal_map)
         normal_mapped = "normal" in maps
         needs_uv = bool(maps)
         needs_view = mode in ("specular", "combined")
@@ -365,7 +405,7 @@ class GLRenderer:
             "MODE": MODE_TAGS[mode], "NEEDS_UV": int(needs_uv), "NEEDS_VIEW": int(needs_view),
             "NORMAL_MAP": int(normal_mapped), "CLIP_CONTROL": int(self.gl.clip_control),
             "FACE_TEXTURE_WIDTH": _FACE_TEXTURE_WIDTH, "WITH_IDS": int(with_ids),
-            "PRESNAP": int(presnap),
+            "PRESNAP": int(presnap), "FILTERED": int(filtered),
         }
         header = "#version 330\n" + "".join(f"#define {k} {v}\n" for k, v in defines.items())
         self.program = ctx.program(vertex_shader=header + _VERTEX_SHADER,
@@ -380,15 +420,23 @@ class GLRenderer:
                                     index_element_size=4)
 
         self._textures = []
+        moderngl = self.gl.moderngl
+        dtype = "f1" if filtered else "u1"  # normalized for GL's filtering, integer for texelFetch
         for unit, kind in enumerate(("diffuse", "normal", "specular", "gloss")):
             name = f"{kind}_map"
             if kind in maps:
                 pixels = load_texture(scene.texture_path(kind))
                 tex = ctx.texture((pixels.shape[1], pixels.shape[0]), 3, pixels.tobytes(),
-                                  dtype="u1", alignment=1)
+                                  dtype=dtype, alignment=1)
             else:
-                tex = ctx.texture((1, 1), 3, bytes(3), dtype="u1", alignment=1)
-            tex.filter = (self.gl.moderngl.NEAREST, self.gl.moderngl.NEAREST)
+                tex = ctx.texture((1, 1), 3, bytes(3), dtype=dtype, alignment=1)
+            if texture_filter == "trilinear":
+                tex.build_mipmaps()  # glGenerateMipmap
+                tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            elif texture_filter == "bilinear":
+                tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            else:
+                tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             tex.use(unit)
             self._textures.append((unit, tex))
             if name in self.program:
@@ -428,6 +476,14 @@ class GLRenderer:
             self._ids = ctx.renderbuffer(size, 1, dtype="i4")
             attachments.append(self._ids)
             self._id_pixels = np.empty((self.height, self.width), np.int32)
+        self._resolved = None
+        if samples > 1:
+            # Draw into multisampled buffers; read from a single-sampled copy (the resolve).
+            self._color = ctx.renderbuffer(size, 4, samples=samples, dtype=color_dtype)
+            self._depth = ctx.depth_renderbuffer(size, samples=samples)
+            attachments = [self._color]
+            self._resolved_color = ctx.renderbuffer(size, 4, dtype=color_dtype)
+            self._resolved = ctx.framebuffer(color_attachments=[self._resolved_color])
         self.fbo = ctx.framebuffer(color_attachments=attachments, depth_attachment=self._depth)
         self._pixels = np.empty((self.height, self.width, 4),
                                 np.float32 if self.output == "float" else np.uint8)
@@ -465,7 +521,11 @@ class GLRenderer:
                        depth=0.0 if self.reversed_z else 1.0)
         self.vao.render(moderngl.TRIANGLES)
         dtype = "f4" if self.output == "float" else "f1"
-        self.fbo.read_into(self._pixels, components=4, dtype=dtype)
+        source = self.fbo
+        if self._resolved is not None:
+            ctx.copy_framebuffer(self._resolved, self.fbo)  # glBlitFramebuffer: the resolve
+            source = self._resolved
+        source.read_into(self._pixels, components=4, dtype=dtype)
         if self._ids is not None:
             self.fbo.read_into(self._id_pixels, components=1, attachment=1, dtype="i4")
 
@@ -512,8 +572,9 @@ class GLRenderer:
         return image
 
     def release(self) -> None:
+        resolved = (self._resolved, self._resolved_color) if self._resolved is not None else ()
         for obj in (self.vao, self.program, self._vbo, self._ibo, self.fbo, self._color,
-                    self._depth, self._ids, *(tex for _, tex in self._textures)):
+                    self._depth, self._ids, *resolved, *(tex for _, tex in self._textures)):
             if obj is not None:
                 obj.release()
 

@@ -1,47 +1,48 @@
-"""rastercli against OpenGL on Mesa's llvmpipe, frame for frame: the speed anchor of issue 5.
+"""rastercli against OpenGL on Mesa's llvmpipe, each in its own process: the speed comparison.
 
-    .venv/bin/python tests/gl_timing.py [--frames 60] [--sizes 640x480,1920x1080] [--json OUT]
+    .venv/bin/python tests/gl_timing.py [SCENE] [--sizes 640x480,1920x1080] [--frames 60]
+        [--rounds 3] [--threads 2] [--msaa K] [--filter F] [--json OUT]
 
-For each size, both renderers are built and warmed up, then frames at distinct times are rendered
-alternately back to back in this one process (GL, rastercli, GL, rastercli, ...; the order flips
-every frame), so that the noise of a shared machine falls on both alike. Printed: the median and
-minimum ms per frame of each and the ratio rastercli / GL.
+Measured as a user compares two programs. For each size, each renderer runs in a process of its
+own, once per round, the two alternated (rastercli, llvmpipe, rastercli, llvmpipe, ...), so that
+neither runs while the other's threads are still on the cores, and a slow stretch of a shared
+machine shows as one slow round rather than as a bias. Both get the same thread count:
+NUMBA_NUM_THREADS and LP_NUM_THREADS are both set to --threads (default 2) in the child's
+environment, before either library starts. In a process: the renderer is built, `--warmup`
+frames are rendered untimed, then `--frames` frames at distinct times 1/30 s apart (the vehicle
+turns, so no two frames are the same work); the process reports ms per frame and the parent
+takes medians: per round, and over every frame of every round.
 
-Two GL figures: `gl-float` is the cross-check oracle (RGBA32F target, quantized in numpy, as
-tests/gl_oracle.py documents); `gl-unorm8` is what an ordinary GL application does (an RGBA8
-target converted by GL itself, read back and sliced to RGB). Both include everything a frame
-needs: uniforms, clear, draw, the read-back into numpy (which waits for llvmpipe to finish).
+What a frame costs: for rastercli, `Renderer.render(t)` (the (H, W, 3) uint8 image); for GL, what
+an ordinary GL application does to get the same bytes into numpy (tests/gl_oracle.py with
+`output="unorm8"`: uniforms, clear, draw, an RGBA8 target converted by GL itself, the read-back,
+which waits for llvmpipe to finish, sliced to RGB). `--msaa` and `--filter` are passed to both
+where rastercli's scene accepts them (GL: a multisampled target resolved by a blit; GL_LINEAR, or
+GL_LINEAR_MIPMAP_LINEAR with glGenerateMipmap's mipmaps for trilinear).
 
-llvmpipe runs LP_NUM_THREADS rasterizer threads (default: one per core); this script sets it to 2
-unless told otherwise, as numba uses 2 threads here: a like-for-like comparison on this 2-core
-machine. It must be set before the GL context is made, so it is set at import.
+Also on record: the machine (CPU model, cores), the command line, and per round the share of the
+machine's CPU time that other processes used while the child ran (0 on a quiet machine).
+Never run this for figures while other heavy work shares the machine: they would be the
+other work's, not the renderers'.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
+import shlex
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-if __name__ == "__main__":
-    os.environ.setdefault("LP_NUM_THREADS", "2")
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
 
-import numba  # noqa: E402
-
-import rastercli  # noqa: E402
-from rastercli.scene import Scene  # noqa: E402
-from tests.gl_oracle import GLRenderer, llvmpipe_threads  # noqa: E402
-
-
-def _sized(scene: Scene, width: int, height: int) -> Scene:
-    render = dataclasses.replace(scene.render, width=width, height=height)
-    return dataclasses.replace(scene, render=render)
+FRAME_STEP_S = 1.0 / 30.0
+RENDERERS = ("rastercli", "llvmpipe")
 
 
 def _cpu_jiffies() -> tuple[int, int]:
@@ -54,99 +55,176 @@ def _cpu_jiffies() -> tuple[int, int]:
     return sum(values) - values[3] - values[4], sum(values)  # less idle and iowait
 
 
-class _OthersLoad:
-    """The share of the machine's CPU time that other processes used over a stretch: the noise
-    of a shared machine, put on record beside the timings."""
+def cpu_model() -> str:
+    from rastercli.bench import machine
 
-    def __enter__(self):
-        self._busy, self._total = _cpu_jiffies()
-        self._own = sum(os.times()[:2])
-        return self
-
-    def __exit__(self, *exc):
-        busy, total = _cpu_jiffies()
-        own_ticks = (sum(os.times()[:2]) - self._own) * os.sysconf("SC_CLK_TCK")
-        span = total - self._total
-        self.share = max(0.0, (busy - self._busy - own_ticks) / span) if span > 0 else float("nan")
-        return False
+    return machine()["cpu"]
 
 
-def time_against_gl(scene: Scene, frames: int = 60, warmup: int = 5,
-                    gl_outputs: tuple[str, ...] = ("unorm8", "float")) -> dict:
-    """Median and minimum ms per frame of rastercli's Renderer.render and of each GL output,
-    alternated frame by frame at distinct times t = 0.0137·i (after `warmup` frames each), and
-    the share of CPU time other processes took meanwhile (0 on a quiet machine).
+def _configured_scene(scene_path: str | None, size: tuple[int, int], msaa: int | None,
+                      texture_filter: str | None):
+    """The scene at this size with the options rastercli accepts (an option it does not know
+    is an error: the comparison would not be like for like)."""
+    import dataclasses
 
-    llvmpipe reads LP_NUM_THREADS when the process's first GL context is made: a caller other
-    than this script's main sets it before then (unset, llvmpipe uses one thread per CPU, which
-    is 2 here as well)."""
-    renderers = {"rastercli": rastercli.Renderer(scene).render}
-    gl = {}
-    for output in gl_outputs:
-        gl[output] = GLRenderer(scene, output=output)
-        renderers[f"gl-{output}"] = gl[output].render
-    names = list(renderers)
-    for i in range(warmup):
-        for name in names:
-            renderers[name](-1.0 - 0.1 * i)
-    samples: dict[str, list[float]] = {name: [] for name in names}
+    from rastercli import load_scene
+    from rastercli.bench import accepts
+    from rastercli.scene import override
+
+    scene = override(load_scene(scene_path), size=size)
+    options = {"msaa": msaa, "filter": texture_filter}
+    for key, value in options.items():
+        if value is not None and not accepts(scene, **{key: value}):
+            raise SystemExit(f"--{key} {value}: this rastercli's render.{key} does not take it")
+    chosen = {k: v for k, v in options.items() if v is not None}
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **chosen))
+
+
+def _child(args: argparse.Namespace) -> int:
+    """Build one renderer, warm it up, print one JSON line: ms per timed frame and facts."""
+    size = _size(args.size)
+    scene = _configured_scene(args.scene, size, args.msaa, args.filter)
+    if args.child == "rastercli":
+        import numba
+
+        from rastercli import Renderer
+
+        renderer = Renderer(scene)
+        render = renderer.render
+        facts = {"threads": numba.get_num_threads(), "triangles": renderer.mesh.triangle_count}
+    else:
+        from tests.gl_oracle import GLRenderer
+
+        gl = GLRenderer(scene, output="unorm8", samples=args.msaa or 1)
+        render = gl.render
+        facts = {"gl": gl.description, "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
+                 "triangles": gl.mesh.triangle_count}
+    for i in range(args.warmup):
+        render(-1.0 - FRAME_STEP_S * i)
+    spent = []
     clock = time.perf_counter
-    with _OthersLoad() as others:
-        for i in range(frames):
-            t = 0.0137 * i
-            order = names if i % 2 == 0 else names[::-1]
-            for name in order:
-                start = clock()
-                renderers[name](t)
-                samples[name].append((clock() - start) * 1e3)
-    for renderer in gl.values():
-        renderer.release()
-    result = {
-        "size": [scene.render.width, scene.render.height],
+    for i in range(args.frames):
+        start = clock()
+        render(FRAME_STEP_S * i)
+        spent.append((clock() - start) * 1e3)
+    print(json.dumps({"ms": spent, **facts}))
+    return 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    width, height = (int(v) for v in text.lower().split("x"))
+    return width, height
+
+
+def run_child(renderer: str, scene: str | None, size: tuple[int, int], frames: int, warmup: int,
+              threads: int, msaa: int | None, texture_filter: str | None) -> dict:
+    """Time one renderer in a fresh process; returns its report and the share of CPU time other
+    processes used meanwhile."""
+    command = [sys.executable, str(Path(__file__).resolve()), "--child", renderer,
+               "--size", f"{size[0]}x{size[1]}", "--frames", str(frames), "--warmup", str(warmup)]
+    if scene is not None:
+        command.append(scene)
+    if msaa is not None:
+        command += ["--msaa", str(msaa)]
+    if texture_filter is not None:
+        command += ["--filter", texture_filter]
+    env = dict(os.environ, NUMBA_NUM_THREADS=str(threads), LP_NUM_THREADS=str(threads))
+    busy, total = _cpu_jiffies()
+    children = sum(os.times()[2:4])
+    done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=REPO)
+    if done.returncode != 0:
+        raise SystemExit(f"{renderer} at {size[0]}x{size[1]} failed:\n{done.stderr.strip()}")
+    own_ticks = (sum(os.times()[2:4]) - children) * os.sysconf("SC_CLK_TCK")
+    busy_after, total_after = _cpu_jiffies()
+    span = total_after - total
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    report["other_processes_cpu_share"] = (max(0.0, (busy_after - busy - own_ticks) / span)
+                                           if span > 0 else None)
+    return report
+
+
+def time_size(scene: str | None, size: tuple[int, int], frames: int, warmup: int, rounds: int,
+              threads: int, msaa: int | None = None, texture_filter: str | None = None) -> dict:
+    """Both renderers at one size, `rounds` rounds alternated, each in its own process."""
+    per_round = []
+    every: dict[str, list[float]] = {name: [] for name in RENDERERS}
+    facts: dict[str, dict] = {}
+    for _ in range(rounds):
+        entry = {}
+        for name in RENDERERS:
+            report = run_child(name, scene, size, frames, warmup, threads, msaa, texture_filter)
+            every[name] += report["ms"]
+            entry[name] = {"median_ms": statistics.median(report["ms"]),
+                           "min_ms": min(report["ms"]),
+                           "other_processes_cpu_share": report["other_processes_cpu_share"]}
+            facts[name] = {k: v for k, v in report.items()
+                           if k not in ("ms", "other_processes_cpu_share")}
+        per_round.append(entry)
+    median = {name: statistics.median(values) for name, values in every.items()}
+    return {
+        "scene": scene or "default",
+        "size": list(size),
+        "options": {"msaa": msaa, "filter": texture_filter},
+        "triangles": facts["rastercli"]["triangles"],
         "frames": frames,
-        "median_ms": {name: statistics.median(v) for name, v in samples.items()},
-        "min_ms": {name: min(v) for name, v in samples.items()},
-        "other_processes_cpu_share": others.share,
+        "warmup": warmup,
+        "rounds": per_round,
+        "median_ms": median,
+        "ratio_rastercli_over_llvmpipe": median["rastercli"] / median["llvmpipe"],
+        "round_ratios": [r["rastercli"]["median_ms"] / r["llvmpipe"]["median_ms"]
+                         for r in per_round],
+        "gl": facts["llvmpipe"]["gl"],
     }
-    result["ratio_rastercli_over_gl"] = {
-        name: result["median_ms"]["rastercli"] / result["median_ms"][name]
-        for name in names if name != "rastercli"}
-    return result
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("scene", nargs="?", help="scene file (default: the embedded scene)")
+    parser.add_argument("--sizes", default="640x480,1920x1080")
+    parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--warmup", type=int, default=5)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--msaa", type=int)
+    parser.add_argument("--filter")
+    parser.add_argument("--json", type=Path)
+    parser.add_argument("--child", choices=RENDERERS, help=argparse.SUPPRESS)
+    parser.add_argument("--size", help=argparse.SUPPRESS)
+    return parser
+
+
+def format_run(run: dict) -> str:
+    width, height = run["size"]
+    ranges = {name: [r[name]["median_ms"] for r in run["rounds"]] for name in RENDERERS}
+    shown = ", ".join(f"{k} {v}" for k, v in run["options"].items() if v is not None)
+    return (f"{run['scene']} ({run['triangles']} triangles{', ' + shown if shown else ''}) "
+            f"{width}x{height}: rastercli {run['median_ms']['rastercli']:.2f} ms "
+            f"(rounds {min(ranges['rastercli']):.2f}-{max(ranges['rastercli']):.2f}), "
+            f"llvmpipe {run['median_ms']['llvmpipe']:.2f} ms "
+            f"(rounds {min(ranges['llvmpipe']):.2f}-{max(ranges['llvmpipe']):.2f}): "
+            f"ratio {run['ratio_rastercli_over_llvmpipe']:.2f}")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--frames", type=int, default=60)
-    parser.add_argument("--sizes", default="640x480,1920x1080")
-    parser.add_argument("--json", type=Path)
-    args = parser.parse_args(argv)
-    scene = rastercli.load_scene()
-    probe = GLRenderer(_sized(scene, 8, 8))
-    machine = {
-        "gl": probe.description,
-        "LP_NUM_THREADS": llvmpipe_threads(),
-        "numba_threads": numba.get_num_threads(),
-        "cpus": os.cpu_count(),
-        "triangles": probe.mesh.triangle_count,
-    }
-    probe.release()
-    print(f"{machine['gl']}; LP_NUM_THREADS={machine['LP_NUM_THREADS']}, numba threads "
-          f"{machine['numba_threads']}, {machine['cpus']} CPUs; default scene "
-          f"({machine['triangles']} triangles), {args.frames} frames per renderer and size")
+    args = _parser().parse_args(argv)
+    if args.child:
+        return _child(args)
+    command = "python tests/gl_timing.py " + shlex.join(sys.argv[1:] if argv is None else argv)
+    machine = {"cpu": cpu_model(), "cores": os.cpu_count(), "threads": args.threads,
+               "NUMBA_NUM_THREADS": args.threads, "LP_NUM_THREADS": args.threads}
+    print(f"{machine['cpu']}, {machine['cores']} cores; {args.threads} threads each; "
+          f"{args.rounds} rounds of {args.frames} frames per renderer and size", flush=True)
+    _configured_scene(args.scene, (8, 8), args.msaa, args.filter)  # bad options fail here
     runs = []
     for size in args.sizes.split(","):
-        width, height = (int(v) for v in size.lower().split("x"))
-        run = time_against_gl(_sized(scene, width, height), frames=args.frames)
+        run = time_size(args.scene, _size(size), args.frames, args.warmup, args.rounds,
+                        args.threads, args.msaa, args.filter)
         runs.append(run)
-        med, low = run["median_ms"], run["min_ms"]
-        print(f"{width}x{height} (other processes used {100 * run['other_processes_cpu_share']:.0f} % "
-              f"of the CPUs meanwhile):")
-        for name in med:
-            ratio = run["ratio_rastercli_over_gl"].get(name)
-            extra = f"   rastercli / {name} = {ratio:.2f}" if ratio else ""
-            print(f"  {name:10s} median {med[name]:7.2f} ms   min {low[name]:7.2f} ms{extra}")
+        print(format_run(run), flush=True)
     if args.json:
-        args.json.write_text(json.dumps({"machine": machine, "runs": runs}, indent=2) + "\n")
+        document = {"method": "own process per renderer per round, rounds alternated",
+                    "command": command, "machine": machine, "runs": runs}
+        args.json.write_text(json.dumps(document, indent=2) + "\n")
     return 0
 
 
