@@ -3,11 +3,18 @@
 Times are steady state: the renderer is built and its kernels compiled before the clock runs, and
 every timed frame is at a distinct time (the vehicle turns), so no two frames are the same work.
 Errors are against a ground truth of the same scene at the same times: 64 samples per pixel
-(8×8), bilinear filtering, the whole pipeline in float64.
+(8×8), bilinear filtering, the whole pipeline in float64. The per-frame error compares each frame
+with the truth; the temporal error compares what changes from one frame to the next (1/30 s
+later) with what changes in the truth, RMSE of `(frame[i+1] - frame[i]) - (truth[i+1] -
+truth[i])`: shimmering textures and crawling edges show there even when each frame alone is close.
+
+Configurations are listed as the scene accepts them: multisampling (`render.msaa`), trilinear
+filtering and a `render.precision` setting only where this rastercli has them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -24,6 +31,7 @@ from typing import Callable
 import numpy as np
 
 from rastercli.compare import difference
+from rastercli.errors import RastercliError, SceneError
 from rastercli.mesh import Mesh
 from rastercli.pipeline import STAGES, Renderer
 from rastercli.scene import MODES, Scene, override
@@ -33,19 +41,61 @@ TRUTH_FILTER = "bilinear"
 FRAME_STEP_S = 1.0 / 30.0  # timed frames are 1/30 s apart: a turntable at 30 fps
 
 
+MSAA_COUNTS = (2, 4, 8)
+FILTERS = ("nearest", "bilinear", "trilinear")
+PRECISIONS = ("float32", "float64")
+
+
 @dataclass(frozen=True)
 class Configuration:
-    samples: int
-    filter: str
+    """A point on the speed-against-error front. msaa 1 is no multisampling; precision None is
+    the renderer's one precision (float64) where it has no setting."""
+
+    samples: int = 1
+    filter: str = "nearest"
+    msaa: int = 1
+    precision: str | None = None
 
     @property
     def name(self) -> str:
-        return f"{self.samples}spp-{self.filter}"
+        coverage = f"msaa{self.msaa}" if self.msaa > 1 else f"{self.samples}spp"
+        return f"{coverage}-{self.filter}" + (f"-{self.precision}" if self.precision else "")
+
+    def settings(self) -> dict:
+        """The render settings this configuration sets (the ones a renderer may lack left out
+        when at their default)."""
+        settings = {"samples": self.samples, "filter": self.filter}
+        if self.msaa > 1:
+            settings["msaa"] = self.msaa
+        if self.precision is not None:
+            settings["precision"] = self.precision
+        return settings
 
 
-CONFIGURATIONS = tuple(Configuration(samples, texture_filter)
-                       for texture_filter in ("nearest", "bilinear") for samples in (1, 4, 16))
-DEFAULT_CONFIGURATION = Configuration(1, "nearest")
+DEFAULT_CONFIGURATION = Configuration()
+
+
+def accepts(scene: Scene, **settings) -> bool:
+    """Whether the scene's render settings take these values (a key the renderer does not have
+    yet, or a value it does not offer, is False)."""
+    try:
+        dataclasses.replace(scene.render, **settings)
+    except (TypeError, SceneError):
+        return False
+    return True
+
+
+def configurations_for(scene: Scene) -> list[Configuration]:
+    """Every configuration the scene accepts: 1, 4 and 16 samples and msaa 2, 4 and 8, with each
+    texture filter, at each precision when there is a choice."""
+    filters = [f for f in FILTERS if accepts(scene, filter=f)]
+    shapes = [Configuration(samples, f) for f in filters for samples in (1, 4, 16)]
+    shapes += [Configuration(1, f, msaa) for f in filters for msaa in MSAA_COUNTS
+               if accepts(scene, msaa=msaa)]
+    precisions = [p for p in PRECISIONS if accepts(scene, precision=p)]
+    if not precisions:
+        return shapes
+    return [dataclasses.replace(c, precision=p) for p in precisions for c in shapes]
 
 
 def _times(frames: int) -> list[float]:
@@ -79,39 +129,60 @@ def _mean_flip(expected: np.ndarray, actual: np.ndarray) -> float | None:
 
 
 def configured(scene: Scene, configuration: Configuration) -> Scene:
-    return override(scene, samples=configuration.samples, filter=configuration.filter)
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render,
+                                                                 **configuration.settings()))
+
+
+def temporal_rmse(frames: list[np.ndarray], truths: list[np.ndarray]) -> float:
+    """RMSE (in 1/255) of (frame[i+1] - frame[i]) - (truth[i+1] - truth[i]) over the pairs
+    (frames[2k], frames[2k+1]): how much more (or less) a frame changes than the truth does."""
+    squares = []
+    for k in range(0, len(frames) - 1, 2):
+        change = frames[k + 1].astype(np.float64) - frames[k]
+        truth_change = truths[k + 1].astype(np.float64) - truths[k]
+        squares.append(np.mean((change - truth_change) ** 2))
+    return math.sqrt(statistics.fmean(squares))
+
+
+def error_times(frames: int, error_frames: int) -> list[float]:
+    """`error_frames` pairs of times, each a time of the timed run and the next frame's."""
+    starts = _times(frames)[:: max(1, frames // max(1, error_frames))][:error_frames]
+    return [t + step for t in starts for step in (0.0, FRAME_STEP_S)]
 
 
 def measure_configurations(scene: Scene, frames: int, error_frames: int,
                            progress: Callable[[str], None]) -> tuple[list[dict], dict]:
     """Time every configuration over `frames` frames and measure its error on `error_frames`
-    of them against the ground truth. Returns the rows and the ground truth's own cost."""
+    pairs of consecutive frames against the ground truth, per frame and from frame to frame.
+    Returns the rows and the ground truth's own cost."""
     times = _times(frames)
-    error_times = times[:: max(1, frames // max(1, error_frames))][:error_frames]
-    progress(f"ground truth: {TRUTH_SAMPLES} samples, {TRUTH_FILTER}, {len(error_times)} frames")
+    pair_times = error_times(frames, error_frames)
+    progress(f"ground truth: {TRUTH_SAMPLES} samples, {TRUTH_FILTER}, {len(pair_times)} frames")
     truth_renderer = Renderer(override(scene, samples=TRUTH_SAMPLES, filter=TRUTH_FILTER))
     start = time.perf_counter()
-    truths = [truth_renderer.render(t) for t in error_times]
-    truth_ms = (time.perf_counter() - start) * 1e3 / len(error_times)
+    truths = [truth_renderer.render(t) for t in pair_times]
+    truth_ms = (time.perf_counter() - start) * 1e3 / len(pair_times)
     rows = []
-    for configuration in CONFIGURATIONS:
+    for configuration in configurations_for(scene):
         progress(f"configuration {configuration.name}")
         renderer = Renderer(configured(scene, configuration))
         row = {"name": configuration.name, "samples": configuration.samples,
-               "filter": configuration.filter, "precision": "float64",
+               "filter": configuration.filter, "msaa": configuration.msaa,
+               "precision": configuration.precision or "float64",
                **_summary(time_frames(renderer.render, times))}
-        errors = []
-        for truth, t in zip(truths, error_times):
-            image = renderer.render(t)
-            errors.append((difference(truth, image), _mean_flip(truth, image)))
+        images = [renderer.render(t) for t in pair_times]
+        errors = [(difference(truth, image), _mean_flip(truth, image))
+                  for truth, image in zip(truths, images)]
         row["rmse"] = statistics.fmean(e.rmse for e, _ in errors)
         mse = statistics.fmean(e.rmse ** 2 for e, _ in errors)
         row["psnr_db"] = math.inf if mse == 0 else 10 * math.log10(255.0 ** 2 / mse)
         flips = [f for _, f in errors if f is not None]
         row["mean_flip"] = statistics.fmean(flips) if len(flips) == len(errors) else None
+        row["temporal_rmse"] = temporal_rmse(images, truths)
         rows.append(row)
     return rows, {"samples": TRUTH_SAMPLES, "filter": TRUTH_FILTER, "precision": "float64",
-                  "ms_per_frame": truth_ms, "frames": len(error_times)}
+                  "ms_per_frame": truth_ms, "frames": len(pair_times),
+                  "frame_step_s": FRAME_STEP_S}
 
 
 def measure_stages_and_modes(scene: Scene, frames: int) -> tuple[dict, dict]:
@@ -243,24 +314,54 @@ def _threading_layer() -> str:
 
 
 def read_llvmpipe(path: Path) -> dict:
-    """The JSON of `tests/gl_timing.py --json` (rastercli and OpenGL on Mesa's llvmpipe timed
-    alternately in one run, which a test helper does: GL is no dependency of rastercli)."""
-    from rastercli.errors import RastercliError
-
+    """The JSON of `tests/gl_timing.py --json`: rastercli and OpenGL on Mesa's llvmpipe, each
+    timed in a process of its own, rounds alternated (a test helper does it: GL is no
+    dependency of rastercli)."""
     try:
         document = json.loads(Path(path).read_text())
+        document["command"], document["machine"]["cpu"], document["machine"]["threads"]
         for run in document["runs"]:
-            run["median_ms"]["rastercli"], run["median_ms"]["gl-unorm8"], run["size"]
+            (run["median_ms"]["rastercli"], run["median_ms"]["llvmpipe"], run["size"],
+             run["scene"], run["ratio_rastercli_over_llvmpipe"], len(run["rounds"]))
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise RastercliError(f"{path}: not the JSON of tests/gl_timing.py --json ({exc})") from None
     return document
 
 
+def check_before_work(scene: Scene, plot: bool) -> None:
+    """Everything a run needs that can be missing, checked before any of it: every map of
+    every mode and configuration the run renders (each renderer is built at 1×1, which reads
+    and decodes the mesh and maps into the caches the run then uses), and matplotlib for
+    --plot. Raises RastercliError (SceneError naming the key)."""
+    if plot:
+        require_matplotlib()
+    tiny = override(scene, size=(1, 1))
+    variants = [configured(tiny, c) for c in configurations_for(scene)]
+    variants += [override(tiny, mode=mode) for mode in MODES]
+    variants.append(override(tiny, samples=TRUTH_SAMPLES, filter=TRUTH_FILTER))
+    for variant in variants:
+        Renderer(variant)
+
+
+def require_matplotlib():
+    """matplotlib.pyplot on the Agg backend, or RastercliError saying how to install it."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise RastercliError("--plot needs matplotlib: pip install 'rastercli[bench]'") from None
+    return plt
+
+
 def run_bench(scene: Scene, frames: int = 60, error_frames: int = 8, scaling: bool = False,
               startup: bool = False, llvmpipe: Path | None = None,
               progress: Callable[[str], None] = lambda _: None) -> dict:
-    """Every measurement of `rastercli bench`, as one JSON-ready dict."""
+    """Every measurement of `rastercli bench`, as one JSON-ready dict. Checks what it needs
+    before any work (`check_before_work`, but for --plot, which the caller checks)."""
     gl = read_llvmpipe(llvmpipe) if llvmpipe is not None else None
+    check_before_work(scene, plot=False)
     configurations, truth = measure_configurations(scene, frames, error_frames, progress)
     progress("stages and modes")
     stages, modes = measure_stages_and_modes(scene, frames)
@@ -307,26 +408,34 @@ def format_table(result: dict) -> str:
     lines = [f"{scene['name']}: {scene['width']}×{scene['height']}, {scene['triangles']} "
              f"triangles, {result['machine']['threads']} threads "
              f"({result['machine']['threading_layer']})",
-             f"{'configuration':18} {'median ms':>10} {'min ms':>8} {'RMSE/255':>9} "
-             f"{'PSNR dB':>8} {'mean FLIP':>10}  Pareto"]
+             f"{'configuration':26} {'median ms':>10} {'min ms':>8} {'RMSE/255':>9} "
+             f"{'PSNR dB':>8} {'mean FLIP':>10} {'temporal':>9}  Pareto"]
     for row in rows:
         flip = f"{row['mean_flip']:.4f}" if row.get("mean_flip") is not None else "—"
-        lines.append(f"{row['name']:18} {row['median_ms']:10.2f} {row['min_ms']:8.2f} "
-                     f"{row['rmse']:9.3f} {row['psnr_db']:8.2f} {flip:>10}  "
-                     f"{'*' if row['name'] in front else ''}")
+        lines.append(f"{row['name']:26} {row['median_ms']:10.2f} {row['min_ms']:8.2f} "
+                     f"{row['rmse']:9.3f} {row['psnr_db']:8.2f} {flip:>10} "
+                     f"{row['temporal_rmse']:9.3f}  {'*' if row['name'] in front else ''}")
     truth = result["ground_truth"]
     lines.append(f"ground truth: {truth['samples']} samples, {truth['filter']}, "
-                 f"{truth['ms_per_frame']:.1f} ms per frame")
+                 f"{truth['ms_per_frame']:.1f} ms per frame; temporal = RMSE/255 of the change "
+                 f"over {1000 * truth['frame_step_s']:.1f} ms against the truth's change")
     lines.append("stages (ms, median): " + ", ".join(f"{k} {v:.2f}"
                                                       for k, v in result["stages_ms"].items()))
     lines.append("modes (ms, median): " + ", ".join(f"{k} {v['median_ms']:.2f}"
                                                      for k, v in result["modes"].items()))
-    for run in result.get("llvmpipe", {}).get("runs", []):
+    gl = result.get("llvmpipe")
+    if gl:
+        lines.append(f"llvmpipe, each renderer in its own process, {gl['machine']['threads']} "
+                     f"threads each, rounds alternated ({gl['command']}):")
+    for run in gl["runs"] if gl else []:
         median = run["median_ms"]
         width, height = run["size"]
-        lines.append(f"llvmpipe at {width}×{height} (alternated frame by frame): rastercli "
-                     f"{median['rastercli']:.2f} ms, GL {median['gl-unorm8']:.2f} ms: ratio "
-                     f"{run['ratio_rastercli_over_gl']['gl-unorm8']:.2f}")
+        rounds = [(r["rastercli"]["median_ms"], r["llvmpipe"]["median_ms"]) for r in run["rounds"]]
+        lines.append(f"  {run['scene']} {width}×{height}, {len(rounds)} rounds: rastercli "
+                     f"{median['rastercli']:.2f} ms ({min(r for r, _ in rounds):.2f}–"
+                     f"{max(r for r, _ in rounds):.2f}), llvmpipe {median['llvmpipe']:.2f} ms "
+                     f"({min(g for _, g in rounds):.2f}–{max(g for _, g in rounds):.2f}): ratio "
+                     f"{run['ratio_rastercli_over_llvmpipe']:.2f}")
     scaling = result.get("scaling")
     if scaling:
         lines.append("by triangles: " + ", ".join(f"{r['triangles']}: {r['median_ms']:.1f} ms"
@@ -351,23 +460,16 @@ def write_json(result: dict, path: Path) -> None:
 
 def write_plot(result: dict, path: Path) -> None:
     """Time against error, one point per configuration, the Pareto front joined."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        from rastercli.errors import RastercliError
-
-        raise RastercliError("--plot needs matplotlib: pip install 'rastercli[bench]'") from None
     import io
+
+    plt = require_matplotlib()
 
     rows = result["configurations"]
     key = _error_key(rows)
     front = pareto_front(rows, key)
     figure, axes = plt.subplots(figsize=(7, 4.5), dpi=110)
     for row in rows:
-        marker = "o" if row["filter"] == "nearest" else "s"
+        marker = {"nearest": "o", "bilinear": "s", "trilinear": "^"}[row["filter"]]
         axes.scatter(row["median_ms"], row[key], marker=marker, s=50,
                      color="tab:red" if row["name"] in front else "tab:blue", zorder=3)
         axes.annotate(row["name"], (row["median_ms"], row[key]), textcoords="offset points",

@@ -187,12 +187,15 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
           llvmpipe_path: Path | None) -> None:
     """Measure speed against error for SCENE (default: the embedded scene).
 
-    For 1, 4 and 16 samples per pixel with nearest and bilinear filtering: the median and
-    minimum ms per frame (steady state) and the error against a ground truth of 64 samples,
-    bilinear, float64 (RMSE, PSNR, mean FLIP when flip-evaluator is installed); then the time
-    per stage and per shading mode of the default configuration.
+    For 1, 4 and 16 samples per pixel and multisampling 2, 4 and 8, with each texture filter
+    (and each precision, where there is a choice): the median and minimum ms per frame (steady
+    state), the error against a ground truth of 64 samples, bilinear, float64 (RMSE, PSNR, mean
+    FLIP when flip-evaluator is installed) and the temporal error (RMSE of the frame-to-frame
+    change against the truth's); then the time per stage and per shading mode of the default
+    configuration. A missing map or matplotlib (for --plot) fails before any work.
     """
-    from rastercli.bench import format_table, run_bench, write_json, write_plot
+    from rastercli.bench import (format_table, require_matplotlib, run_bench, write_json,
+                                 write_plot)
     from rastercli.output import check_writable
 
     scene = build_scene(scene_path, None, None, None, size)
@@ -200,6 +203,8 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
         for path in (json_path, plot_path):
             if path is not None:
                 check_writable(path)
+        if plot_path is not None:
+            require_matplotlib()
         result = run_bench(scene, frames=frames, error_frames=error_frames, scaling=scaling,
                            startup=startup, llvmpipe=llvmpipe_path,
                            progress=lambda line: click.echo(line, err=True))

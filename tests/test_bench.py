@@ -1,15 +1,19 @@
 """rastercli bench: what it measures and reports (never how fast: benchmarks are not tests)."""
 
 import json
+import sys
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import rastercli.bench
 from rastercli import Renderer, load_scene
-from rastercli.bench import pareto_front, run_bench, subdivide
+from rastercli.bench import (accepts, configurations_for, error_times, pareto_front, run_bench,
+                             subdivide, temporal_rmse)
 from rastercli.cli import main
 from rastercli.scene import override
+from tests.conftest import write_obj
 
 
 @pytest.fixture(scope="module")
@@ -21,12 +25,15 @@ def small_result():
 def test_the_result_carries_every_measurement(small_result):
     result = small_result
     names = [row["name"] for row in result["configurations"]]
-    assert names == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
-                     "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"]
+    assert names == [c.name for c in configurations_for(load_scene())]
+    assert names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
+                         "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"] or \
+        names[0] == "1spp-nearest-float32"
     for row in result["configurations"]:
         assert row["frames"] == 3 and 0 < row["min_ms"] <= row["median_ms"]
-        assert row["rmse"] >= 0 and row["psnr_db"] > 0
-    assert result["ground_truth"]["samples"] == 64 and result["ground_truth"]["filter"] == "bilinear"
+        assert row["rmse"] >= 0 and row["psnr_db"] > 0 and row["temporal_rmse"] > 0
+    truth = result["ground_truth"]
+    assert truth["samples"] == 64 and truth["filter"] == "bilinear" and truth["frames"] == 4
     assert set(result["stages_ms"]) == {"vertex", "setup", "raster", "shade"}
     assert set(result["modes"]) == {"observed-area", "diffuse", "specular", "combined", "depth"}
     machine = result["machine"]
@@ -40,6 +47,37 @@ def test_more_samples_and_bilinear_come_closer_to_the_ground_truth(small_result)
     assert rmse["16spp-bilinear"] < rmse["4spp-bilinear"] < rmse["1spp-bilinear"]
     assert rmse["16spp-nearest"] < rmse["1spp-nearest"]
     assert rmse["16spp-bilinear"] < rmse["16spp-nearest"]
+
+
+def test_configurations_follow_what_the_scene_accepts():
+    scene = load_scene()
+    names = [c.name for c in configurations_for(scene)]
+    for count in (2, 4, 8):
+        assert (f"msaa{count}-nearest" in names or f"msaa{count}-nearest-float64" in names) \
+            == accepts(scene, msaa=count)
+    assert any("trilinear" in n for n in names) == accepts(scene, filter="trilinear")
+    assert any(n.endswith("-float32") for n in names) == accepts(scene, precision="float32")
+    assert not accepts(scene, msaa=3) and not accepts(scene, filter="cubic")
+    assert accepts(scene, filter="bilinear", samples=16)
+
+
+def test_error_frames_come_in_pairs_one_frame_apart():
+    assert error_times(60, 2) == pytest.approx([0.0, 1 / 30, 1.0, 1.0 + 1 / 30])
+
+
+def test_temporal_error_is_the_change_against_the_truths_change():
+    truth = [np.full((2, 4, 3), 100, np.uint8), np.full((2, 4, 3), 110, np.uint8)]
+    assert temporal_rmse([t.copy() for t in truth], truth) == 0.0
+    # A constant bias in every frame changes nothing from frame to frame.
+    assert temporal_rmse([t + 2 for t in truth], truth) == 0.0
+    # A frame that does not move while the truth brightens by 10: the whole change is missed.
+    assert temporal_rmse([truth[0], truth[0]], truth) == pytest.approx(10.0)
+    # One channel of one pixel flickers by 6 of 24 values: sqrt(36 / 24).
+    flicker = truth[1].copy()
+    flicker[1, 2, 0] += 6
+    assert temporal_rmse([truth[0], flicker], truth) == pytest.approx(np.sqrt(36 / 24))
+    # Pairs are (0, 1) and (2, 3): the jump from frame 1 to 2 is not a step of the run.
+    assert temporal_rmse([truth[0], truth[1], truth[0], truth[1]], truth * 2) == 0.0
 
 
 def test_pareto_front():
@@ -74,20 +112,74 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     assert len(document["configurations"]) == 6
 
 
+def _round(rastercli_ms, gl_ms):
+    return {"rastercli": {"median_ms": rastercli_ms, "min_ms": rastercli_ms,
+                          "other_processes_cpu_share": 0.0},
+            "llvmpipe": {"median_ms": gl_ms, "min_ms": gl_ms, "other_processes_cpu_share": 0.0}}
+
+
 def test_the_llvmpipe_comparison_is_carried_into_the_json(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    gl = {"machine": {"gl": "llvmpipe"}, "runs": [
-        {"size": [640, 480], "frames": 60, "median_ms": {"rastercli": 4.0, "gl-unorm8": 8.0},
-         "min_ms": {"rastercli": 3.5, "gl-unorm8": 7.0},
-         "ratio_rastercli_over_gl": {"gl-unorm8": 0.5}}]}
+    gl = {"method": "own process per renderer per round, rounds alternated",
+          "command": "python tests/gl_timing.py --sizes 640x480",
+          "machine": {"cpu": "Some CPU", "cores": 2, "threads": 2, "NUMBA_NUM_THREADS": 2,
+                      "LP_NUM_THREADS": 2},
+          "runs": [{"scene": "default", "size": [640, 480], "options": {"msaa": None,
+                                                                          "filter": None},
+                    "triangles": 23952, "frames": 60, "warmup": 5,
+                    "rounds": [_round(4.0, 3.0), _round(4.5, 3.3), _round(4.2, 3.1)],
+                    "median_ms": {"rastercli": 4.2, "llvmpipe": 3.1},
+                    "ratio_rastercli_over_llvmpipe": 4.2 / 3.1,
+                    "round_ratios": [4.0 / 3.0, 4.5 / 3.3, 4.2 / 3.1], "gl": "llvmpipe"}]}
     (tmp_path / "gl.json").write_text(json.dumps(gl))
     result = CliRunner().invoke(main, ["bench", "--frames", "2", "--error-frames", "1",
                                        "--size", "32x24", "--llvmpipe", "gl.json",
                                        "--json", "out.json"])
     assert result.exit_code == 0, result.output
-    assert "llvmpipe at 640×480 (alternated frame by frame): rastercli 4.00 ms, GL 8.00 ms: " \
-           "ratio 0.50" in result.output
+    assert "llvmpipe, each renderer in its own process, 2 threads each, rounds alternated " \
+           "(python tests/gl_timing.py --sizes 640x480):" in result.output
+    assert "  default 640×480, 3 rounds: rastercli 4.20 ms (4.00–4.50), llvmpipe 3.10 ms " \
+           "(3.00–3.30): ratio 1.35" in result.output
     assert json.loads((tmp_path / "out.json").read_text())["llvmpipe"] == gl
-    (tmp_path / "bad.json").write_text("{}")
-    result = CliRunner().invoke(main, ["bench", "--frames", "2", "--llvmpipe", "bad.json"])
-    assert result.exit_code == 1 and "not the JSON of tests/gl_timing.py --json" in result.output
+    # The one-process format of before is refused, as is anything else.
+    old = {"machine": {"gl": "llvmpipe"}, "runs": [
+        {"size": [640, 480], "median_ms": {"rastercli": 4.0, "gl-unorm8": 8.0}}]}
+    for name, document in (("bad.json", {}), ("old.json", old)):
+        (tmp_path / name).write_text(json.dumps(document))
+        result = CliRunner().invoke(main, ["bench", "--frames", "2", "--llvmpipe", name])
+        assert result.exit_code == 1 and "not the JSON of tests/gl_timing.py --json" \
+            in result.output
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Makes any measurement fail the test: what is checked before work must fail first."""
+    def measured(*args, **kwargs):
+        pytest.fail("the bench started measuring before its checks failed")
+
+    monkeypatch.setattr(rastercli.bench, "measure_configurations", measured)
+
+
+def test_a_scene_without_a_map_a_mode_needs_fails_before_any_work(tmp_path, monkeypatch, no_work):
+    # Observed area with the normal map off reads no map: the bench's own runs would pass, and
+    # its diffuse mode row needs a diffuse map the scene does not have.
+    monkeypatch.chdir(tmp_path)
+    write_obj(tmp_path / "tri.obj", [(-1, -1, 4), (1, -1, 4), (0, 1, 4)], [[0, 2, 1]])
+    (tmp_path / "s.toml").write_text('version = 1\n[vehicle]\nmesh = "tri.obj"\n'
+                                     '[shading]\nmode = "observed-area"\nnormal_map = false\n')
+    result = CliRunner().invoke(main, ["bench", "s.toml", "--frames", "2", "--size", "16x16"])
+    assert result.exit_code == 1, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and "vehicle.textures.diffuse" in lines[0] \
+        and "names no image" in lines[0], result.output
+
+
+def test_plot_without_matplotlib_fails_before_any_work(tmp_path, monkeypatch, no_work):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib raises ImportError
+    result = CliRunner().invoke(main, ["bench", "--frames", "2", "--size", "16x16",
+                                       "--plot", "p.png"])
+    assert result.exit_code == 1, result.output
+    assert result.output.strip() == "Error: --plot needs matplotlib: pip install " \
+                                    "'rastercli[bench]'"
+    assert not (tmp_path / "p.png").exists()
