@@ -13,17 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from rastercli import Renderer, load_scene
-from rastercli.compare import ImageDifference, difference
 from rastercli.scene import override
+from tests.bars import GOLDEN
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 REPO = GOLDEN_DIR.parent.parent
 # Where a failing golden test leaves the actual image and the diff.
 FAILURE_DIR = Path(os.environ.get("RASTERCLI_TEST_OUTPUT", REPO / "test-output")) / "golden"
 REVIEW_DIR = REPO / "golden-review"
-# The renderer is deterministic; this allows for other CPUs' libm in the last bit of a channel.
-TOLERANCE = 1
-MAX_SHARE_OVER = 0.001
 
 _KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time", "samples", "sample_grid",
          "filter"}
@@ -51,6 +48,8 @@ def render_case(case: dict) -> np.ndarray:
     return Renderer(scene).render(case.get("time", 0.0))
 
 
-def judge(expected: np.ndarray, actual: np.ndarray) -> tuple[bool, ImageDifference]:
-    result = difference(expected, actual, tolerance=TOLERANCE)
-    return result.share_over_tolerance <= MAX_SHARE_OVER, result
+def judge(expected: np.ndarray, actual: np.ndarray) -> tuple[bool, str]:
+    """Whether `actual` holds the golden bar (tests/bars.py) against the golden `expected`, and
+    one line with every metric and what fails. The renderer is deterministic; the bar leaves
+    room for another CPU's libm in the last bit of a few channels."""
+    return GOLDEN.judge(expected, actual)

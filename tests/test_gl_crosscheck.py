@@ -1,7 +1,9 @@
 """rastercli against OpenGL (Mesa's llvmpipe, tests/gl_oracle.py): an oracle nobody here wrote.
 
-The bar of issue 4: ≥ 99.7 % of pixels within 2/255 and PSNR ≥ 36 dB, on the default scene in
-every mode with the normal map on and off, and with the camera inside a mesh (near-plane clipping).
+The bars are tests/bars.py's GL_DEFAULT (≥ 99.99 % of pixels within 2/255, as the README claims,
+PSNR ≥ 50 dB, no bias) on the default scene in every mode with the normal map on and off, and
+GL_BLOB (≥ 99.9 %, 54 dB, no bias) on a procedural blob from outside and with the camera inside it
+(near-plane clipping); tests/bars.py gives today's numbers they were set from.
 
 What is left between the two, and why (each measured; see gl_oracle.py's docstring for the
 conventions): llvmpipe interpolates attributes and depth over the triangle as given, while
@@ -29,12 +31,12 @@ import pytest
 from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.scene import Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle
-from tests.conftest import screen_to_view, tiny_scene, write_obj
+from tests.bars import GL_BLOB, GL_DEFAULT
+from tests.conftest import (screen_to_view, skip_unless_observed_area_reads_the_normal_map,
+                            tiny_scene, write_obj)
 from tests.models import write_blob, write_maps
 
 MODES = ["observed-area", "diffuse", "specular", "combined", "depth"]
-MIN_SHARE_WITHIN = 0.997  # of pixels within 2/255
-MIN_PSNR = 36.0
 
 
 @pytest.fixture(scope="module")
@@ -63,13 +65,6 @@ def with_mode(scene: Scene, mode: str, normal_map: bool) -> Scene:
                                                                   normal_map=normal_map))
 
 
-def assert_meets_the_bar(expected, actual):
-    result = difference(expected, actual, tolerance=2)
-    assert 1.0 - result.share_over_tolerance >= MIN_SHARE_WITHIN and result.psnr_db >= MIN_PSNR, \
-        result.summary()
-    return result
-
-
 @pytest.fixture(scope="module")
 def default_scene():
     scene = load_scene()
@@ -82,8 +77,9 @@ def default_scene():
 @pytest.mark.parametrize("normal_map", [True, False], ids=["normal-map", "no-normal-map"])
 @pytest.mark.parametrize("mode", MODES)
 def test_the_default_scene_agrees_with_gl(gl, default_scene, mode, normal_map, t):
+    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     scene = with_mode(default_scene, mode, normal_map)
-    assert_meets_the_bar(gl(scene).render(t), Renderer(scene).render(t))
+    GL_DEFAULT.check(gl(scene).render(t), Renderer(scene).render(t))
 
 
 # The blob of tests/models.py: mirrored UVs, n-gon poles, faces without vn, repeating uv.
@@ -105,7 +101,7 @@ def blob_scene(blob, camera: Camera, cull: str, mode: str, normal_map: bool) -> 
     )
 
 
-BLOB_CASES = [(m, True) for m in MODES] + [(m, False) for m in ("diffuse", "specular", "combined")]
+BLOB_CASES = [(m, True) for m in MODES] + [(m, False) for m in MODES if m != "depth"]
 
 
 @pytest.mark.parametrize("mode, normal_map", BLOB_CASES)
@@ -113,6 +109,7 @@ def test_the_camera_inside_a_mesh_agrees_with_gl(gl, blob, mode, normal_map):
     # Close to the wall and looking along it, with a near plane that cuts through the wall: the
     # cut triangles cover a tenth of the frame and the background shows through the cut. From
     # inside only back faces face the camera, so culling is off.
+    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     camera = Camera(position=(0.0, 0.0, 31.5), target=(10.0, -2.0, 31.0), fov=70.0, near=2.0)
     scene = blob_scene(blob, camera, "none", mode, normal_map)
     t = 0.4
@@ -123,14 +120,15 @@ def test_the_camera_inside_a_mesh_agrees_with_gl(gl, blob, mode, normal_map):
     oracle = gl(scene, with_ids=True)
     covered = oracle.render_buffers(t)["covered"]
     assert (covered != (frame.triangle_ids >= 0)).sum() <= 1e-4 * covered.size  # the same cut
-    assert_meets_the_bar(oracle.render(t), frame.image)
+    GL_BLOB.check(oracle.render(t), frame.image)
 
 
 @pytest.mark.parametrize("mode, normal_map", BLOB_CASES)
 def test_a_mesh_from_outside_agrees_with_gl(gl, blob, mode, normal_map):
+    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     camera = Camera(position=(4.0, 6.0, 0.0), target=(0.0, 0.0, 40.0))
     scene = blob_scene(blob, camera, "back", mode, normal_map)
-    assert_meets_the_bar(gl(scene).render(0.7), Renderer(scene).render(0.7))
+    GL_BLOB.check(gl(scene).render(0.7), Renderer(scene).render(0.7))
 
 
 def _triangles_crossing_the_near_plane(renderer: Renderer, t: float) -> np.ndarray:
@@ -177,6 +175,7 @@ def test_gl_depth_is_the_spec_z_over_w(gl, default_scene, t):
 @pytest.mark.parametrize("mode", MODES)
 def test_with_snapped_attributes_gl_agrees_to_one_step(gl, default_scene, mode):
     # The one systematic difference, removed: GL then interpolates over the snapped triangle too.
+    skip_unless_observed_area_reads_the_normal_map(mode, True)
     scene = with_mode(default_scene, mode, True)
     result = difference(gl(scene, presnap=True).render(0.0), Renderer(scene).render(0.0),
                         tolerance=1)

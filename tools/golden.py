@@ -38,11 +38,11 @@ def review() -> int:
             print(f"{name}: size changed")
             changed += 1
             continue
-        ok, result = judge(expected, actual)
-        if result.max_difference:
+        ok, line = judge(expected, actual)
+        if not np.array_equal(expected, actual):
             Image.fromarray(heat_map(expected, actual)).save(REVIEW_DIR / f"{name}.diff.png")
             changed += 1
-        print(f"{name}: {'within tolerance' if ok else 'FAILS'}: {result.summary()}")
+        print(f"{name}: {'within tolerance' if ok else 'FAILS'}: {line}")
     print(f"{changed} candidate(s) differ; they are in {REVIEW_DIR}. Look at them, then "
           f"`make golden-accept` to replace the goldens.")
     return 0

@@ -1,0 +1,95 @@
+"""The bars an image is held to against another: golden images, the independent reference, OpenGL.
+
+Each bar is set just outside what today's renders achieve (the numbers are beside each), and
+tests/test_bars.py shows that each rejects a deliberately broken render: a uniform +2/255 or
++1/255, one row shifted, a perturbed shininess.
+
+A bar bounds four things, because each alone lets a broken renderer through: the share of pixels
+within `tolerance` (307 pixels of 640×480 at 0.1 % could be anything), the largest difference,
+the PSNR (a uniform +2/255 is 42 dB with no pixel over 2/255), and the bias: the mean signed
+difference (actual - expected) of each channel over every pixel, which a few pixels off by a texel
+keep near 0 and any systematic shift does not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rastercli.compare import ImageDifference, difference
+
+
+@dataclass(frozen=True)
+class Bar:
+    name: str
+    tolerance: int  # in 1/255: a pixel is within it when every channel is
+    min_share_within: float
+    min_psnr_db: float
+    max_abs_bias: float  # in 1/255, per channel
+    max_difference: int = 255  # in 1/255
+
+    def failures(self, expected: np.ndarray, actual: np.ndarray) -> list[str]:
+        """What of this bar `actual` breaks against `expected` (both (H, W, 3) uint8); [] passes."""
+        result = difference(expected, actual, tolerance=self.tolerance)
+        bias = channel_bias(expected, actual)
+        failed = []
+        if 1.0 - result.share_over_tolerance < self.min_share_within:
+            failed.append(f"{100 * (1 - result.share_over_tolerance):.4f} % within "
+                          f"{self.tolerance}/255 < {100 * self.min_share_within:g} %")
+        if result.max_difference > self.max_difference:
+            failed.append(f"max difference {result.max_difference}/255 > {self.max_difference}")
+        if result.psnr_db < self.min_psnr_db:
+            failed.append(f"PSNR {result.psnr_db:.2f} dB < {self.min_psnr_db:g} dB")
+        if np.abs(bias).max() > self.max_abs_bias:
+            failed.append(f"bias {format_bias(bias)} beyond ±{self.max_abs_bias:g}/255")
+        return failed
+
+    def judge(self, expected: np.ndarray, actual: np.ndarray) -> tuple[bool, str]:
+        """(passes, one line with every metric and what fails)."""
+        result = difference(expected, actual, tolerance=self.tolerance)
+        failed = self.failures(expected, actual)
+        line = f"{summary(result, channel_bias(expected, actual))}"
+        return not failed, line + (f"; fails the {self.name} bar: " + "; ".join(failed)
+                                   if failed else "")
+
+    def check(self, expected: np.ndarray, actual: np.ndarray) -> None:
+        """Raise AssertionError naming what fails."""
+        ok, line = self.judge(expected, actual)
+        assert ok, line
+
+
+def channel_bias(expected: np.ndarray, actual: np.ndarray) -> np.ndarray:
+    """(3,) float64: the mean of actual - expected per channel, in 1/255."""
+    delta = actual.astype(np.float64) - expected.astype(np.float64)
+    return delta.reshape(-1, delta.shape[-1]).mean(axis=0)
+
+
+def format_bias(bias: np.ndarray) -> str:
+    return "(" + ", ".join(f"{b:+.5f}" for b in bias) + ")/255"
+
+
+def summary(result: ImageDifference, bias: np.ndarray) -> str:
+    return f"{result.summary()}, bias {format_bias(bias)}"
+
+
+# Golden images against today's renders: 8 of 15 byte for byte, the worst (diffuse-t0) 7
+# pixels off by 1/255: 99.3 dB, bias ≤ 1e-5. 90 dB is ~60 channel values off by one step at
+# 640×480, room for another CPU's libm in the last bit, and far above a uniform +1/255 (48 dB).
+GOLDEN = Bar("golden", tolerance=1, min_share_within=1.0, min_psnr_db=90.0,
+             max_abs_bias=0.001, max_difference=1)
+
+# The independent reference against rastercli, every case of tests/test_against_reference.py:
+# today no pixel is over 1/255, the worst PSNR is 81.7 dB (the blob from inside, diffuse), most
+# cases are byte for byte, the worst bias 0.00017/255. The README claims ≥ 80 dB.
+REFERENCE = Bar("reference", tolerance=1, min_share_within=0.9999, min_psnr_db=80.0,
+                max_abs_bias=0.001)
+
+# OpenGL (llvmpipe) against rastercli, tests/test_gl_crosscheck.py. Default scene, every mode:
+# today ≥ 99.9945 % within 2/255 (17 pixels over, texel-boundary pixels, up to 188/255), PSNR
+# ≥ 52.95 dB, bias ≤ 0.0029/255; the README claims ≥ 99.99 %. The blob, outside and inside: ≥
+# 99.935 % within 2/255, PSNR ≥ 56.29 dB, bias ≤ 0.0023/255. A uniform +2/255 has bias 2.
+GL_DEFAULT = Bar("OpenGL default scene", tolerance=2, min_share_within=0.9999, min_psnr_db=50.0,
+                 max_abs_bias=0.01)
+GL_BLOB = Bar("OpenGL blob", tolerance=2, min_share_within=0.999, min_psnr_db=54.0,
+              max_abs_bias=0.01)
