@@ -93,3 +93,16 @@ GL_DEFAULT = Bar("OpenGL default scene", tolerance=2, min_share_within=0.9999, m
                  max_abs_bias=0.01)
 GL_BLOB = Bar("OpenGL blob", tolerance=2, min_share_within=0.999, min_psnr_db=54.0,
               max_abs_bias=0.01)
+
+# OpenGL's trilinear (glGenerateMipmap, GL_LINEAR_MIPMAP_LINEAR) against the reference's, which
+# follows the spec exactly: llvmpipe takes λ from finite differences over 2×2 pixel quads, not
+# analytic derivatives, and filters with its own fixed-point weights, so the two differ over
+# whole minified regions by a step or two. Measured (combined mode, t = 0.5): the default scene
+# at 640×480 99.593 % within 2/255, 59.56 dB, bias ≤ 0.0047/255; the textured scene at 640×360
+# (its 8-texel wheel checker minified) 98.206 %, 52.50 dB, bias ≤ 0.0184/255. A rastercli that
+# follows the spec as the reference does (its bilinear is within 2/255 of the reference's at
+# ≥ 89 dB) lands where the reference does; bilinear instead of trilinear is 22-34 dB away.
+GL_TRILINEAR_DEFAULT = Bar("OpenGL trilinear, default scene", tolerance=2, min_share_within=0.995,
+                           min_psnr_db=57.0, max_abs_bias=0.01)
+GL_TRILINEAR_TEXTURED = Bar("OpenGL trilinear, textured scene", tolerance=2,
+                            min_share_within=0.975, min_psnr_db=50.0, max_abs_bias=0.03)

@@ -359,17 +359,19 @@ class GLRenderer:
     `output="float"` (default) is the oracle: RGBA32F target quantized in numpy. `output="unorm8"`
     lets GL convert to an RGBA8 target itself, as an ordinary GL application would; it is there
     for timing (tests/gl_timing.py) and is not used by the cross-check. Depth mode is always
-    float. The texture filter is the scene's render.filter; `samples` > 1 (unorm8 only)
+    float. The texture filter is the scene's render.filter unless `texture_filter` says
+    otherwise (GL has trilinear whether or not the scene takes it); `samples` > 1 (unorm8 only)
     multisamples. Raises GLUnavailable when no context can be made.
     """
 
     def __init__(self, scene: Scene, output: str = "float", with_ids: bool = False,
-                 reversed_z: bool = True, presnap: bool = False, samples: int = 1):
+                 reversed_z: bool = True, presnap: bool = False, samples: int = 1,
+                 texture_filter: str | None = None):
         if output not in ("float", "unorm8"):
             raise ValueError(f"output must be 'float' or 'unorm8', got {output!r}")
         if samples > 1 and (output != "unorm8" or with_ids or scene.shading.mode == "depth"):
             raise ValueError("multisampling is for unorm8 colour output only")
-        texture_filter = scene.render.filter
+        texture_filter = texture_filter or scene.render.filter
         if texture_filter not in _FILTERS:
             raise ValueError(f"no GL filter for {texture_filter!r}")
         filtered = texture_filter != "nearest"

@@ -1,7 +1,7 @@
-"""Independent reference renderer for RENDER_SPEC.md: a test oracle, pure numpy float64.
+"""Independent reference renderer for the render spec: a test oracle, pure numpy float64.
 
-Written from `/work/shared/RENDER_SPEC.md` (the authority) and the course handout only, without
-looking at rastercli, so that the two can disagree. Speed is secondary: triangles are looped over in
+Written from the render spec (docs/render-spec.md, the authority) and the course handout only,
+without looking at rastercli's kernels or pipeline, so that the two can disagree. Speed is secondary: triangles are looped over in
 Python and each triangle's pixel bounding box is evaluated with numpy; shading is deferred (the depth
 pass stores, per pixel, the winning primitive and its screen barycentrics; the visible pixels are shaded
 once at the end, which gives the same image as shading every depth-test pass).
@@ -90,7 +90,8 @@ Attributes and shading
      flipped toward the viewer for back faces), shared by its clipped pieces. The interpolated tangent is
      normalized but not re-orthogonalized; binormal = ``sign(h) · cross(n, tangent)`` with n the
      re-normalized interpolated normal. If the normal-mapped normal is zero, the unmapped n is used.
- 20. Normal mapping applies in every shading mode (the handout's F6 is independent of F7), depth excepted.
+ 20. Normal mapping applies in every shading mode (the handout's F6 is independent of F7), depth excepted:
+     observed area with the normal map on reads the normal map, and only it (spec, "PixelShading").
  21. A missing texture: diffuse → albedo (1, 1, 1); specular → ks (1, 1, 1); gloss → 1 (a 1×1 white
      map, in each case); normal → no normal mapping (as if ``normal_map=False``).
  22. ``v = normalize(pixel_world - camera_position)``; if that is zero, v = 0 (so the specular base is 0).
@@ -100,6 +101,22 @@ Attributes and shading
  24. 8-bit: MaxToOne, then ``rint(clamp(c, 0, 1) · 255)`` (numpy rint: ties to even). The background
      gets only ``rint(clamp(bg, 0, 1) · 255)`` (it is not shaded, so no MaxToOne).
  25. ``mode`` accepts ``observed-area`` and the spec's ``observed_area``.
+
+Quality settings
+ 26. Bilinear and trilinear filter texel values 0..255 in float64 and divide by 255 at the end; a missing
+     map stays the constant of item 21. Each map has its own λ (its own W, H in ρ); ρ = 0 (a
+     uv constant across the screen) gives λ = -inf, i.e. bilinear on level 0. Mipmap levels go down
+     to 1×1; a non-square map keeps halving its longer side while the shorter stays 1.
+ 27. The uv derivatives for λ are those of the perspective-correct interpolation over the snapped
+     triangle (the planes coverage and interpolation use): with N = Σ λ uv/w and D = Σ λ/w, both
+     affine on screen, d(uv)/dx = (dN/dx - uv·dD/dx)/D, exact, at the shaded point.
+ 28. Multisampling: sample positions (``MSAA_OFFSETS``) are the standard Direct3D patterns unless
+     given; coverage, the top-left rule and the depth test are evaluated at each sample exactly as
+     at a pixel centre, each sample keeping its own depth. A primitive that wins any sample of a
+     pixel is shaded once there, at the pixel centre (barycentrics extrapolated from its planes,
+     so they may be negative); a sample's colour is that shade after MaxToOne, clamped to [0, 1]
+     and not yet quantized (the background's for a sample no triangle covers); the pixel is the
+     mean of its samples, then 8-bit. Depth mode ranges over the z/w of every shaded point.
 """
 
 from __future__ import annotations
@@ -412,20 +429,22 @@ def _is_top_left(xa, ya, xb, yb):
     return dy < 0 or (dy == 0 and dx > 0)
 
 
-def _raster_box(X, Y, width, height):
-    """Pixel index ranges whose sample centres can lie in the snapped triangle, clamped to the screen."""
-    i0 = max(0, -((-(min(X) - HALF_SUBPIXEL)) // SUBPIXEL))
-    i1 = min(width - 1, (max(X) - HALF_SUBPIXEL) // SUBPIXEL)
-    j0 = max(0, -((-(min(Y) - HALF_SUBPIXEL)) // SUBPIXEL))
-    j1 = min(height - 1, (max(Y) - HALF_SUBPIXEL) // SUBPIXEL)
+def _raster_box(X, Y, width, height, ox=0, oy=0):
+    """Pixel index ranges whose sample (the centre moved by ox, oy sub-pixel units) can lie in the
+    snapped triangle, clamped to the screen."""
+    i0 = max(0, -((-(min(X) - HALF_SUBPIXEL - ox)) // SUBPIXEL))
+    i1 = min(width - 1, (max(X) - HALF_SUBPIXEL - ox) // SUBPIXEL)
+    j0 = max(0, -((-(min(Y) - HALF_SUBPIXEL - oy)) // SUBPIXEL))
+    j1 = min(height - 1, (max(Y) - HALF_SUBPIXEL - oy) // SUBPIXEL)
     return i0, i1, j0, j1
 
 
-def _edge_functions(X, Y, i0, i1, j0, j1):
+def _edge_functions(X, Y, i0, i1, j0, j1, ox=0, oy=0):
     """Integer edge functions (E0 opposite v0, E1 opposite v1, E2 opposite v2) and the coverage mask
-    with the top-left rule, over the box; X, Y are Python ints of a clockwise (area > 0) triangle."""
-    px = (np.arange(i0, i1 + 1, dtype=np.int64) * SUBPIXEL + HALF_SUBPIXEL)[None, :]
-    py = (np.arange(j0, j1 + 1, dtype=np.int64) * SUBPIXEL + HALF_SUBPIXEL)[:, None]
+    with the top-left rule, over the box, at each pixel's sample moved by (ox, oy) sub-pixel units
+    from its centre; X, Y are Python ints of a clockwise (area > 0) triangle."""
+    px = (np.arange(i0, i1 + 1, dtype=np.int64) * SUBPIXEL + HALF_SUBPIXEL + ox)[None, :]
+    py = (np.arange(j0, j1 + 1, dtype=np.int64) * SUBPIXEL + HALF_SUBPIXEL + oy)[:, None]
     edges = []
     inside = None
     for a, b in ((1, 2), (2, 0), (0, 1)):
@@ -460,11 +479,35 @@ def coverage_reference_screen(xs, ys, width, height):
 # Textures
 
 
-def _load_texture(path):
+def _load_texels(path):
+    """The image as (H, W, 3) float64 texel values 0..255, or None."""
     if path is None:
         return None
     with Image.open(path) as im:
-        return np.asarray(im.convert("RGB"), dtype=np.float64) / 255.0
+        return np.asarray(im.convert("RGB"), dtype=np.float64)
+
+
+def _box_weights(size, new_size):
+    """(new_size, size): the overlap of texel j with new texel i's footprint [i·r, (i+1)·r),
+    r = size / new_size, divided by r (each row sums to 1)."""
+    r = size / new_size
+    lo = np.arange(new_size)[:, None] * r
+    j = np.arange(size)[None, :]
+    return np.clip(np.minimum(lo + r, j + 1) - np.maximum(lo, j), 0.0, None) / r
+
+
+def mipmap_levels(texels):
+    """Every level of a map's mipmap chain (render spec, "Mipmaps"), level 0 the map itself:
+    (H, W, 3) float64 texel values, each level the overlap-weighted box average of the one
+    before, sizes max(1, floor(size/2)), rounded to 8 bits (ties to even), down to 1×1."""
+    levels = [np.asarray(texels, dtype=np.float64)]
+    while levels[-1].shape[0] > 1 or levels[-1].shape[1] > 1:
+        h, w = levels[-1].shape[:2]
+        nh, nw = max(1, h // 2), max(1, w // 2)
+        rows, cols = _box_weights(h, nh), _box_weights(w, nw)
+        down = np.tensordot(rows, levels[-1], axes=(1, 0))  # (nh, w, 3)
+        levels.append(np.rint(np.tensordot(down, cols, axes=(1, 1)).transpose(0, 2, 1)))
+    return levels
 
 
 def _sample_nearest(tex, uv):
@@ -472,6 +515,74 @@ def _sample_nearest(tex, uv):
     tx = np.mod(np.floor(uv[:, 0] * w).astype(np.int64), w)
     ty = np.mod(np.floor(uv[:, 1] * h).astype(np.int64), h)
     return tex[ty, tx]
+
+
+def _sample_bilinear(tex, uv):
+    """The four texels around (u·W - ½, v·H - ½), each wrapped, weighted by distance."""
+    h, w = tex.shape[:2]
+    x = uv[:, 0] * w - 0.5
+    y = uv[:, 1] * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+    xa, xb = np.mod(x0, w), np.mod(x0 + 1, w)
+    ya, yb = np.mod(y0, h), np.mod(y0 + 1, h)
+    return ((1 - fy) * ((1 - fx) * tex[ya, xa] + fx * tex[ya, xb])
+            + fy * ((1 - fx) * tex[yb, xa] + fx * tex[yb, xb]))
+
+
+def _level_of_detail(shape, duv):
+    """λ = log2 ρ per point (render spec, "Mipmaps"), ρ the longer of the screen-x and screen-y
+    footprints in level-0 texels; duv (P, 2, 2) is [[du/dx, du/dy], [dv/dx, dv/dy]]."""
+    h, w = shape[:2]
+    along_x = np.hypot(duv[:, 0, 0] * w, duv[:, 1, 0] * h)
+    along_y = np.hypot(duv[:, 0, 1] * w, duv[:, 1, 1] * h)
+    with np.errstate(divide="ignore"):
+        return np.log2(np.maximum(along_x, along_y))
+
+
+def _sample_trilinear(levels, uv, duv):
+    lod = _level_of_detail(levels[0].shape, duv)
+    out = _sample_bilinear(levels[0], uv)
+    minified = lod > 0.0
+    if not minified.any():
+        return out
+    last = len(levels) - 1
+    base = np.floor(lod[minified]).astype(np.int64)
+    blend = (lod[minified] - base)[:, None]
+    near_level, far_level = np.minimum(base, last), np.minimum(base + 1, last)
+    uv_m = uv[minified]
+    colour = np.zeros((len(uv_m), 3))
+    for level in np.unique(np.concatenate([near_level, far_level])):
+        sampled = _sample_bilinear(levels[level], uv_m)
+        colour += np.where((near_level == level)[:, None], (1 - blend) * sampled, 0.0)
+        colour += np.where((far_level == level)[:, None], blend * sampled, 0.0)
+    out[minified] = colour
+    return out
+
+
+class _Map:
+    """One texture as the shader reads it: sample(uv (P, 2), duv (P, 2, 2)) -> (P, 3) in [0, 1].
+    A missing map is the constant `missing`."""
+
+    def __init__(self, path, texture_filter, missing=None):
+        texels = _load_texels(path)
+        self.present = texels is not None
+        self.filter = texture_filter
+        self.missing = missing
+        if texels is not None:
+            self.levels = mipmap_levels(texels) if texture_filter == "trilinear" else [texels]
+
+    def sample(self, uv, duv):
+        if not self.present:
+            return np.broadcast_to(np.asarray(self.missing, dtype=np.float64), (len(uv), 3))
+        if self.filter == "nearest":
+            texels = _sample_nearest(self.levels[0], uv)
+        elif self.filter == "bilinear":
+            texels = _sample_bilinear(self.levels[0], uv)
+        else:
+            texels = _sample_trilinear(self.levels, uv, duv)
+        return texels / 255.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -495,13 +606,21 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              mode="combined", normal_map=True, shininess=25.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
+                             texture_filter="nearest", msaa=1, msaa_offsets=None,
                              mesh=None) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
-    background included), depth (H,W) z/w (+inf where uncovered), primitive (H,W) int64 (-1 where
-    uncovered; pieces of one clipped triangle have distinct ids), triangle (H,W) int64 source index.
+    background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
+    uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
+    distinct ids), triangle (H,W) int64 source index — with msaa, those three of the first sample —
+    and samples_covered (H,W) int64, how many of the pixel's samples a triangle covers.
+    ``texture_filter``: "nearest", "bilinear" or "trilinear". ``msaa``: 1, 2, 4 or 8 samples, at
+    ``msaa_offsets`` (pixels from the centre, y down; default MSAA_OFFSETS[msaa]).
     ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused)."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
+    if texture_filter not in ("nearest", "bilinear", "trilinear"):
+        raise ValueError(f"unknown texture filter {texture_filter!r}")
+    offsets = _sample_offsets(msaa, msaa_offsets)
     shade_mode = MODES[mode]
     if cull not in ("back", "front", "none"):
         raise ValueError(f"unknown cull {cull!r}")
@@ -556,21 +675,25 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
         keep &= area > 0
     elif cull == "front":
         keep &= area < 0
-    # Drop triangles whose snapped box holds no sample centre on screen.
+    # Drop triangles whose snapped box holds no sample on screen (the box widened by the farthest
+    # sample offset, so that no sample of any pixel is missed).
     lo_x, hi_x = TX.min(axis=1), TX.max(axis=1)
     lo_y, hi_y = TY.min(axis=1), TY.max(axis=1)
-    i0 = np.maximum(0, -((-(lo_x - HALF_SUBPIXEL)) // SUBPIXEL))
-    i1 = np.minimum(width - 1, (hi_x - HALF_SUBPIXEL) // SUBPIXEL)
-    j0 = np.maximum(0, -((-(lo_y - HALF_SUBPIXEL)) // SUBPIXEL))
-    j1 = np.minimum(height - 1, (hi_y - HALF_SUBPIXEL) // SUBPIXEL)
+    reach = max(max(abs(ox), abs(oy)) for ox, oy in offsets)
+    i0 = np.maximum(0, -((-(lo_x - HALF_SUBPIXEL - reach)) // SUBPIXEL))
+    i1 = np.minimum(width - 1, (hi_x - HALF_SUBPIXEL + reach) // SUBPIXEL)
+    j0 = np.maximum(0, -((-(lo_y - HALF_SUBPIXEL - reach)) // SUBPIXEL))
+    j1 = np.minimum(height - 1, (hi_y - HALF_SUBPIXEL + reach) // SUBPIXEL)
     keep &= (i0 <= i1) & (j0 <= j1)
     candidates = np.flatnonzero(keep | needs_clip)
 
-    depth = np.full((height, width), np.inf)
-    prim_img = np.full((height, width), -1, dtype=np.int64)
-    lam = np.zeros((height, width, 3))
+    samples = len(offsets)
+    depth = np.full((samples, height, width), np.inf)
+    prim_img = np.full((samples, height, width), -1, dtype=np.int64)
     prim_rows: list = []  # (3,) row indices into the vertex table, per primitive
     prim_tri: list = []
+    prim_geom: list = []  # (X0, X1, X2, Y0, Y1, Y2, area) snapped, clockwise, per primitive
+    prim_z: list = []  # the three z/w
     extra_rows: list = []  # table rows made by clipping
 
     def raster(rows_idx, X, Y, Z, tri_index, tri_area):
@@ -582,28 +705,30 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
             rows_idx = [rows_idx[0], rows_idx[2], rows_idx[1]]
             X, Y, Z = [X[0], X[2], X[1]], [Y[0], Y[2], Y[1]], [Z[0], Z[2], Z[1]]
             tri_area = -tri_area
-        bi0, bi1, bj0, bj1 = _raster_box(X, Y, width, height)
-        if bi0 > bi1 or bj0 > bj1:
-            return
-        edges, inside = _edge_functions(X, Y, bi0, bi1, bj0, bj1)
-        if not inside.any():
-            return
-        inv_area = 1.0 / tri_area
-        l0, l1, l2 = (e * inv_area for e in edges)
-        z = l0 * Z[0] + l1 * Z[1] + l2 * Z[2]
-        box = (slice(bj0, bj1 + 1), slice(bi0, bi1 + 1))
-        win = inside & (z <= 1.0) & (z < depth[box])
-        if not win.any():
-            return
         pid = len(prim_rows)
-        prim_rows.append(rows_idx)
-        prim_tri.append(tri_index)
-        depth[box][win] = z[win]
-        prim_img[box][win] = pid
-        lam_box = lam[box]
-        lam_box[..., 0][win] = l0[win]
-        lam_box[..., 1][win] = l1[win]
-        lam_box[..., 2][win] = l2[win]
+        inv_area = 1.0 / tri_area
+        won = False
+        for s_index, (ox, oy) in enumerate(offsets):
+            bi0, bi1, bj0, bj1 = _raster_box(X, Y, width, height, ox, oy)
+            if bi0 > bi1 or bj0 > bj1:
+                continue
+            edges, inside = _edge_functions(X, Y, bi0, bi1, bj0, bj1, ox, oy)
+            if not inside.any():
+                continue
+            l0, l1, l2 = (e * inv_area for e in edges)
+            z = l0 * Z[0] + l1 * Z[1] + l2 * Z[2]
+            box = (slice(bj0, bj1 + 1), slice(bi0, bi1 + 1))
+            win = inside & (z <= 1.0) & (z < depth[s_index][box])
+            if not win.any():
+                continue
+            depth[s_index][box][win] = z[win]
+            prim_img[s_index][box][win] = pid
+            won = True
+        if won:
+            prim_rows.append(rows_idx)
+            prim_tri.append(tri_index)
+            prim_geom.append((*X, *Y, tri_area))
+            prim_z.append(Z)
 
     for ti in candidates:
         tri = tris[ti]
@@ -631,39 +756,102 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
         table = np.concatenate([table, np.array(extra_rows)], axis=0)
 
     bg = np.asarray(background, dtype=np.float64)
-    color = np.broadcast_to(bg, (height, width, 3)).copy()
-    image = np.broadcast_to(_to_bytes(bg), (height, width, 3)).copy()
-    tri_img = np.full((height, width), -1, dtype=np.int64)
+    sample_color = np.broadcast_to(bg, (samples, height, width, 3)).copy()
+    sample_final = np.broadcast_to(np.clip(bg, 0.0, 1.0), (samples, height, width, 3)).copy()
     covered = prim_img >= 0
     if covered.any():
-        pid = prim_img[covered]
+        # Each primitive is shaded once per pixel where it covers any sample (render spec,
+        # "Multisampling"), at the pixel centre; with one sample that is every covered pixel.
+        sample_index, rows_j, cols_i = np.nonzero(covered)
+        n_prims = len(prim_rows)
+        keys = (rows_j * width + cols_i) * n_prims + prim_img[covered]
+        unique, inverse = np.unique(keys, return_inverse=True)
+        pid = unique % n_prims
+        pixel = unique // n_prims
+        lam, grads = _centre_barycentrics(np.array(prim_geom, dtype=np.int64)[pid],
+                                          pixel % width, pixel // width)
+        z = np.einsum("pk,pk->p", lam, np.array(prim_z, dtype=np.float64)[pid])
         prim_tri_arr = np.array(prim_tri, dtype=np.int64)
-        tri_img[covered] = prim_tri_arr[pid]
-        shaded = _shade(shade_mode, table, np.array(prim_rows, dtype=np.int64)[pid], lam[covered],
-                        depth[covered], face_normals[prim_tri_arr[pid]],
+        shaded = _shade(shade_mode, table, np.array(prim_rows, dtype=np.int64)[pid], lam, grads,
+                        z, face_normals[prim_tri_arr[pid]],
                         camera_position=camera_position, light_direction=light_direction,
                         light_intensity=light_intensity, normal_map=normal_map,
                         shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
-                        specular=specular, gloss=gloss)
-        color[covered] = shaded
+                        specular=specular, gloss=gloss, texture_filter=texture_filter)
         peak = shaded.max(axis=1, keepdims=True)
-        shaded = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
-        image[covered] = _to_bytes(shaded)
-    return {"image": image, "color": color, "depth": depth, "primitive": prim_img,
-            "triangle": tri_img}
+        final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
+        sample_color[covered] = shaded[inverse]
+        sample_final[covered] = np.clip(final, 0.0, 1.0)[inverse]
+    image = _to_bytes(sample_final.mean(axis=0))
+    first = prim_img[0]
+    tri_img = np.full((height, width), -1, dtype=np.int64)
+    if prim_tri:
+        tri_img[first >= 0] = np.array(prim_tri, dtype=np.int64)[first[first >= 0]]
+    return {"image": image, "color": sample_color.mean(axis=0), "depth": depth[0],
+            "primitive": first, "triangle": tri_img,
+            "samples_covered": covered.sum(axis=0).astype(np.int64)}
 
 
-def _shade(shade_mode, table, rows, lam, z, face_n, *, camera_position, light_direction,
-           light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss):
-    """Shade P covered pixels: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics."""
+# Multisample positions in 1/16 pixel from the pixel centre, y down: the standard patterns of
+# Direct3D 10.1+ (which GL implementations, llvmpipe among them, use too). The spec leaves them to
+# the implementation; these are one fixed, documented choice per count, spread in both x and y.
+MSAA_PATTERNS_16THS = {
+    1: [(0, 0)],
+    2: [(4, 4), (-4, -4)],
+    4: [(-2, -6), (6, -2), (-6, 2), (2, 6)],
+    8: [(1, -3), (-1, 3), (5, 1), (-3, -5), (-5, 5), (-7, -1), (3, 7), (7, -7)],
+}
+MSAA_OFFSETS = {k: [(x / 16, y / 16) for x, y in v] for k, v in MSAA_PATTERNS_16THS.items()}
+
+
+def _sample_offsets(msaa, msaa_offsets):
+    """Sample offsets in sub-pixel units (ints): the given ones in pixels, or the standard ones."""
+    if msaa not in MSAA_OFFSETS:
+        raise ValueError(f"msaa must be 1, 2, 4 or 8, got {msaa!r}")
+    chosen = MSAA_OFFSETS[msaa] if msaa_offsets is None else list(msaa_offsets)
+    if len(chosen) != msaa:
+        raise ValueError(f"{msaa} samples need {msaa} offsets, got {len(chosen)}")
+    snapped = [(float(x) * SUBPIXEL, float(y) * SUBPIXEL) for x, y in chosen]
+    if any(x != round(x) or y != round(y) for x, y in snapped):
+        raise ValueError("sample offsets must lie on the 1/256-pixel grid")
+    return [(int(x), int(y)) for x, y in snapped]
+
+
+def _centre_barycentrics(geom, cols, rows):
+    """Screen barycentrics at the pixel centres (cols, rows) of clockwise snapped triangles, which
+    may lie outside them (extrapolated from the triangle's planes), and their screen derivatives.
+    geom (P, 7) int64: X0 X1 X2 Y0 Y1 Y2 area. Returns lam (P, 3) and grads (P, 3, 2), the
+    derivative of each barycentric along screen x and y, per pixel."""
+    X, Y, area = geom[:, 0:3], geom[:, 3:6], geom[:, 6]
+    px = cols.astype(np.int64) * SUBPIXEL + HALF_SUBPIXEL
+    py = rows.astype(np.int64) * SUBPIXEL + HALF_SUBPIXEL
+    lam = np.empty((len(geom), 3))
+    grads = np.empty((len(geom), 3, 2))
+    inv_area = 1.0 / area
+    for k, (a, b) in enumerate(((1, 2), (2, 0), (0, 1))):
+        dx, dy = X[:, b] - X[:, a], Y[:, b] - Y[:, a]
+        e = dx * (py - Y[:, a]) - dy * (px - X[:, a])
+        lam[:, k] = e * inv_area
+        grads[:, k, 0] = -dy * SUBPIXEL * inv_area
+        grads[:, k, 1] = dx * SUBPIXEL * inv_area
+    return lam, grads
+
+
+def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
+           light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
+           texture_filter):
+    """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
+    (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w."""
     if shade_mode == "depth":
         zmin, zmax = z.min(), z.max()
         g = (z - zmin) / (zmax - zmin) if zmax > zmin else np.zeros_like(z)
         return np.repeat(g[:, None], 3, axis=1)
 
     verts = table[rows]  # (P, 3, ROW)
-    weight = lam / verts[:, :, 3]  # λ / w
-    weight = weight / weight.sum(axis=1, keepdims=True)
+    inv_w = 1.0 / verts[:, :, 3]
+    raw = lam * inv_w  # λ / w
+    denominator = raw.sum(axis=1, keepdims=True)
+    weight = raw / denominator
 
     def interp(cols):
         return np.einsum("pk,pkc->pc", weight, verts[:, :, cols])
@@ -672,17 +860,23 @@ def _shade(shade_mode, table, rows, lam, z, face_n, *, camera_position, light_di
     n_len = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(n_len > LENGTH_EPS, n / np.where(n_len > LENGTH_EPS, n_len, 1.0), face_n)
 
-    normal_tex = _load_texture(normal) if normal_map else None
-    need_uv = normal_tex is not None or shade_mode != "oa"
+    normal_tex = _Map(normal if normal_map else None, texture_filter)
+    need_uv = normal_tex.present or shade_mode != "oa"
     uv = interp(UV) if need_uv else None
-    if normal_tex is not None:
+    duv = None
+    if need_uv and texture_filter == "trilinear":
+        # d(N/D) = (dN - (N/D) dD) / D, with N = Σ λ uv/w and D = Σ λ/w (both affine on screen).
+        d_den = np.einsum("pk,pkx->px", inv_w, grads)  # (P, 2)
+        d_num = np.einsum("pk,pkx,pkc->pcx", inv_w, grads, verts[:, :, UV])  # (P, 2 uv, 2 xy)
+        duv = (d_num - uv[:, :, None] * d_den[:, None, :]) / denominator[:, :, None]
+    if normal_tex.present:
         tan = interp(TANGENT)
         t_len = np.linalg.norm(tan, axis=1, keepdims=True)
         fallback = _any_perpendicular(n)
         tan = np.where(t_len > LENGTH_EPS, tan / np.where(t_len > LENGTH_EPS, t_len, 1.0), fallback)
         hand = np.where(np.einsum("pk,pk->p", weight, verts[:, :, HAND]) < 0.0, -1.0, 1.0)[:, None]
         binormal = hand * np.cross(n, tan)
-        s = 2.0 * _sample_nearest(normal_tex, uv) - 1.0
+        s = 2.0 * normal_tex.sample(uv, duv) - 1.0
         mapped = s[:, 0:1] * tan + s[:, 1:2] * binormal + s[:, 2:3] * n
         m_len = np.linalg.norm(mapped, axis=1, keepdims=True)
         n = np.where(m_len > 0.0, mapped / np.where(m_len > 0.0, m_len, 1.0), n)
@@ -695,13 +889,11 @@ def _shade(shade_mode, table, rows, lam, z, face_n, *, camera_position, light_di
 
     out = np.zeros((len(rows), 3))
     if shade_mode in ("diffuse", "combined"):
-        tex = _load_texture(diffuse)
-        albedo = np.ones((len(rows), 3)) if tex is None else _sample_nearest(tex, uv)
+        albedo = _Map(diffuse, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)
         out += light_intensity * albedo / math.pi * oa
     if shade_mode in ("specular", "combined"):
-        ks_tex, gloss_tex = _load_texture(specular), _load_texture(gloss)
-        ks = np.ones((len(rows), 3)) if ks_tex is None else _sample_nearest(ks_tex, uv)
-        g = np.ones((len(rows), 1)) if gloss_tex is None else _sample_nearest(gloss_tex, uv)[:, 0:1]
+        ks = _Map(specular, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)
+        g = _Map(gloss, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1]
         pixel_world = interp(WORLD)
         v = _normalize_rows(pixel_world - camera_position)
         r = light - 2.0 * _dot(n, light) * n
@@ -719,7 +911,8 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
                      light_direction=(0.577, -0.577, 0.577), light_intensity=7.0,
                      mode="combined", normal_map=True, shininess=25.0, ambient=(0.025, 0.025, 0.025),
                      background=(0.392, 0.392, 0.392), cull="back",
-                     diffuse=None, normal=None, specular=None, gloss=None) -> np.ndarray:
+                     diffuse=None, normal=None, specular=None, gloss=None,
+                     texture_filter="nearest", msaa=1, msaa_offsets=None) -> np.ndarray:
     """One frame as (height, width, 3) uint8, row 0 at the top. See the module docstring."""
     return render_reference_buffers(
         obj_path, width=width, height=height, t=t, camera_position=camera_position,
@@ -727,4 +920,5 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
         vehicle_position=vehicle_position, yaw=yaw, scale=scale, rotation_speed=rotation_speed,
         rotate=rotate, light_direction=light_direction, light_intensity=light_intensity, mode=mode,
         normal_map=normal_map, shininess=shininess, ambient=ambient, background=background,
-        cull=cull, diffuse=diffuse, normal=normal, specular=specular, gloss=gloss)["image"]
+        cull=cull, diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
+        texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets)["image"]

@@ -10,9 +10,11 @@ import dataclasses
 import pytest
 
 from rastercli import Renderer, load_scene
-from rastercli.scene import Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle
+from rastercli.bench import accepts
+from rastercli.scene import (Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle,
+                             override)
 from tests.bars import REFERENCE
-from tests.conftest import skip_unless_observed_area_reads_the_normal_map
+from tests.conftest import REPO, skip_unless_observed_area_reads_the_normal_map
 from tests.models import write_blob, write_maps
 from tests.reference_renderer import load_obj_reference, render_reference
 
@@ -38,7 +40,8 @@ def blob_scene(mesh, textures, camera, size=(320, 240)):
     )
 
 
-def reference_of(scene, t, reference_mesh=None):
+def reference_of(scene, t, texture_filter=None):
+    """The reference's frame of a rastercli scene; texture_filter overrides the scene's."""
     s = scene
     return render_reference(
         s.vehicle.mesh, width=s.render.width, height=s.render.height, t=t,
@@ -50,8 +53,17 @@ def reference_of(scene, t, reference_mesh=None):
         normal_map=s.shading.normal_map,
         shininess=s.shading.shininess, ambient=s.shading.ambient,
         background=s.render.background, cull=s.render.cull,
+        texture_filter=texture_filter or s.render.filter, msaa=getattr(s.render, "msaa", 1),
+        msaa_offsets=_msaa_offsets(s),
         **{kind: getattr(s.vehicle.textures, kind) for kind in ("diffuse", "normal", "specular", "gloss")},
     )
+
+
+def _msaa_offsets(scene):
+    """rastercli's sample positions where it says them (RenderSettings.msaa_offsets(), pixels
+    from the centre, y down), else the reference's own standard ones."""
+    offsets = getattr(scene.render, "msaa_offsets", None)
+    return offsets() if callable(offsets) and getattr(scene.render, "msaa", 1) > 1 else None
 
 
 def assert_agrees(scene, t):
@@ -87,3 +99,35 @@ def test_the_default_scene(mode, normal_map, t):
     if not scene.vehicle.mesh.exists():
         pytest.skip("the embedded vehicle is not generated yet")
     assert_agrees(with_mode(scene, mode, normal_map), t=t)
+
+
+# The quality settings, on the default scene and on the textured one (big maps, minified detail).
+TEXTURED = REPO / "scenes" / "textured" / "textured.toml"
+
+
+def quality_scene(name):
+    if name == "default":
+        return load_scene()
+    return override(load_scene(TEXTURED), size=(480, 270))
+
+
+def with_render(scene, **settings):
+    if not accepts(scene, **settings):
+        shown = ", ".join(f"{k} = {v!r}" for k, v in settings.items())
+        pytest.skip(f"rastercli's RenderSettings does not take {shown} yet")
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **settings))
+
+
+@pytest.mark.parametrize("name", ["default", "textured"])
+@pytest.mark.parametrize("texture_filter", ["bilinear", "trilinear"])
+def test_texture_filters_agree(name, texture_filter):
+    assert_agrees(with_render(quality_scene(name), filter=texture_filter), t=0.5)
+
+
+@pytest.mark.parametrize("msaa", [2, 4, 8])
+def test_multisampling_agrees(msaa):
+    assert_agrees(with_render(quality_scene("default"), msaa=msaa), t=0.5)
+
+
+def test_multisampled_trilinear_agrees_on_the_textured_scene():
+    assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="trilinear"), t=0.5)

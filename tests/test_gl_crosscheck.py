@@ -3,7 +3,11 @@
 The bars are tests/bars.py's GL_DEFAULT (≥ 99.99 % of pixels within 2/255, as the README claims,
 PSNR ≥ 50 dB, no bias) on the default scene in every mode with the normal map on and off, and
 GL_BLOB (≥ 99.9 %, 54 dB, no bias) on a procedural blob from outside and with the camera inside it
-(near-plane clipping); tests/bars.py gives today's numbers they were set from.
+(near-plane clipping); tests/bars.py gives today's numbers they were set from. Trilinear is held
+to GL's own mipmaps (glGenerateMipmap, GL_LINEAR_MIPMAP_LINEAR) within GL_TRILINEAR_*, a bar the
+two oracles meet against each other (the reference follows the spec's analytic LOD, llvmpipe its
+per-quad one) and bilinear does not; observed area with the normal map is checked oracle against
+oracle as well, so both rules hold before rastercli's shading follows them.
 
 What is left between the two, and why (each measured; see gl_oracle.py's docstring for the
 conventions): llvmpipe interpolates attributes and depth over the triangle as given, while
@@ -29,12 +33,15 @@ import numpy as np
 import pytest
 
 from rastercli import Renderer, load_scene
+from rastercli.bench import accepts
 from rastercli.compare import difference
-from rastercli.scene import Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle
-from tests.bars import GL_BLOB, GL_DEFAULT
+from rastercli.scene import (Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle,
+                             override)
+from tests.bars import GL_BLOB, GL_DEFAULT, GL_TRILINEAR_DEFAULT, GL_TRILINEAR_TEXTURED
 from tests.conftest import (screen_to_view, skip_unless_observed_area_reads_the_normal_map,
                             tiny_scene, write_obj)
 from tests.models import write_blob, write_maps
+from tests.test_against_reference import TEXTURED, reference_of
 
 MODES = ["observed-area", "diffuse", "specular", "combined", "depth"]
 
@@ -80,6 +87,41 @@ def test_the_default_scene_agrees_with_gl(gl, default_scene, mode, normal_map, t
     skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     scene = with_mode(default_scene, mode, normal_map)
     GL_DEFAULT.check(gl(scene).render(t), Renderer(scene).render(t))
+
+
+# The two oracles against each other where rastercli may not follow yet: each was written apart
+# (the reference in numpy from the spec, GL's shading in GLSL, GL's own rasterizer and filtering).
+
+@pytest.mark.parametrize("t", [0.0, 1.0])
+def test_the_oracles_agree_on_observed_area_with_the_normal_map(gl, default_scene, t):
+    scene = with_mode(default_scene, "observed-area", True)
+    GL_DEFAULT.check(gl(scene).render(t), reference_of(scene, t))
+
+
+TRILINEAR_BARS = {"default": GL_TRILINEAR_DEFAULT, "textured": GL_TRILINEAR_TEXTURED}
+
+
+def trilinear_scene(name: str) -> Scene:
+    scene = load_scene() if name == "default" else override(load_scene(TEXTURED), size=(640, 360))
+    return with_mode(scene, "combined", True)
+
+
+@pytest.mark.parametrize("name", sorted(TRILINEAR_BARS))
+def test_the_oracles_agree_on_trilinear_and_the_bar_tells_it_from_bilinear(gl, name):
+    scene = trilinear_scene(name)
+    expected = gl(scene, texture_filter="trilinear").render(0.5)
+    bar = TRILINEAR_BARS[name]
+    bar.check(expected, reference_of(scene, 0.5, texture_filter="trilinear"))
+    assert bar.failures(expected, reference_of(scene, 0.5, texture_filter="bilinear"))
+
+
+@pytest.mark.parametrize("name", sorted(TRILINEAR_BARS))
+def test_trilinear_agrees_with_gl_mipmaps(gl, name):
+    scene = trilinear_scene(name)
+    if not accepts(scene, filter="trilinear"):
+        pytest.skip("rastercli's render.filter does not take 'trilinear' yet")
+    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, filter="trilinear"))
+    TRILINEAR_BARS[name].check(gl(scene).render(0.5), Renderer(scene).render(0.5))
 
 
 # The blob of tests/models.py: mirrored UVs, n-gon poles, faces without vn, repeating uv.

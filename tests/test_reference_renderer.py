@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from reference_renderer import (coverage_reference_screen, load_obj_reference, render_reference,
+from reference_renderer import (MSAA_OFFSETS, coverage_reference_screen, load_obj_reference,
+                                mipmap_levels, render_reference,
                                 render_reference_buffers)
 
 FLAT = dict(width=8, height=8, fov_deg=90.0, vehicle_position=(0, 0, 0), rotate=False,
@@ -270,3 +271,138 @@ def test_malformed_obj_names_file_and_line(tmp_path, line):
     path = write_obj(tmp_path, "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n" + line + "\n")
     with pytest.raises(ValueError, match=r"bad\.obj:4:"):
         load_obj_reference(path)
+
+
+# Quality settings: mipmaps and trilinear filtering, multisampling (render spec, "Quality settings").
+
+def test_mipmap_levels_are_overlap_weighted_box_averages_rounded_half_to_even():
+    levels = mipmap_levels(np.array([[1, 2], [3, 4]], float)[..., None].repeat(3, axis=2))
+    assert [level.shape[:2] for level in levels] == [(2, 2), (1, 1)]
+    assert levels[1][0, 0, 0] == 2.0  # 2.5, ties to even
+    row = np.array([[0, 10, 20, 30, 40]], float)[..., None].repeat(3, axis=2)
+    levels = mipmap_levels(row)
+    # Width 5 → 2: texel 0 covers [0, 2.5): (0 + 10 + 20/2) / 2.5 = 8; texel 1 (10 + 30 + 40) / 2.5.
+    assert [level.shape[:2] for level in levels] == [(1, 5), (1, 2), (1, 1)]
+    assert levels[1][0, :, 0].tolist() == [8.0, 32.0] and levels[2][0, 0, 0] == 20.0
+
+
+def strip_obj(u1, x1=4.0):
+    """A quad over world x in [-4, x1], y in [-4, 4] at z = 4 (screen x in [0, 4 + x1]), u from 0
+    to u1 across it, v from 0 to 1."""
+    return (f"v -4 -4 -4\nv {x1} -4 -4\nv {x1} 4 -4\nv -4 4 -4\n"
+            f"vt 0 0\nvt {u1} 0\nvt {u1} 1\nvt 0 1\nvn 0 0 1\nf 1/1/1 2/2/1 3/3/1 4/4/1\n")
+
+
+def stripes_png(path, width=16):
+    """A width×1 map of 1-texel stripes, 255 and 0: every level past 0 is uniformly 128."""
+    Image.fromarray(np.array([[255 * (1 - x % 2)] * 3 for x in range(width)], np.uint8)[None]
+                    ).save(path)
+    return path
+
+
+def albedo_image(tmp_path, obj_text, texture, **options):
+    # Light head on and E = π: diffuse = albedo, so each byte is the filtered texel value.
+    return render_reference(write_obj(tmp_path, "strip.obj", obj_text), mode="diffuse",
+                            diffuse=texture, light_direction=TOWARD_SCREEN,
+                            light_intensity=math.pi, **FLAT, **options)
+
+
+def test_trilinear_blends_level_zero_with_the_next_by_the_fraction_of_lambda(tmp_path):
+    # u runs 0 to 0.75 over 8 pixels on a 16-texel map: ρ = 16 · 0.75 / 8 = 1.5 (v's footprint on a
+    # 1-texel-tall map is 1/8), λ = log2 1.5. Pixel i samples level 0 at texel coordinate
+    # 1.5 i + 0.25; level 1 is 128 everywhere.
+    texture = stripes_png(tmp_path / "stripes.png")
+    image = albedo_image(tmp_path, strip_obj(0.75), texture, texture_filter="trilinear")
+    lam = math.log2(1.5)
+    for i in range(8):
+        x = 1.5 * i + 0.25
+        left = math.floor(x)
+        fx = x - left
+        bilinear = (1 - fx) * 255 * (1 - left % 2) + fx * 255 * (1 - (left + 1) % 2)
+        assert image[3, i, 0] == round((1 - lam) * bilinear + lam * 128), i
+
+
+def test_trilinear_past_level_one_is_the_average_and_below_zero_is_bilinear(tmp_path):
+    texture = stripes_png(tmp_path / "stripes.png")
+    # ρ = 16 · 1.5 / 8 = 3: levels 1 and 2 blend, both 128; nearest and bilinear land on texel
+    # centres (1.5-texel steps from texel 1) and show the stripes.
+    far = albedo_image(tmp_path, strip_obj(1.5), texture, texture_filter="trilinear")
+    assert np.all(far == 128)
+    stripes = albedo_image(tmp_path, strip_obj(1.5), texture, texture_filter="bilinear")
+    assert set(np.unique(stripes)) == {0, 255}
+    # ρ = 0.5: magnified, λ < 0: bilinear on level 0, to the byte.
+    near = {f: albedo_image(tmp_path, strip_obj(0.25), texture, texture_filter=f)
+            for f in ("trilinear", "bilinear")}
+    assert np.array_equal(near["trilinear"], near["bilinear"])
+    # Two pixels per texel, at a quarter texel either side of the boundary: 0.75·255 and 0.25·255.
+    assert set(np.unique(near["bilinear"])) == {64, 191}
+
+
+def test_trilinear_follows_perspective_to_the_average_far_away(tmp_path):
+    # The receding floor of the perspective test with a 1-texel checker repeated 8 times: far rows
+    # minify it by far more than 2, so trilinear gives the average (level ≥ 1 is uniform 128),
+    # while nearest picks black or white texels.
+    Image.fromarray(((np.indices((64, 64)).sum(axis=0) % 2) * 255).astype(np.uint8)
+                    ).save(tmp_path / "checker.png")
+    obj = write_obj(tmp_path, "floor.obj",
+                    "v -10 -1 -1\nv 10 -1 -1\nv 10 -1 -21\nv -10 -1 -21\n"
+                    "vt 0 8\nvt 8 8\nvt 8 0\nvt 0 0\nvn 0 1 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\n")
+    options = dict(width=64, height=48, vehicle_position=(0, 0, 0), rotate=False, mode="diffuse",
+                   normal_map=False, cull="none", diffuse=tmp_path / "checker.png",
+                   light_direction=(0, -1, 0), light_intensity=math.pi, background=(0, 0, 0))
+    far_rows = slice(27, 30)  # the floor's far end (z from 21 to 13), just below the horizon
+    trilinear = render_reference(obj, texture_filter="trilinear", **options)[far_rows, 8:56, 0]
+    nearest = render_reference(obj, **options)[far_rows, 8:56, 0]
+    assert np.all(np.abs(trilinear.astype(int) - 128) <= 1)
+    assert set(np.unique(nearest)) == {0, 255}
+
+
+@pytest.mark.parametrize("msaa", [2, 4, 8])
+def test_multisampling_changes_nothing_inside_a_triangle(tmp_path, msaa):
+    texture = tmp_path / "d.png"
+    Image.fromarray(np.arange(64 * 3, dtype=np.uint8).reshape(4, 16, 3)).save(texture)
+    one = albedo_image(tmp_path, strip_obj(1.0), texture)
+    assert np.array_equal(albedo_image(tmp_path, strip_obj(1.0), texture, msaa=msaa), one)
+
+
+@pytest.mark.parametrize("msaa", [2, 4, 8])
+def test_an_edge_pixel_is_the_share_of_its_samples_covered(tmp_path, msaa):
+    # A white quad to screen x = 3.6: column 3 (centre 3.5) has the samples with dx < 0.1.
+    image = render_reference(write_obj(tmp_path, "q.obj", quad_obj(-4, -0.4, -4, 4)),
+                             mode="observed-area", light_direction=TOWARD_SCREEN, msaa=msaa,
+                             **FLAT)
+    inside = sum(1 for dx, _ in MSAA_OFFSETS[msaa] if dx < 0.1)
+    assert 0 < inside < msaa
+    assert np.all(image[:, :3] == 255) and np.all(image[:, 4:] == 0)
+    assert np.all(image[:, 3] == round(255 * inside / msaa))
+
+
+@pytest.mark.parametrize("msaa", [2, 4, 8])
+def test_multisampled_shared_edges_are_watertight(tmp_path, msaa):
+    # Two triangles through pixel corners and sample positions alike: each sample covered once.
+    text = ("v -4 -4 -4\nv 4 -4 -4\nv 4 4 -4\nv -4 4 -4\nv 0.3 0.7 -4\nvn 0 0 1\n"
+            "f 1//1 2//1 5//1\nf 2//1 3//1 5//1\nf 3//1 4//1 5//1\nf 4//1 1//1 5//1\n")
+    buffers = render_reference_buffers(write_obj(tmp_path, "fan.obj", text),
+                                       mode="observed-area", light_direction=TOWARD_SCREEN,
+                                       msaa=msaa, **FLAT)
+    assert np.all(buffers["samples_covered"] == msaa) and np.all(buffers["image"] == 255)
+
+
+def test_a_multisampled_triangle_is_shaded_once_at_the_pixel_centre(tmp_path):
+    # The quad ends at screen x = 3.4, short of column 3's centre; its u is x/8 on a 256-texel
+    # ramp, extrapolated to the centre: u = 3.5/8, texel 112. Two of the four samples are
+    # covered: (112 · 2 + 0 · 2) / 4 = 56. Shading at a covered sample instead would fetch ≤ 105.
+    ramp = tmp_path / "ramp.png"
+    Image.fromarray(np.repeat(np.arange(256, dtype=np.uint8)[None, :, None], 3, axis=2)).save(ramp)
+    image = albedo_image(tmp_path, strip_obj(3.4 / 8, x1=-0.6), ramp, msaa=4)
+    assert sum(1 for dx, _ in MSAA_OFFSETS[4] if dx < -0.1) == 2
+    assert np.all(image[:, 3] == 56)
+    assert image[0, 2, 0] == 2.5 / 8 * 256  # column 2, fully covered, texel 80
+
+
+def test_sample_offsets_must_match_the_count_and_the_grid(tmp_path):
+    obj = write_obj(tmp_path, "q.obj", quad_obj(-4, 4, -4, 4))
+    with pytest.raises(ValueError, match="4 samples need 4 offsets"):
+        render_reference(obj, msaa=4, msaa_offsets=[(0, 0)], **FLAT)
+    with pytest.raises(ValueError, match="1/256-pixel grid"):
+        render_reference(obj, msaa=2, msaa_offsets=[(0.1, 0), (-0.1, 0)], **FLAT)
