@@ -425,8 +425,8 @@ def format_table(result: dict) -> str:
                                                      for k, v in result["modes"].items()))
     gl = result.get("llvmpipe")
     if gl:
-        lines.append(f"llvmpipe, each renderer in its own process, {gl['machine']['threads']} "
-                     f"threads each, rounds alternated ({gl['command']}):")
+        lines.append(f"llvmpipe, each renderer in its own process with "
+                     f"{gl['machine']['threads']} thread(s), rounds alternated ({gl['command']}):")
     for run in gl["runs"] if gl else []:
         median = run["median_ms"]
         width, height = run["size"]

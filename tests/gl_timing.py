@@ -107,7 +107,7 @@ def _child(args: argparse.Namespace) -> int:
         start = clock()
         render(FRAME_STEP_S * i)
         spent.append((clock() - start) * 1e3)
-    print(json.dumps({"ms": spent, **facts}))
+    print(json.dumps({"ms": spent, "pid": os.getpid(), **facts}))
     return 0
 
 
@@ -155,10 +155,10 @@ def time_size(scene: str | None, size: tuple[int, int], frames: int, warmup: int
             report = run_child(name, scene, size, frames, warmup, threads, msaa, texture_filter)
             every[name] += report["ms"]
             entry[name] = {"median_ms": statistics.median(report["ms"]),
-                           "min_ms": min(report["ms"]),
+                           "min_ms": min(report["ms"]), "pid": report["pid"],
                            "other_processes_cpu_share": report["other_processes_cpu_share"]}
             facts[name] = {k: v for k, v in report.items()
-                           if k not in ("ms", "other_processes_cpu_share")}
+                           if k not in ("ms", "pid", "other_processes_cpu_share")}
         per_round.append(entry)
     median = {name: statistics.median(values) for name, values in every.items()}
     return {
@@ -174,6 +174,8 @@ def time_size(scene: str | None, size: tuple[int, int], frames: int, warmup: int
         "round_ratios": [r["rastercli"]["median_ms"] / r["llvmpipe"]["median_ms"]
                          for r in per_round],
         "gl": facts["llvmpipe"]["gl"],
+        "threads": {"rastercli": facts["rastercli"]["threads"],
+                    "llvmpipe": facts["llvmpipe"]["LP_NUM_THREADS"]},
     }
 
 

@@ -136,7 +136,7 @@ def test_the_llvmpipe_comparison_is_carried_into_the_json(tmp_path, monkeypatch)
                                        "--size", "32x24", "--llvmpipe", "gl.json",
                                        "--json", "out.json"])
     assert result.exit_code == 0, result.output
-    assert "llvmpipe, each renderer in its own process, 2 threads each, rounds alternated " \
+    assert "llvmpipe, each renderer in its own process with 2 thread(s), rounds alternated " \
            "(python tests/gl_timing.py --sizes 640x480):" in result.output
     assert "  default 640×480, 3 rounds: rastercli 4.20 ms (4.00–4.50), llvmpipe 3.10 ms " \
            "(3.00–3.30): ratio 1.35" in result.output

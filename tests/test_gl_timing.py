@@ -1,0 +1,60 @@
+"""tests/gl_timing.py end to end on a tiny frame: what it records, never how fast anything is."""
+
+import json
+import os
+
+import pytest
+from click.testing import CliRunner
+
+from rastercli.cli import main as rastercli_main
+from tests import gl_timing
+
+
+@pytest.fixture(scope="module")
+def document(tmp_path_factory):
+    from tests import gl_oracle
+
+    context, reason = gl_oracle.gl_context_or_reason()
+    if context is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"CI must run the OpenGL timing check, but: {reason}")
+        pytest.skip(f"no OpenGL: {reason}")
+    path = tmp_path_factory.mktemp("timing") / "gl.json"
+    assert gl_timing.main(["--sizes", "16x12", "--frames", "3", "--warmup", "1",
+                           "--rounds", "2", "--threads", "1", "--json", str(path)]) == 0
+    return path
+
+
+def test_each_renderer_runs_in_its_own_process_per_round_with_the_same_threads(document):
+    data = json.loads(document.read_text())
+    assert data["machine"]["cores"] == os.cpu_count() and data["machine"]["cpu"]
+    assert data["machine"]["NUMBA_NUM_THREADS"] == data["machine"]["LP_NUM_THREADS"] == 1
+    assert data["command"].startswith("python tests/gl_timing.py --sizes 16x12")
+    assert [run["size"] for run in data["runs"]] == [[16, 12]]
+    pids = [r[name]["pid"] for run in data["runs"] for r in run["rounds"]
+            for name in ("rastercli", "llvmpipe")]
+    assert len(set(pids)) == len(pids) == 4 and os.getpid() not in pids
+    for run in data["runs"]:
+        assert run["threads"] == {"rastercli": 1, "llvmpipe": "1"}
+        assert len(run["rounds"]) == 2 and run["frames"] == 3
+        medians = run["median_ms"]
+        assert run["ratio_rastercli_over_llvmpipe"] == medians["rastercli"] / medians["llvmpipe"]
+        for name in ("rastercli", "llvmpipe"):
+            rounds = [r[name]["median_ms"] for r in run["rounds"]]
+            assert min(rounds) <= medians[name] <= max(rounds)
+            assert all(0 < r[name]["min_ms"] <= r[name]["median_ms"] for r in run["rounds"])
+
+
+def test_bench_carries_it_into_its_table(document, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(rastercli_main, ["bench", "--frames", "2", "--error-frames", "1",
+                                                 "--size", "16x12", "--llvmpipe", str(document)])
+    assert result.exit_code == 0, result.output
+    assert "llvmpipe, each renderer in its own process with 1 thread(s), rounds alternated" \
+        in result.output
+    assert "default 16×12, 2 rounds: rastercli" in result.output
+
+
+def test_an_option_rastercli_does_not_take_is_refused_before_any_timing():
+    with pytest.raises(SystemExit, match="--filter cubic"):
+        gl_timing.main(["--sizes", "16x12", "--filter", "cubic"])
