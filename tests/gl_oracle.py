@@ -1,4 +1,5 @@
-"""An oracle nobody here wrote: RENDER_SPEC.md on OpenGL (Mesa's llvmpipe through moderngl).
+"""An oracle nobody here wrote: the render spec (docs/render-spec.md) on OpenGL, Mesa's llvmpipe
+through moderngl.
 
 A test helper, not a runtime dependency. The rasterization (clipping, snapping, coverage, depth
 test, perspective-correct interpolation) is Mesa's; the shaders below implement the spec's

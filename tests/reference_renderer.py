@@ -1,10 +1,11 @@
 """Independent reference renderer for the render spec: a test oracle, pure numpy float64.
 
 Written from the render spec (docs/render-spec.md, the authority) and the course handout only,
-without looking at rastercli's kernels or pipeline, so that the two can disagree. Speed is secondary: triangles are looped over in
-Python and each triangle's pixel bounding box is evaluated with numpy; shading is deferred (the depth
-pass stores, per pixel, the winning primitive and its screen barycentrics; the visible pixels are shaded
-once at the end, which gives the same image as shading every depth-test pass).
+without looking at rastercli's kernels or pipeline, so that the two can disagree. Speed is
+secondary: triangles are looped over in Python and each triangle's pixel bounding box is evaluated
+with numpy; shading is deferred (the depth pass stores, per sample, the winning primitive; each
+primitive is then shaded once per pixel where it won a sample, which gives the same image as
+shading every depth-test pass).
 
 Public API
 ----------
@@ -19,7 +20,7 @@ Public API
 
 Readings of the spec
 --------------------
-Where RENDER_SPEC.md leaves a choice open, this module makes these (each is a place where rastercli
+Where the render spec leaves a choice open, this module makes these (each is a place where rastercli
 may legitimately differ; a disagreement there is a spec question, not necessarily a bug):
 
 OBJ reading
@@ -225,7 +226,7 @@ def _any_perpendicular(n):
 
 
 def load_obj_reference(path) -> dict:
-    """Read an OBJ per RENDER_SPEC 'OBJ, as read'.
+    """Read an OBJ per the render spec, "OBJ, as read".
 
     Returns a dict of float64 / int64 arrays, N deduplicated vertices, M triangles:
       positions (N,3), uvs (N,2), normals (N,3) unit (or zero), tangents (N,3) unit,

@@ -21,7 +21,7 @@ from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Light, Textures
-from tests.conftest import REPO, write_png
+from tests.conftest import REPO, skip_unless_observed_area_reads_the_normal_map, write_png
 from tests.test_against_reference import reference_of, with_mode
 from tests.test_cli import render_in_subprocess
 
@@ -530,6 +530,7 @@ def test_precision_against_the_float64_reference(mode, normal_map):
     (tests/reference_renderer.py) at a tighter bar than test_against_reference: ≥ 99.9 % of
     pixels within 1/255, at a time that test does not use. When float32 arrives, run this with
     it against the float64 setting."""
+    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     s = with_mode(load_scene(), mode, normal_map)
     diff = difference(reference_of(s, 0.5), Renderer(s).render(0.5), tolerance=1)
     assert diff.share_over_tolerance <= 0.001, diff.summary()
