@@ -1,7 +1,11 @@
 """rastercli against OpenGL on Mesa's llvmpipe, each in its own process: the speed comparison.
 
-    .venv/bin/python tests/gl_timing.py [SCENE] [--sizes 640x480,1920x1080] [--frames 60]
+    .venv/bin/python tests/gl_timing.py [SCENE ...] [--sizes 640x480,1920x1080] [--frames 60]
         [--rounds 3] [--threads 2] [--msaa K] [--filter F] [--json OUT]
+
+SCENE is a scene file or `default` (the embedded scene, also what no SCENE means); each scene is
+timed at each size. The issue's comparison is
+`tests/gl_timing.py default scenes/textured/textured.toml --json gl.json`.
 
 Measured as a user compares two programs. For each size, each renderer runs in a process of its
 own, once per round, the two alternated (rastercli, llvmpipe, rastercli, llvmpipe, ...), so that
@@ -71,7 +75,7 @@ def _configured_scene(scene_path: str | None, size: tuple[int, int], msaa: int |
     from rastercli.bench import accepts
     from rastercli.scene import override
 
-    scene = override(load_scene(scene_path), size=size)
+    scene = override(load_scene(None if scene_path == "default" else scene_path), size=size)
     options = {"msaa": msaa, "filter": texture_filter}
     for key, value in options.items():
         if value is not None and not accepts(scene, **{key: value}):
@@ -83,7 +87,7 @@ def _configured_scene(scene_path: str | None, size: tuple[int, int], msaa: int |
 def _child(args: argparse.Namespace) -> int:
     """Build one renderer, warm it up, print one JSON line: ms per timed frame and facts."""
     size = _size(args.size)
-    scene = _configured_scene(args.scene, size, args.msaa, args.filter)
+    scene = _configured_scene(args.scenes[0], size, args.msaa, args.filter)
     if args.child == "rastercli":
         import numba
 
@@ -116,14 +120,13 @@ def _size(text: str) -> tuple[int, int]:
     return width, height
 
 
-def run_child(renderer: str, scene: str | None, size: tuple[int, int], frames: int, warmup: int,
+def run_child(renderer: str, scene: str, size: tuple[int, int], frames: int, warmup: int,
               threads: int, msaa: int | None, texture_filter: str | None) -> dict:
     """Time one renderer in a fresh process; returns its report and the share of CPU time other
     processes used meanwhile."""
     command = [sys.executable, str(Path(__file__).resolve()), "--child", renderer,
                "--size", f"{size[0]}x{size[1]}", "--frames", str(frames), "--warmup", str(warmup)]
-    if scene is not None:
-        command.append(scene)
+    command.append(scene)
     if msaa is not None:
         command += ["--msaa", str(msaa)]
     if texture_filter is not None:
@@ -143,7 +146,7 @@ def run_child(renderer: str, scene: str | None, size: tuple[int, int], frames: i
     return report
 
 
-def time_size(scene: str | None, size: tuple[int, int], frames: int, warmup: int, rounds: int,
+def time_size(scene: str, size: tuple[int, int], frames: int, warmup: int, rounds: int,
               threads: int, msaa: int | None = None, texture_filter: str | None = None) -> dict:
     """Both renderers at one size, `rounds` rounds alternated, each in its own process."""
     per_round = []
@@ -162,7 +165,7 @@ def time_size(scene: str | None, size: tuple[int, int], frames: int, warmup: int
         per_round.append(entry)
     median = {name: statistics.median(values) for name, values in every.items()}
     return {
-        "scene": scene or "default",
+        "scene": scene,
         "size": list(size),
         "options": {"msaa": msaa, "filter": texture_filter},
         "triangles": facts["rastercli"]["triangles"],
@@ -181,7 +184,8 @@ def time_size(scene: str | None, size: tuple[int, int], frames: int, warmup: int
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("scene", nargs="?", help="scene file (default: the embedded scene)")
+    parser.add_argument("scenes", nargs="*", default=["default"], metavar="SCENE",
+                        help="scene files, or 'default' for the embedded scene (the default)")
     parser.add_argument("--sizes", default="640x480,1920x1080")
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--warmup", type=int, default=5)
@@ -216,13 +220,15 @@ def main(argv: list[str] | None = None) -> int:
                "NUMBA_NUM_THREADS": args.threads, "LP_NUM_THREADS": args.threads}
     print(f"{machine['cpu']}, {machine['cores']} cores; {args.threads} threads each; "
           f"{args.rounds} rounds of {args.frames} frames per renderer and size", flush=True)
-    _configured_scene(args.scene, (8, 8), args.msaa, args.filter)  # bad options fail here
+    for scene in args.scenes:  # a bad scene or option fails here, before any timing
+        _configured_scene(scene, (8, 8), args.msaa, args.filter)
     runs = []
-    for size in args.sizes.split(","):
-        run = time_size(args.scene, _size(size), args.frames, args.warmup, args.rounds,
-                        args.threads, args.msaa, args.filter)
-        runs.append(run)
-        print(format_run(run), flush=True)
+    for scene in args.scenes:
+        for size in args.sizes.split(","):
+            run = time_size(scene, _size(size), args.frames, args.warmup, args.rounds,
+                            args.threads, args.msaa, args.filter)
+            runs.append(run)
+            print(format_run(run), flush=True)
     if args.json:
         document = {"method": "own process per renderer per round, rounds alternated",
                     "command": command, "machine": machine, "runs": runs}

@@ -8,6 +8,9 @@ from click.testing import CliRunner
 
 from rastercli.cli import main as rastercli_main
 from tests import gl_timing
+from tests.conftest import REPO
+
+TEXTURED = REPO / "scenes" / "textured" / "textured.toml"
 
 
 @pytest.fixture(scope="module")
@@ -20,8 +23,9 @@ def document(tmp_path_factory):
             pytest.fail(f"CI must run the OpenGL timing check, but: {reason}")
         pytest.skip(f"no OpenGL: {reason}")
     path = tmp_path_factory.mktemp("timing") / "gl.json"
-    assert gl_timing.main(["--sizes", "16x12", "--frames", "3", "--warmup", "1",
-                           "--rounds", "2", "--threads", "1", "--json", str(path)]) == 0
+    assert gl_timing.main(["default", str(TEXTURED), "--sizes", "16x12", "--frames", "3",
+                           "--warmup", "1", "--rounds", "2", "--threads", "1",
+                           "--json", str(path)]) == 0
     return path
 
 
@@ -29,11 +33,13 @@ def test_each_renderer_runs_in_its_own_process_per_round_with_the_same_threads(d
     data = json.loads(document.read_text())
     assert data["machine"]["cores"] == os.cpu_count() and data["machine"]["cpu"]
     assert data["machine"]["NUMBA_NUM_THREADS"] == data["machine"]["LP_NUM_THREADS"] == 1
-    assert data["command"].startswith("python tests/gl_timing.py --sizes 16x12")
-    assert [run["size"] for run in data["runs"]] == [[16, 12]]
+    assert data["command"].startswith(f"python tests/gl_timing.py default {TEXTURED}")
+    assert [(run["scene"], run["size"]) for run in data["runs"]] == [
+        ("default", [16, 12]), (str(TEXTURED), [16, 12])]
+    assert [run["triangles"] for run in data["runs"]][1] == 12096
     pids = [r[name]["pid"] for run in data["runs"] for r in run["rounds"]
             for name in ("rastercli", "llvmpipe")]
-    assert len(set(pids)) == len(pids) == 4 and os.getpid() not in pids
+    assert len(set(pids)) == len(pids) == 8 and os.getpid() not in pids
     for run in data["runs"]:
         assert run["threads"] == {"rastercli": 1, "llvmpipe": "1"}
         assert len(run["rounds"]) == 2 and run["frames"] == 3
