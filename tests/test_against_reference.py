@@ -1,21 +1,25 @@
 """rastercli against the independent float64 reference (tests/reference_renderer.py), written
 from the render spec alone, on models and views it was not tuned on: the embedded vehicle, a lumpy
 blob with mirrored UVs and TGA maps, and a camera inside the blob so that triangles cross the near
-plane and every screen edge. The bar is that of a faithful implementation:
-≥ 99.9 % of pixels within 2/255 and PSNR ≥ 38 dB."""
+plane and every screen edge. The bar is tests/bars.py's REFERENCE, what the README claims:
+≥ 99.99 % of pixels within 1/255, PSNR ≥ 80 dB, and no bias (mean signed difference within
+±0.001/255 per channel)."""
 
 import dataclasses
 
 import pytest
 
 from rastercli import Renderer, load_scene
-from rastercli.compare import difference
-from rastercli.scene import Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle
+from rastercli.bench import accepts
+from rastercli.scene import (Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle,
+                             override)
+from tests.bars import REFERENCE
+from tests.conftest import REPO, skip_unless_observed_area_reads_the_normal_map
 from tests.models import write_blob, write_maps
 from tests.reference_renderer import load_obj_reference, render_reference
 
 MODES = ["observed-area", "diffuse", "specular", "combined", "depth"]
-CASES = [(mode, True) for mode in MODES] + [(m, False) for m in ("diffuse", "specular", "combined")]
+CASES = [(mode, True) for mode in MODES] + [(m, False) for m in MODES if m != "depth"]
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +40,8 @@ def blob_scene(mesh, textures, camera, size=(320, 240)):
     )
 
 
-def reference_of(scene, t, reference_mesh=None):
+def reference_of(scene, t, texture_filter=None):
+    """The reference's frame of a rastercli scene; texture_filter overrides the scene's."""
     s = scene
     return render_reference(
         s.vehicle.mesh, width=s.render.width, height=s.render.height, t=t,
@@ -45,19 +50,25 @@ def reference_of(scene, t, reference_mesh=None):
         yaw=s.vehicle.yaw, scale=s.vehicle.scale, rotation_speed=s.vehicle.rotation_speed,
         rotate=s.vehicle.rotate, light_direction=s.light.direction,
         light_intensity=s.light.intensity, mode=s.shading.mode,
-        # Observed area needs no uv, so no normal map (render spec, "Attributes").
-        normal_map=s.shading.normal_map and s.shading.mode not in ("observed-area", "depth"),
+        normal_map=s.shading.normal_map,
         shininess=s.shading.shininess, ambient=s.shading.ambient,
         background=s.render.background, cull=s.render.cull,
+        texture_filter=texture_filter or s.render.filter, msaa=getattr(s.render, "msaa", 1),
+        msaa_offsets=_msaa_offsets(s),
         **{kind: getattr(s.vehicle.textures, kind) for kind in ("diffuse", "normal", "specular", "gloss")},
     )
 
 
+def _msaa_offsets(scene):
+    """rastercli's sample positions where it says them (RenderSettings.msaa_offsets(), pixels
+    from the centre, y down), else the reference's own standard ones."""
+    offsets = getattr(scene.render, "msaa_offsets", None)
+    return offsets() if callable(offsets) and getattr(scene.render, "msaa", 1) > 1 else None
+
+
 def assert_agrees(scene, t):
-    expected = reference_of(scene, t)
-    actual = Renderer(scene).render(t)
-    result = difference(expected, actual, tolerance=2)
-    assert result.share_over_tolerance <= 0.001 and result.psnr_db >= 38.0, result.summary()
+    skip_unless_observed_area_reads_the_normal_map(scene.shading.mode, scene.shading.normal_map)
+    REFERENCE.check(reference_of(scene, t), Renderer(scene).render(t))
 
 
 def with_mode(scene, mode, normal_map):
@@ -88,3 +99,35 @@ def test_the_default_scene(mode, normal_map, t):
     if not scene.vehicle.mesh.exists():
         pytest.skip("the embedded vehicle is not generated yet")
     assert_agrees(with_mode(scene, mode, normal_map), t=t)
+
+
+# The quality settings, on the default scene and on the textured one (big maps, minified detail).
+TEXTURED = REPO / "scenes" / "textured" / "textured.toml"
+
+
+def quality_scene(name):
+    if name == "default":
+        return load_scene()
+    return override(load_scene(TEXTURED), size=(480, 270))
+
+
+def with_render(scene, **settings):
+    if not accepts(scene, **settings):
+        shown = ", ".join(f"{k} = {v!r}" for k, v in settings.items())
+        pytest.skip(f"rastercli's RenderSettings does not take {shown} yet")
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **settings))
+
+
+@pytest.mark.parametrize("name", ["default", "textured"])
+@pytest.mark.parametrize("texture_filter", ["bilinear", "trilinear"])
+def test_texture_filters_agree(name, texture_filter):
+    assert_agrees(with_render(quality_scene(name), filter=texture_filter), t=0.5)
+
+
+@pytest.mark.parametrize("msaa", [2, 4, 8])
+def test_multisampling_agrees(msaa):
+    assert_agrees(with_render(quality_scene("default"), msaa=msaa), t=0.5)
+
+
+def test_multisampled_trilinear_agrees_on_the_textured_scene():
+    assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="trilinear"), t=0.5)
