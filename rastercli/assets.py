@@ -192,6 +192,21 @@ def _libraries(scene: Scene, index: int, part: Part, mesh: Mesh) -> dict[str, Mt
     return found
 
 
+def material_files(scene: Scene) -> list[Path]:
+    """Every .mtl file the vehicle's OBJs name and every map those files name, in order of part
+    and statement: the files besides the scene's own whose bytes can change a frame."""
+    geometry = load_geometry(scene)
+    files: list[Path] = []
+    for index, (part, mesh) in enumerate(zip(scene.vehicle.pieces(), geometry.parts)):
+        if not mesh.material_libraries:
+            continue
+        folder = Path(part.mesh).parent
+        files.extend(folder / text.replace("\\", "/") for text, _ in mesh.material_libraries)
+        for material in _libraries(scene, index, part, mesh).values():
+            files.extend(material.maps[kind] for kind in sorted(material.maps))
+    return files
+
+
 def _image(value: Path, where: Callable[[str], Exception]) -> np.ndarray:
     try:
         data = Path(value).read_bytes()

@@ -4,7 +4,8 @@ pixels, and rastercli's version.
 A scene's making is its values after the command line's overrides (every field of every table:
 size, samples, mode, normal map, rotation, ...) with each file it names replaced by the SHA-256 of
 the file's bytes, so that a scene moved to another folder makes the same frames and an edited map
-does not. Its digest is the SHA-256 of that, with rastercli's version, as canonical JSON.
+does not. The .mtl files the meshes name, and the maps those name, count as the scene's files.
+Its digest is the SHA-256 of that, with rastercli's version, as canonical JSON.
 
 A frame file carries the digest and its scene time in a PNG tEXt chunk with the keyword
 "rastercli" (PNG spec, 11.3.4.3), as compact JSON: {"making": "<64 hex digits>", "t": 0.1}.
@@ -56,10 +57,13 @@ def _plain(value: Any) -> Any:
 
 def scene_making(scene: Scene) -> dict[str, Any]:
     """The scene's values with file contents for file names (see the module's docstring)."""
+    from rastercli.assets import material_files
+
     values = _plain(scene)
     for name in _NOT_PIXELS:
         values.pop(name)
-    return {"rastercli": _version(), "scene": values}
+    return {"rastercli": _version(), "scene": values,
+            "material_files": [_file_digest(path) for path in material_files(scene)]}
 
 
 def making_digest(making: dict[str, Any]) -> str:

@@ -130,3 +130,28 @@ def test_encode_takes_frames_without_provenance_but_not_a_mixture(twelve_frames,
     result = run_cli("encode", mixed, "-o", tmp_path / "mixed.mp4")
     assert result.exit_code == 1
     assert "frame_0005.png was made differently from frame_0000.png" in result.output
+
+
+def test_the_making_follows_the_mtl_and_the_maps_it_names(tmp_path):
+    """A frame of an OBJ with materials is made by its .mtl and by every map that names: an
+    edited map or .mtl makes other frames, the same bytes elsewhere the same ones."""
+    import shutil
+
+    from tests.conftest import REPO
+
+    def making_of(folder):
+        (folder / "boxes.toml").write_text('[vehicle]\nmesh = "boxes.obj"\n')
+        return making_digest(scene_making(load_scene(folder / "boxes.toml")))
+
+    first = tmp_path / "a"
+    shutil.copytree(REPO / "scenes" / "models" / "boxes", first)
+    digest = making_of(first)
+    second = tmp_path / "b"
+    shutil.copytree(first, second)
+    assert making_of(second) == digest
+    with open(second / "blue.png", "ab") as image:
+        image.write(b"\0")
+    assert making_of(second) != digest
+    shutil.copy(first / "blue.png", second / "blue.png")
+    (second / "boxes.mtl").write_text((first / "boxes.mtl").read_text().replace("Ns 50", "Ns 51"))
+    assert making_of(second) != digest
