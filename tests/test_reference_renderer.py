@@ -273,7 +273,7 @@ def test_malformed_obj_names_file_and_line(tmp_path, line):
         load_obj_reference(path)
 
 
-# Quality settings: mipmaps and trilinear filtering, multisampling (render spec, "Quality settings").
+# Quality settings: mipmaps and trilinear filtering, multisampling (render spec, "Quality settings beyond the handout").
 
 def test_mipmap_levels_are_overlap_weighted_box_averages_rounded_half_to_even():
     levels = mipmap_levels(np.array([[1, 2], [3, 4]], float)[..., None].repeat(3, axis=2))
