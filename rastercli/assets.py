@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from rastercli.errors import AssetError, MeshError, SceneError
+from rastercli.errors import AssetError, MeshError, RastercliError, SceneError
 from rastercli.framing import framed_camera
 from rastercli.materials import Material, MapValue
 from rastercli.mesh import Mesh, parse_obj, smooth_normals
@@ -194,15 +194,23 @@ def _libraries(scene: Scene, index: int, part: Part, mesh: Mesh) -> dict[str, Mt
 
 def material_files(scene: Scene) -> list[Path]:
     """Every .mtl file the vehicle's OBJs name and every map those files name, in order of part
-    and statement: the files besides the scene's own whose bytes can change a frame."""
-    geometry = load_geometry(scene)
+    and statement: the files besides the scene's own whose bytes can change a frame. What cannot
+    be read is left out here: the Renderer reports it, when and if the mode needs it."""
+    try:
+        geometry = load_geometry(scene)
+    except RastercliError:
+        return []
     files: list[Path] = []
     for index, (part, mesh) in enumerate(zip(scene.vehicle.pieces(), geometry.parts)):
         if not mesh.material_libraries:
             continue
         folder = Path(part.mesh).parent
         files.extend(folder / text.replace("\\", "/") for text, _ in mesh.material_libraries)
-        for material in _libraries(scene, index, part, mesh).values():
+        try:
+            libraries = _libraries(scene, index, part, mesh)
+        except RastercliError:
+            continue
+        for material in libraries.values():
             files.extend(material.maps[kind] for kind in sorted(material.maps))
     return files
 
