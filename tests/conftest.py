@@ -117,3 +117,28 @@ def skip_unless_observed_area_reads_the_normal_map(mode: str, normal_map: bool) 
     if mode == "observed-area" and normal_map and not observed_area_reads_the_normal_map():
         pytest.skip("rastercli's observed area ignores the normal map (the render spec's "
                     "PixelShading says it reads it): waits for the shading change")
+
+
+@pytest.fixture
+def run(tmp_path, monkeypatch):
+    """The command line in a folder of the test's own: run("render", "-o", "x.png")."""
+    from click.testing import CliRunner
+
+    from rastercli.cli import main
+
+    monkeypatch.chdir(tmp_path)
+
+    def invoke(*args):
+        return CliRunner().invoke(main, [str(a) for a in args])
+
+    return invoke
+
+
+def load_module(path: Path, name: str):
+    """A generator script of the repository (not a package module) imported from its file."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -7,23 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from PIL import Image
 
 from rastercli import Renderer, load_scene
-from rastercli.cli import main
 from rastercli.scene import HANDOUT_MODES, override
 from tests.conftest import REPO
-
-
-@pytest.fixture
-def run(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-
-    def invoke(*args):
-        return CliRunner().invoke(main, [str(a) for a in args])
-
-    return invoke
 
 
 def read(path):

@@ -1,22 +1,9 @@
 """A bare OBJ on the command line: render, animate and init --mesh make the same framed scene."""
 
 import numpy as np
-import pytest
-from click.testing import CliRunner
 from PIL import Image
 
-from rastercli.cli import main
 from tests.models import write_offset_box
-
-
-@pytest.fixture
-def run(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-
-    def invoke(*args):
-        return CliRunner().invoke(main, [str(a) for a in args])
-
-    return invoke
 
 
 def covered(path):

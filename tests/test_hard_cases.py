@@ -8,7 +8,6 @@ files are what it writes.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 from pathlib import Path
 
@@ -21,7 +20,8 @@ from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Light, Textures
-from tests.conftest import REPO, skip_unless_observed_area_reads_the_normal_map, write_png
+from tests.conftest import REPO, load_module, skip_unless_observed_area_reads_the_normal_map, \
+    write_png
 from tests.test_against_reference import reference_of, with_mode
 from tests.test_cli import render_in_subprocess
 
@@ -29,10 +29,7 @@ HARD = REPO / "scenes" / "hard"
 
 
 def _load_generator():
-    spec = importlib.util.spec_from_file_location("make_hard_cases", HARD / "make_hard_cases.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module(HARD / "make_hard_cases.py", "make_hard_cases")
 
 
 GEN = _load_generator()

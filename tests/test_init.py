@@ -2,26 +2,13 @@
 
 import dataclasses
 
-import pytest
-from click.testing import CliRunner
 
 from rastercli.assets import resolve_scene, scene_for_mesh
-from rastercli.cli import main
 from rastercli.scene import DATA_DIR, load_scene
 from tests.models import write_offset_box
 
 TEMPLATE = ["scene.toml", "vehicle.obj", "vehicle_diffuse.png", "vehicle_gloss.png",
             "vehicle_normal.png", "vehicle_specular.png"]
-
-
-@pytest.fixture
-def run(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-
-    def invoke(*args):
-        return CliRunner().invoke(main, [str(a) for a in args])
-
-    return invoke
 
 
 def contents(folder):

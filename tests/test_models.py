@@ -1,23 +1,19 @@
 """The example models of scenes/models/ are what scenes/models/make_models.py writes, and each
 loads as the scene `rastercli render` makes of it."""
 
-import importlib.util
 
 import pytest
 
 from rastercli import load_scene
 from rastercli.assets import load_vehicle, resolve_scene, scene_for_mesh
 from rastercli.pipeline import maps_needed
-from tests.conftest import REPO
+from tests.conftest import REPO, load_module
 
 MODELS = REPO / "scenes" / "models"
 
 
 def make_models():
-    spec = importlib.util.spec_from_file_location("make_models", MODELS / "make_models.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module(MODELS / "make_models.py", "make_models")
 
 
 def test_committed_models_are_what_the_generator_writes(tmp_path):
