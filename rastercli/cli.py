@@ -16,10 +16,21 @@ from typing import Callable, Iterator
 
 import click
 
-from rastercli.animate import DEFAULT_CRF
 from rastercli.errors import RastercliError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
+
+
+def check_output_path(path: Path) -> None:
+    """The rule of every command's -o: missing folders are created; a path that cannot be
+    written (a file on the way, a folder not writable) is a usage error, exit 2."""
+    from rastercli.output import check_writable
+
+    try:
+        check_writable(path)
+    except RastercliError as exc:
+        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+
 
 @contextlib.contextmanager
 def library_errors() -> Iterator[None]:
@@ -28,6 +39,18 @@ def library_errors() -> Iterator[None]:
         yield
     except RastercliError as exc:
         raise click.ClickException(str(exc)) from None
+
+
+def warn_if_never_in_view(scene: Scene, times: list[float], consequence: str) -> None:
+    """One line on stderr when the model is outside the view at every one of `times`: once for
+    a whole sequence, since a turntable may leave the view for a while. The exit status stays 0."""
+    from rastercli.pipeline import Renderer
+
+    with library_errors():
+        renderer = Renderer(scene)  # the mesh comes from the asset cache
+    if not any(renderer.in_view(t) for t in times):
+        click.echo("warning: the model is outside the view (behind the camera, past camera.far "
+                   f"or beyond an image edge) {consequence}", err=True)
 
 
 def parse_size(ctx: click.Context | None, param: click.Parameter | None,
@@ -78,7 +101,8 @@ def scene_options(allow_all: bool) -> Callable:
                          help="Image size in pixels, e.g. 1920x1080. Default: the scene's."),
             click.option("--samples", type=click.Choice(["1", "4", "16"]),
                          help="Samples per pixel (anti-aliasing). Default: the scene's."),
-            click.option("--filter", "texture_filter", type=click.Choice(["nearest", "bilinear"]),
+            click.option("--filter", "texture_filter",
+                         type=click.Choice(["nearest", "bilinear", "trilinear"]),
                          help="Texture filtering. Default: the scene's."),
             MSAA_OPTION,
         ]
@@ -92,12 +116,23 @@ def scene_options(allow_all: bool) -> Callable:
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
                 texture_filter: str | None = None, msaa: str | None = None) -> Scene:
-    """Load the scene (or the default) and apply the command-line overrides."""
+    """Load the scene (or the default, or a scene made for a bare .obj), apply the command-line
+    overrides, and resolve what needs the mesh (a "center" pivot, a framed camera)."""
+    from rastercli.assets import resolve_scene, scene_for_mesh
+
     with library_errors():
-        scene = load_scene(scene_path)
-        return override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
-                        samples=int(samples) if samples else None, filter=texture_filter,
-                        msaa=int(msaa) if msaa else None)
+        if scene_path is not None and scene_path.suffix.lower() == ".obj":
+            scene, notes = scene_for_mesh(scene_path)
+            overridden = {"mode": mode, "normal_map": normal_map}
+            for what, note in notes.items():
+                if overridden[what] is None:
+                    click.echo(f"{scene_path}: {note}", err=True)
+        else:
+            scene = load_scene(scene_path)
+        scene = override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
+                          samples=int(samples) if samples else None, filter=texture_filter,
+                          msaa=int(msaa) if msaa else None)
+        return resolve_scene(scene)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -114,7 +149,8 @@ def main() -> None:
 @main.command()
 @scene_options(allow_all=True)
 @click.option("-o", "--output", type=click.Path(path_type=Path),
-              help="PNG file to write. Default: <scene name>.png in the current folder.")
+              help="PNG file to write; missing folders are created. Default: <scene name>.png "
+                   "in the current folder.")
 @click.option("--time", "t", type=float, default=0.0, show_default=True, callback=finite_float,
               help="Time in seconds: the vehicle has turned by rotation_speed × time.")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
@@ -122,10 +158,14 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
            texture_filter: str | None, msaa: str | None, output: Path | None, t: float) -> None:
     """Render one frame of SCENE to a PNG.
 
-    Without SCENE, the embedded default: the course's final-result scene and vehicle.
+    Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
+    be a model (.obj) instead: it is shown with its .mtl materials, framed at every angle of its
+    turn, in the richest mode its materials allow (`rastercli init DIR --mesh MODEL.obj` writes
+    that scene out to edit).
     """
-    from rastercli.output import PNG_SUFFIX, check_writable, contact_sheet, write_png
+    from rastercli.output import PNG_SUFFIX, contact_sheet, write_png
     from rastercli.pipeline import Renderer, check_buffer_memory
+    from rastercli.provenance import KEYWORD, frame_text, making_digest, scene_making
 
     sheet = mode == "all"
     scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
@@ -134,40 +174,102 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
                                  param_hint="'-o' / '--output'")
+    check_output_path(out)
     started = time.perf_counter()
     with library_errors():
-        check_writable(out)
         if sheet:
             check_buffer_memory(scene.render.width, scene.render.height, images=len(HANDOUT_MODES))
             images = [Renderer(override(scene, mode=m)).render(t) for m in HANDOUT_MODES]
-            image = contact_sheet(images, list(HANDOUT_MODES))
+            image, text = contact_sheet(images, list(HANDOUT_MODES)), None
         else:
             image = Renderer(scene).render(t)
-        write_png(out, image)
+            # As the frame at t of `animate` carries it (rastercli.provenance).
+            text = {KEYWORD: frame_text(making_digest(scene_making(scene)), t)}
+        write_png(out, image, text)
     height, width = image.shape[:2]
     what = "the four handout modes" if sheet else scene.shading.mode
+    warn_if_never_in_view(scene, [t], f"at t = {t:g} s: {out} shows only the background")
     click.echo(f"wrote {out} ({width}×{height}, {what}, t = {t:g} s) "
                f"in {time.perf_counter() - started:.2f} s")
 
 
+_INIT_HEADER = """rastercli scene for {mesh}, written by `rastercli init --mesh`: every value
+it decided is a key below, to pin or change. The camera frames the model's whole turn (set
+camera.frame = true and remove position, target, near and far to place it again from elevation
+and margin); pivot is the centre of the mesh's bounding box, in the OBJ file's coordinates;
+shading.mode and normal_map are the richest that every material of the .mtl can give."""
+
+
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--force", is_flag=True, help="Overwrite files of the same names in FOLDER.")
-def init(folder: Path, force: bool) -> None:
-    """Write the default scene (scene.toml) and its vehicle into FOLDER, to edit."""
-    assets = sorted(p for p in DATA_DIR.iterdir() if p.name.startswith("vehicle") and p.is_file())
-    targets = [folder / "scene.toml"] + [folder / p.name for p in assets]
-    existing = [str(p) for p in targets if p.exists()]
-    if existing and not force:
-        raise click.ClickException(f"{existing[0]} exists already; use --force to overwrite")
+@click.option("--mesh", "mesh_path", metavar="MODEL.obj",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Write a scene.toml for this OBJ (and its .mtl and maps, where they are) "
+                   "instead of the default scene and vehicle; no file of the model is copied.")
+@click.option("--force", is_flag=True,
+              help="Replace FOLDER/scene.toml if it exists. init never replaces any other "
+                   "file: a vehicle.obj or vehicle_*.png already in FOLDER that differs from "
+                   "the template's is refused, with or without --force.")
+def init(folder: Path, mesh_path: Path | None, force: bool) -> None:
+    """Write a scene to edit into FOLDER: the default scene (scene.toml) with a copy of its
+    vehicle, or with --mesh a scene.toml that shows MODEL.obj framed.
+
+    Every file is checked before any is written, and all are written or none.
+    """
+    from rastercli.output import temporary_file
+
+    scene_file = folder / "scene.toml"
+    if mesh_path is None:
+        assets = sorted(p for p in DATA_DIR.iterdir()
+                        if p.name.startswith("vehicle") and p.is_file())
+        files = {scene_file: DEFAULT_SCENE_PATH.read_bytes()}
+        files.update({folder / p.name: p.read_bytes() for p in assets})
+    else:
+        from rastercli.assets import resolve_scene, scene_for_mesh
+        from rastercli.scene import scene_to_toml
+
+        with library_errors():
+            scene = resolve_scene(scene_for_mesh(mesh_path)[0])
+        header = _INIT_HEADER.format(mesh=mesh_path.name)
+        text = scene_to_toml(scene, folder.resolve() if folder.exists() else
+                             Path.cwd() / folder, header)
+        files = {scene_file: text.encode()}
+    # The template's own files already there are left as they are; anything else of theirs is
+    # the user's, and is never replaced.
+    kept = [p for p in files if p != scene_file and p.is_file() and p.read_bytes() == files[p]]
+    theirs = [p for p in files if p != scene_file and p.exists() and p not in kept]
+    replaced = [scene_file] if scene_file.exists() else []
+    if theirs:
+        named = ", ".join(str(p) for p in replaced + theirs)
+        raise click.ClickException(
+            f"{named} exist already; init never replaces "
+            f"{', '.join(p.name for p in theirs)}, which differ from the template's files: "
+            f"use another folder")
+    if replaced and (not force or scene_file.is_dir()):
+        raise click.ClickException(f"{scene_file} exists already; use --force to overwrite")
+    for path in kept:
+        del files[path]
+    created = not folder.exists()
+    temporaries: list[Path] = []
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for source, target in zip([DEFAULT_SCENE_PATH] + assets, targets):
-            shutil.copyfile(source, target)
+        for path, data in files.items():
+            fd, temporary = temporary_file(path)
+            temporaries.append(temporary)
+            with open(fd, "wb") as handle:
+                handle.write(data)
+        for temporary, path in zip(temporaries, files):
+            temporary.replace(path)
     except OSError as exc:
+        for temporary in temporaries:
+            temporary.unlink(missing_ok=True)
+        if created:
+            shutil.rmtree(folder, ignore_errors=True)
         raise click.ClickException(f"cannot write into {str(folder)!r}: {exc.strerror or exc}")
-    click.echo(f"wrote {targets[0]} and {len(assets)} vehicle files; "
-               f"render it with: rastercli render {targets[0]}")
+    what = (f"for {mesh_path}" if mesh_path is not None
+            else f"and {len(files) - 1} vehicle files" if len(files) > 1 else "")
+    click.echo(f"wrote {scene_file} {what}".rstrip()
+               + f"; render it with: rastercli render {scene_file}")
 
 
 @main.command()
@@ -196,12 +298,15 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
           llvmpipe_path: Path | None, msaa: str | None) -> None:
     """Measure speed against error for SCENE (default: the embedded scene).
 
-    For 1, 4 and 16 samples per pixel with nearest and bilinear filtering: the median and
-    minimum ms per frame (steady state) and the error against a ground truth of 64 samples,
-    bilinear, float64 (RMSE, PSNR, mean FLIP when flip-evaluator is installed); then the time
-    per stage and per shading mode of the default configuration.
+    For 1, 4 and 16 samples per pixel and multisampling 2, 4 and 8, with each texture filter
+    (and each precision, where there is a choice): the median and minimum ms per frame (steady
+    state), the error against a ground truth of 64 samples, bilinear, float64 (RMSE, PSNR, mean
+    FLIP when flip-evaluator is installed) and the temporal error (RMSE of the frame-to-frame
+    change against the truth's); then the time per stage and per shading mode of the default
+    configuration. A missing map or matplotlib (for --plot) fails before any work.
     """
-    from rastercli.bench import format_table, run_bench, write_json, write_plot
+    from rastercli.bench import (format_table, require_matplotlib, run_bench, write_json,
+                                 write_plot)
     from rastercli.output import check_writable
 
     scene = build_scene(scene_path, None, None, None, size, msaa=msaa)
@@ -209,6 +314,8 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
         for path in (json_path, plot_path):
             if path is not None:
                 check_writable(path)
+        if plot_path is not None:
+            require_matplotlib()
         result = run_bench(scene, frames=frames, error_frames=error_frames, scaling=scaling,
                            startup=startup, llvmpipe=llvmpipe_path,
                            progress=lambda line: click.echo(line, err=True))
@@ -229,25 +336,38 @@ def positive_finite(ctx: click.Context | None, param: click.Parameter | None,
 
 
 class _Progress:
-    """The progress bar on stderr when it is a terminal (and not --quiet); otherwise nothing."""
+    """click's progress bar on stderr when it is a terminal (and not --quiet): the frames this run
+    renders, the time left and frames per second; otherwise nothing."""
 
     def __init__(self, quiet: bool):
-        self.enabled = not quiet and sys.stderr.isatty()
-        self.bar = None
+        self.hidden = quiet or not sys.stderr.isatty()
+        self.bar: click.progressbar | None = None
+        self._started = 0.0
 
     def start(self, kept: int, total: int) -> None:
-        if self.enabled:
-            from rastercli.animate import ProgressBar
+        label = f"{kept} kept, rendering" if kept else "rendering"
+        self._started = time.perf_counter()
+        self.bar = click.progressbar(length=total - kept, label=label, show_pos=True,
+                                     show_eta=False, item_show_func=self._info, info_sep=" ",
+                                     bar_template="%(label)s [%(bar)s] %(info)s", width=28,
+                                     file=sys.stderr, hidden=self.hidden)
+        self.bar.__enter__()
 
-            self.bar = ProgressBar(sys.stderr, total, kept)
+    def _info(self, _item: object) -> str:
+        """After the position: frames per second so far, and click's estimate of the time left."""
+        bar = self.bar
+        elapsed = time.perf_counter() - self._started
+        rate = bar.pos / elapsed if bar is not None and elapsed > 0 else 0.0
+        left = bar.format_eta() if bar is not None and bar.eta_known else "--:--:--"
+        return f"frames  {rate:5.1f} fps  {left} left"
 
     def frame(self, frame: int) -> None:
         if self.bar is not None:
-            self.bar.update()
+            self.bar.update(1)
 
     def close(self) -> None:
         if self.bar is not None:
-            self.bar.close()
+            self.bar.__exit__(None, None, None)
             self.bar = None
 
 
@@ -264,6 +384,27 @@ def _interruptible(progress: _Progress, what_remains: Callable[[], str]) -> Iter
         progress.close()
 
 
+def check_crf(crf: int | None, suffix: str | None) -> None:
+    """--crf applies to MP4 (x264's 0…51) and WebM (VP9's 0…63) only."""
+    from rastercli.animate.writers.video import VIDEO_FORMATS
+
+    if crf is None:
+        return
+    video_format = VIDEO_FORMATS.get(suffix or "")
+    if video_format is None or video_format.crf_range is None:
+        raise click.BadParameter("applies to MP4 and WebM output only", param_hint="'--crf'")
+    low, high = video_format.crf_range
+    if not low <= crf <= high:
+        raise click.BadParameter(f"must be in {low}…{high} for {suffix}, got {crf}",
+                                 param_hint="'--crf'")
+
+
+_VIDEO_HELP = ("a video: .mp4 (H.264, yuv420p, no alpha), .webm (VP9, with alpha when the "
+               "background is transparent), or an animated .gif (one palette for the whole "
+               "sequence, Floyd–Steinberg dithering), .webp or .apng, which loop forever; odd sides of "
+               "an .mp4 or .webm are padded to even by repeating the last column or row")
+
+
 @main.command()
 @scene_options(allow_all=False)
 @click.option("--seconds", type=float, required=True, callback=positive_finite,
@@ -271,44 +412,63 @@ def _interruptible(progress: _Progress, what_remains: Callable[[], str]) -> Iter
                    "t = i / fps.")
 @click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
               help="Frames per second.")
+@click.option("--turns", type=click.IntRange(-10000, 10000),
+              help="Whole turns of the vehicle over the sequence, for a seamless loop: the "
+                   "rotation speed becomes 2π·N·fps / frames, so the frame after the last would "
+                   "be the first (negative: the other way). Replaces rotation_speed; with "
+                   "--no-rotate (rotate = false) nothing turns. 0: use rotation_speed. "
+                   "Default: the scene's vehicle.turns.")
 @click.option("-o", "--output", metavar="OUT",
-              help="An .mp4 file (H.264, yuv420p; odd widths and heights are padded to even by "
-                   "repeating the last column or row); a folder, or a path ending in /, for "
+              help=f"Where the frames go: {_VIDEO_HELP}; a folder, or a path ending in /, for "
                    "frame_0000.png, frame_0001.png, …; or a PNG pattern with #### or "
-                   "{frame:04d} for the frame number, e.g. renders/car_####.png. "
-                   "Default: <scene name>.mp4 in the current folder.")
+                   "{frame:04d} for the frame number, e.g. renders/car_####.png. Missing "
+                   "folders are created. Default: <scene name>.mp4 in the current folder.")
 @click.option("--frames", "frame_range", metavar="START:END[:STEP]",
               help="Render only these frames of the sequence, END excluded. Numbers are global, "
-                   "so runs of 0:90 and 90:180 make the same files as one run.")
+                   "so runs of 0:90 and 90:180 make the same files as one run. A video of every "
+                   "STEP-th frame plays at fps / STEP: as long as the whole sequence, at the "
+                   "vehicle's real speed.")
 @click.option("--resume", is_flag=True,
-              help="Keep the frame files that already exist and decode; render the rest "
-                   "(PNG frames only).")
-@click.option("--crf", type=click.IntRange(0, 51),
-              help=f"H.264 quality, 0 (lossless) … 51 (worst); MP4 only.  "
-                   f"[default: {DEFAULT_CRF}]")
+              help="Keep the frame files that are whole and were made exactly as this run "
+                   "would make them (same scene content, options and rastercli version, which "
+                   "every frame records); render the rest again. PNG frames only: a video is "
+                   "written whole or not at all, so render frames with --resume and join them "
+                   "with `rastercli encode`.")
+@click.option("--crf", type=int,
+              help="Quality of an .mp4 (x264, 0 lossless … 51 worst, default 18) or a .webm "
+                   "(VP9, 0 … 63, default 31; a WebM with alpha is lossless).")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Render on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 "
                    "(needs rastercli[distributed]; workers must see the scene's files at the "
-                   "same paths).")
+                   "same paths, and a worker whose files differ is refused).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
             texture_filter: str | None, msaa: str | None, seconds: float, fps: float,
+            turns: int | None,
             output: str | None, frame_range: str | None, resume: bool, crf: int | None,
             scheduler: str | None, quiet: bool) -> None:
-    """Render SCENE over time into an MP4 or a sequence of PNG frames.
+    """Render SCENE over time into a video or a sequence of PNG frames.
 
-    Frame i is exactly `rastercli render --time i/fps`. Every frame file is written whole or not
-    at all, and an MP4 is moved into place only when complete: Ctrl-C (exit 130) or a crash
-    leaves complete frames only, and --resume finishes the sequence. A progress bar shows on a
-    terminal; a one-line summary ends every run.
+    Frame i is exactly `rastercli render --time i/fps` (with --turns or vehicle.turns, of the
+    scene whose rotation_speed is the one the summary names). Every frame file is written whole
+    or not at all and records what made it, and a video is moved into place only when complete:
+    Ctrl-C (exit 130) or a crash leaves complete frames only, and --resume finishes the sequence.
+    A progress bar shows on a terminal; a one-line summary ends every run.
 
     Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
+    SCENE may be a model (.obj), shown as `rastercli render MODEL.obj` shows it.
     """
-    from rastercli.animate import FrameFiles, VideoFile, animate as run_animation, \
-        check_output, parse_output, plan_frames
+    import dataclasses
+
+    from rastercli.animate import VideoFile, animate as run_animation, check_output, \
+        parse_output, plan_frames, video_fps
+    from rastercli.animate.run import frame_channels
 
     scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter, msaa)
+    if turns is not None:
+        scene = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
+                                                                       turns=turns))
     try:
         plan = plan_frames(seconds, fps)
     except ValueError as exc:
@@ -324,10 +484,17 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
     if isinstance(target, VideoFile) and resume:
-        raise click.BadParameter("needs PNG frames: an MP4 is written whole or not at all",
+        raise click.BadParameter("needs PNG frames: a video is written whole or not at all",
                                  param_hint="'--resume'")
-    if isinstance(target, FrameFiles) and crf is not None:
-        raise click.BadParameter("applies to MP4 output only", param_hint="'--crf'")
+    check_crf(crf, target.path.suffix.lower() if isinstance(target, VideoFile) else None)
+    if isinstance(target, VideoFile) and frame_channels(scene) == 4:
+        if not target.has_alpha:
+            raise click.BadParameter(f"{target.path.suffix} has no alpha channel, and the "
+                                     f"scene's background is transparent: write .webm, .webp, "
+                                     f".apng, .gif or PNG frames",
+                                     param_hint="'-o' / '--output'")
+        if crf is not None:
+            raise click.BadParameter("a WebM with alpha is lossless", param_hint="'--crf'")
     if scheduler is not None and not scheduler.strip():
         raise click.BadParameter("must be a scheduler address like tcp://host:8786",
                                  param_hint="'--scheduler'")
@@ -337,49 +504,60 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
 
     progress = _Progress(quiet)
-    written = []
 
     def remains() -> str:
         if isinstance(target, VideoFile):
             return f"{target} was not written"
-        return (f"{len(written)} new frames written to {target}; "
-                f"run again with --resume to finish")
-
-    def frame_done(frame: int) -> None:
-        written.append(frame)
-        progress.frame(frame)
+        # Counted on disk: frames kept from before, and those finished after the interrupt.
+        done = sum(target.path_of(f).is_file() for f in plan.frames)
+        return (f"{done} of {len(plan.frames)} frames are in {target}; run again with --resume "
+                f"to finish")
 
     with _interruptible(progress, remains), library_errors():
-        result = run_animation(scene, plan, target, resume=resume,
-                               crf=DEFAULT_CRF if crf is None else crf, scheduler=scheduler,
-                               on_start=progress.start, on_frame=frame_done)
+        result = run_animation(scene, plan, target, resume=resume, crf=crf, scheduler=scheduler,
+                               on_start=progress.start, on_frame=progress.frame)
     count = len(plan.frames)
+    warn_if_never_in_view(result.scene, [plan.seconds_of(frame) for frame in plan.frames],
+                          "in every frame: each shows only the background")
     kept = f", {result.kept} kept from before" if result.kept else ""
     rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
     where = f" on {scheduler}" if scheduler else ""
+    vehicle = result.scene.vehicle
+    turning = (f", {vehicle.turns} turn{'s' if abs(vehicle.turns) != 1 else ''} at "
+               f"rotation_speed {vehicle.rotation_speed:.6g}"
+               if vehicle.turns and vehicle.rotate else "")
+    played = f", plays at {video_fps(plan):g} fps" if (
+        isinstance(target, VideoFile) and plan.frames.step > 1) else ""
     click.echo(f"wrote {target} ({count} frame{'s' if count != 1 else ''}{kept}, "
-               f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps) "
-               f"in {result.seconds:.2f} s{rate}{where}")
+               f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps"
+               f"{played}{turning}) in {result.seconds:.2f} s{rate}{where}")
 
 
 @main.command()
 @click.argument("frames", metavar="FRAMES")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path),
-              help="The .mp4 to write. Default: <folder name>.mp4 in the current folder.")
-@click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
-              help="Frames per second.")
-@click.option("--crf", type=click.IntRange(0, 51), default=DEFAULT_CRF, show_default=True,
-              help="H.264 quality, 0 (lossless) … 51 (worst).")
+@click.option("-o", "--output", type=click.Path(path_type=Path),
+              help=f"The file to write: {_VIDEO_HELP}. Missing folders are created. Default: "
+                   "<folder name>.mp4 in the current folder.")
+@click.option("--fps", type=float, callback=positive_finite,
+              help="Frames per second of the sequence. Default: the rate the frames record "
+                   "(frames that `animate` or `render` wrote), else 30.")
+@click.option("--crf", type=int,
+              help="Quality of an .mp4 (x264, 0 lossless … 51 worst, default 18) or a .webm "
+                   "(VP9, 0 … 63, default 31).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
-def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) -> None:
-    """Join a finished PNG sequence into an H.264 MP4.
+def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
+           quiet: bool) -> None:
+    """Join a finished PNG sequence into a video.
 
     FRAMES is a folder of frame_0000.png, frame_0001.png, … (what `animate -o FOLDER/` writes)
-    or a pattern such as renders/car_####.png. The numbers must be consecutive; odd widths and
-    heights are padded to even by repeating the last column or row.
+    or a pattern such as renders/car_####.png. The numbers follow one step with none missing:
+    0, 1, 2, … or, as `animate --frames 0:180:10` writes them, 0, 10, 20, …, which plays at
+    fps / 10, as long as the whole sequence. Frames that record what made them must all have
+    been made the same way (one scene, one set of options, one rastercli version); the first
+    that differs is named.
     """
-    from rastercli.animate import FrameFiles, VideoFile, check_output, encode_frames, \
-        parse_output
+    from rastercli.animate import FrameFiles, encode_frames, parse_output
+    from rastercli.animate.writers.video import VIDEO_FORMATS
 
     try:
         files = parse_output(frames, "frames")
@@ -392,19 +570,36 @@ def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) 
         raise click.BadParameter(f"folder {str(files.folder)!r} does not exist",
                                  param_hint="FRAMES")
     out = output if output is not None else Path(f"{files.folder.resolve().name}.mp4")
-    if out.suffix.lower() != ".mp4":
-        raise click.BadParameter(f"must end in .mp4, got {str(out)!r}",
-                                 param_hint="'-o' / '--output'")
-    try:
-        check_output(VideoFile(out))
-    except RastercliError as exc:
-        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
+    if out.suffix.lower() not in VIDEO_FORMATS:
+        raise click.BadParameter(f"must be a .mp4, .webm, .gif, .webp or .apng file, got "
+                                 f"{str(out)!r}", param_hint="'-o' / '--output'")
+    check_crf(crf, out.suffix.lower())
+    first = next(iter(files.existing().values()), None)
+    if first is not None and not VIDEO_FORMATS[out.suffix.lower()].alpha:
+        from PIL import Image
+
+        with contextlib.suppress(OSError, SyntaxError, ValueError), Image.open(first) as image:
+            if "A" in image.mode:
+                raise click.BadParameter(f"{out.suffix} has no alpha channel, and the frames "
+                                         f"have one: write .webm, .webp, .apng or .gif",
+                                         param_hint="'-o' / '--output'")
+    check_output_path(out)
     progress = _Progress(quiet)
     with _interruptible(progress, lambda: f"{out} was not written"), library_errors():
         result = encode_frames(files, out, fps, crf, on_start=progress.start,
                                on_frame=progress.frame)
     click.echo(f"wrote {out} ({result.frames} frames, {result.width}×{result.height}, "
-               f"{fps:g} fps) in {result.seconds:.2f} s")
+               f"{result.fps:g} fps) in {result.seconds:.2f} s")
+
+
+DEFAULT_MAX_FLIP = 0.02
+
+
+class CannotJudge(click.ClickException):
+    """compare could not judge the images (its environment, not the images, is at fault): exit 2,
+    since 1 means that the images differ."""
+
+    exit_code = 2
 
 
 @main.command()
@@ -423,9 +618,11 @@ def encode(frames: str, output: Path | None, fps: float, crf: int, quiet: bool) 
               help="Fail when a larger share of the pixels (0…1) is over the tolerance.")
 @click.option("--min-psnr", type=click.FloatRange(min=0.0), default=36.0, show_default=True,
               callback=finite_float, help="Fail when the PSNR (dB, over every channel) is lower.")
-@click.option("--max-flip", type=click.FloatRange(0.0, 1.0), default=0.02, show_default=True,
+@click.option("--max-flip", type=click.FloatRange(0.0, 1.0),
+              show_default=f"{DEFAULT_MAX_FLIP} where flip-evaluator is installed",
               callback=finite_float,
-              help="Fail when the mean FLIP error (NVIDIA ꟻLIP, 0…1) is higher.")
+              help="Fail when the mean FLIP error (NVIDIA ꟻLIP, 0…1) is higher. Without the "
+                   "flip-evaluator package FLIP is not computed, and giving this exits 2.")
 @click.option("--json", "as_json", is_flag=True,
               help="Print every metric, the thresholds and the verdict as JSON (PSNR null when "
                    "the images are identical).")
@@ -436,25 +633,31 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
     Prints one line: the worst channel difference, the share of pixels over the tolerance, RMSE,
     PSNR, the mean FLIP error, and PASS or FAIL with the thresholds that failed. Images of any
     mode are compared as 8-bit RGB (alpha is dropped). FLIP needs the flip-evaluator package
-    (pip install 'rastercli[compare]').
+    (pip install 'rastercli[compare]'); without it the other metrics are judged alone.
 
-    Exit status: 0 when every threshold holds, 1 when one fails, 2 on usage errors (a missing or
-    unreadable file, different sizes). Other errors (flip-evaluator missing, DIFF.png not
-    written) exit 1 with one line on stderr.
+    Exit status: 0 when every threshold holds, 1 when one fails (only the images can cause it),
+    2 when the images could not be judged: a usage error (a missing or unreadable file,
+    different sizes), --max-flip without flip-evaluator, or DIFF.png not written.
     """
     import json
 
-    from rastercli.compare import Thresholds, compare_images, heat_map
+    from rastercli.compare import FLIP_MISSING, Thresholds, compare_images, flip_available, \
+        heat_map
     from rastercli.errors import AssetError
     from rastercli.output import PNG_SUFFIX, check_writable, write_png
     from rastercli.textures import load_texture
 
+    flip = flip_available()
+    if max_flip is not None and not flip:
+        raise CannotJudge(f"--max-flip: {FLIP_MISSING}")
+    if max_flip is None and flip:
+        max_flip = DEFAULT_MAX_FLIP
     flip_path = None
     if diff_path is not None:
         if diff_path.suffix.lower() != PNG_SUFFIX:
             raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(diff_path)!r}",
                                      param_hint="'--diff'")
-        flip_path = diff_path.with_suffix(f".flip{PNG_SUFFIX}") if as_json else None
+        flip_path = diff_path.with_suffix(f".flip{PNG_SUFFIX}") if as_json and flip else None
         try:
             for path in (diff_path, flip_path or diff_path):
                 check_writable(path)
@@ -474,13 +677,15 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
                                f"{expected_width}×{expected_height}, {str(actual_path)!r} is "
                                f"{actual_width}×{actual_height}")
 
-    with library_errors():
-        comparison = compare_images(expected, actual,
-                                    Thresholds(tolerance, max_over, min_psnr, max_flip))
+    comparison = compare_images(expected, actual,
+                                Thresholds(tolerance, max_over, min_psnr, max_flip))
+    try:
         if diff_path is not None:
             write_png(diff_path, heat_map(expected, actual))
         if flip_path is not None:
             write_png(flip_path, comparison.flip_map)
+    except RastercliError as exc:
+        raise CannotJudge(str(exc)) from None
     if as_json:
         height, width = expected.shape[:2]
         report = {"expected": str(expected_path), "actual": str(actual_path),

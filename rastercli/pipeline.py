@@ -23,13 +23,14 @@ from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_1
     guard_band_ndc
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import ScreenTriangles, setup_triangles
-from rastercli.kernels.shade import FILTER_BILINEAR, FILTER_NEAREST, Attributes, Lighting, \
+from rastercli.kernels.shade import Attributes, Lighting, \
     Quality, WorldMesh, accumulate_depth, resolve, resolve_depth, setup_attributes, shade, \
     shade_depth
 from rastercli.kernels.vertex import transform_vertices
-from rastercli.materials import MAP_KINDS
+from rastercli.materials import Material
 from rastercli.mesh import Mesh, compute_tangents, parse_obj
 from rastercli.scene import Scene
+from rastercli.texture_pool import build_texture_pool
 from rastercli.textures import decode_texture
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
@@ -41,7 +42,8 @@ MODE_TAGS = {
     "depth": kernels.MODE_DEPTH,
 }
 CULL_TAGS = {"back": kernels.CULL_BACK, "front": kernels.CULL_FRONT, "none": kernels.CULL_NONE}
-FILTER_TAGS = {"nearest": FILTER_NEAREST, "bilinear": FILTER_BILINEAR}
+FILTER_TAGS = {"nearest": kernels.FILTER_NEAREST, "bilinear": kernels.FILTER_BILINEAR,
+               "trilinear": kernels.FILTER_TRILINEAR}
 _MAPS_BY_MODE = {
     "observed-area": (),
     "depth": (),
@@ -70,23 +72,6 @@ STAGES = ("vertex", "setup", "raster", "shade")
 # Triangle setup runs over this many index ranges per thread, so one slow range does not hold up
 # the frame; the output does not depend on it.
 SETUP_CHUNKS_PER_THREAD = 4
-
-
-def _single_material_maps(textures: dict[str, np.ndarray]):
-    """One material's images as sample_map reads them: texels (T, 3) uint8, maps (1, 4, 4)
-    int64 (offset, width, height, levels; width 0 where the kind is not loaded), constants
-    (1, 4, 3) float64 (zero)."""
-    maps = np.zeros((1, len(MAP_KINDS), 4), np.int64)
-    rows = []
-    offset = 0
-    for kind, image in textures.items():
-        height, width = image.shape[:2]
-        maps[0, MAP_KINDS.index(kind)] = (offset, width, height, 1)
-        rows.append(image.reshape(-1, 3))
-        offset += width * height
-    texels = np.concatenate(rows) if rows else np.zeros((1, 3), np.uint8)
-    return (read_only(texels), read_only(maps),
-            read_only(np.zeros((1, len(MAP_KINDS), 3))))
 
 
 def maps_needed(scene: Scene) -> tuple[str, ...]:
@@ -180,8 +165,11 @@ class Renderer:
     Raises SceneError, MeshError or RenderError (all RastercliError) for bad input.
     """
 
-    def __init__(self, scene: Scene, mesh: Mesh | None = None):
-        """mesh: a mesh to render instead of reading scene.vehicle.mesh (for benchmarks)."""
+    def __init__(self, scene: Scene, mesh: Mesh | None = None,
+                 materials: list[Material] | None = None):
+        """mesh: a mesh to render instead of reading scene.vehicle.mesh (for benchmarks);
+        materials: the materials its triangle_materials index (None: one material of the
+        scene's [vehicle.textures])."""
         self.scene = scene
         self.width = scene.render.width
         self.height = scene.render.height
@@ -222,7 +210,10 @@ class Renderer:
             ambient=read_only(np.asarray(scene.shading.ambient, dtype=np.float64)),
             camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
         self._quality = Quality(filter_mode=FILTER_TAGS[scene.render.filter])
-        self._texels, self._maps, self._constants = _single_material_maps(self._textures)
+        pool = build_texture_pool(
+            materials if materials is not None else [Material(name="vehicle", **self._textures)],
+            self.maps, mipmaps=scene.render.filter == "trilinear")
+        self._texels, self._maps, self._constants = pool.texels, pool.maps, pool.constants
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
         self._transparent = scene.render.transparent
@@ -294,6 +285,17 @@ class Renderer:
         mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
         return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
                      coverage=coverage if count_coverage else None)
+
+    def in_view(self, t: float = 0.0) -> bool:
+        """Whether any of the model can reach the image at time t. False when every vertex lies
+        beyond one and the same plane of the view volume (all nearer than the near plane, which
+        includes behind the camera; all past far; all beyond one image edge): then so does every
+        triangle, and the frame is the background alone."""
+        clip_from_object = world_from_object(self.scene.vehicle, t) @ self._view_projection
+        x, y, z, w = (self.mesh.positions.astype(np.float64) @ clip_from_object[:3]
+                      + clip_from_object[3]).T
+        return not ((z < 0).all() or (z > w).all() or (x > w).all() or (x < -w).all()
+                    or (y > w).all() or (y < -w).all())
 
     def _run(self, t: float, count_coverage: bool):
         """Run every stage, once per sample; returns the image, the last pass's screen

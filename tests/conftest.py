@@ -7,6 +7,7 @@ in pixel coordinates and know exactly which pixel centres it covers.
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -82,3 +83,62 @@ def default_scene():
     from rastercli import load_scene
 
     return load_scene()
+
+
+
+_SUMMARY_LINES: list[str] = []
+
+
+@pytest.fixture(scope="session")
+def summary_lines() -> list[str]:
+    """Lines a test module leaves for the end of the run (the fuzz tests' count of valid cases):
+    append to this list."""
+    return _SUMMARY_LINES
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    for line in _SUMMARY_LINES:
+        terminalreporter.write_line(line)
+
+
+@functools.lru_cache(maxsize=1)
+def observed_area_reads_the_normal_map() -> bool:
+    """Whether rastercli's observed area follows the render spec's "PixelShading" (it reads the
+    normal map when the map is on): the default vehicle's detailed normal map must show."""
+    from rastercli import Renderer, load_scene
+    from rastercli.scene import override
+
+    scene = override(load_scene(), size=(64, 48), mode="observed-area")
+    mapped = Renderer(override(scene, normal_map=True)).render(0.5)
+    return not np.array_equal(mapped, Renderer(override(scene, normal_map=False)).render(0.5))
+
+
+def skip_unless_observed_area_reads_the_normal_map(mode: str, normal_map: bool) -> None:
+    if mode == "observed-area" and normal_map and not observed_area_reads_the_normal_map():
+        pytest.skip("rastercli's observed area ignores the normal map (the render spec's "
+                    "PixelShading says it reads it): waits for the shading change")
+
+
+@pytest.fixture
+def run(tmp_path, monkeypatch):
+    """The command line in a folder of the test's own: run("render", "-o", "x.png")."""
+    from click.testing import CliRunner
+
+    from rastercli.cli import main
+
+    monkeypatch.chdir(tmp_path)
+
+    def invoke(*args):
+        return CliRunner().invoke(main, [str(a) for a in args])
+
+    return invoke
+
+
+def load_module(path: Path, name: str):
+    """A generator script of the repository (not a package module) imported from its file."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

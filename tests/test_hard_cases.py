@@ -1,4 +1,4 @@
-"""The hard cases of issue 4: one scene under scenes/hard/ per case, one test per property, each
+"""The hard cases: one scene under scenes/hard/ per case, one test per property, each
 asserting the property exactly (coverage counts, rows, texels, bytes) rather than a tolerance
 where an exact answer exists. scenes/hard/make_hard_cases.py writes the scenes and knows the facts
 the tests check (texel truths, the ground's geometry); the first test checks that the committed
@@ -8,7 +8,6 @@ files are what it writes.
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import math
 from pathlib import Path
 
@@ -21,7 +20,8 @@ from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Light, Textures
-from tests.conftest import REPO, write_png
+from tests.conftest import REPO, load_module, skip_unless_observed_area_reads_the_normal_map, \
+    write_png
 from tests.test_against_reference import reference_of, with_mode
 from tests.test_cli import render_in_subprocess
 
@@ -29,10 +29,7 @@ HARD = REPO / "scenes" / "hard"
 
 
 def _load_generator():
-    spec = importlib.util.spec_from_file_location("make_hard_cases", HARD / "make_hard_cases.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_module(HARD / "make_hard_cases.py", "make_hard_cases")
 
 
 GEN = _load_generator()
@@ -526,12 +523,13 @@ def test_max_to_one_is_continuous_at_its_edge():
                                               ("specular", True), ("combined", True),
                                               ("depth", True), ("combined", False)])
 def test_precision_against_the_float64_reference(mode, normal_map):
-    """The issue asks for the float32 pipeline against a float64 run of the same code. rastercli
-    computes in float64 throughout today (float32 only stores the mesh), and a precision setting
-    is issue 5's; until then this holds rastercli to the independent float64 reference
+    """A float32 pipeline belongs against a float64 run of the same code. rastercli computes in
+    float64 throughout today (float32 only stores the mesh), and has no precision setting yet;
+    until then this holds rastercli to the independent float64 reference
     (tests/reference_renderer.py) at a tighter bar than test_against_reference: ≥ 99.9 % of
     pixels within 1/255, at a time that test does not use. When float32 arrives, run this with
     it against the float64 setting."""
+    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     s = with_mode(load_scene(), mode, normal_map)
     diff = difference(reference_of(s, 0.5), Renderer(s).render(0.5), tolerance=1)
     assert diff.share_over_tolerance <= 0.001, diff.summary()

@@ -8,6 +8,7 @@ from rastercli.mesh import compute_tangents, read_obj
 from tests.conftest import write_obj
 
 SQUARE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+UVN = SQUARE + "vt 0 0\nvn 0 0 1\n"
 
 
 def obj(tmp_path, text, name="m.obj"):
@@ -136,6 +137,16 @@ def test_other_statements_and_comments_are_skipped(tmp_path):
     (SQUARE + "\nf 1 2 9\n", 6, "v index 9 is out of range (4 defined in the file)"),
     (SQUARE + "f -5 1 2\n", 5, "v index -5 is out of range (4 defined before this face)"),
     (SQUARE + "f 1/3 2/1 3/1\nvt 0 0\n", 5, "vt index 3 is out of range (1 defined in the file)"),
+    # Index 0 is never "absent": that is an empty field. One bad corner, and every corner bad
+    # (a face the fast pass parses whole).
+    (UVN + "f 1/0/1 2/1/1 3/1/1\n", 7, "face vertex '1/0/1': vt index 0 is malformed (OBJ "
+                                      "indices start at 1)"),
+    (UVN + "f 1/0/1 2/0/1 3/0/1\n", 7, "face vertex '1/0/1': vt index 0 is malformed (OBJ "
+                                      "indices start at 1)"),
+    (UVN + "f 1/1/1 2/1/1 3/1/0\n", 7, "face vertex '3/1/0': vn index 0 is malformed (OBJ "
+                                      "indices start at 1)"),
+    (UVN + "f 1//0 2//0 3//0\n", 7, "face vertex '1//0': vn index 0 is malformed (OBJ "
+                                   "indices start at 1)"),
 ])
 def test_malformed_lines_name_file_and_line(tmp_path, text, line, message):
     path = obj(tmp_path, text)
@@ -176,7 +187,8 @@ def test_the_fast_and_the_careful_pass_read_the_same_mesh(tmp_path):
         text = path.read_text(encoding="latin-1")
         fast = _statements_fast(text)
         assert fast is not None
-        a, b = _build_mesh(str(path), *fast), _build_mesh(str(path), *_statements_careful(text))
+        a = _build_mesh(str(path), text, *fast)
+        b = _build_mesh(str(path), text, *_statements_careful(text))
         for name in ("positions", "uvs", "normals", "triangles"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
@@ -187,3 +199,21 @@ def test_windows_and_old_mac_line_endings(tmp_path, text):
     path = tmp_path / "crlf.obj"
     path.write_bytes(text.encode())
     assert read_obj(path).triangle_count == 1
+
+
+def test_usemtl_per_triangle_on_the_careful_pass_and_polygons(tmp_path):
+    # Negative indices take the careful pass; a quad is two triangles of its usemtl.
+    path = tmp_path / "m.obj"
+    path.write_text("mtllib  my lib.mtl \nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                    "usemtl glass # a comment\nf -4 -3 -2 -1\nusemtl steel\nf 1 2 3\n")
+    mesh = read_obj(path)
+    assert mesh.material_names == ("glass", "steel") and mesh.material_lines == (6, 8)
+    assert mesh.material_libraries == (("my lib.mtl", 1),)
+    np.testing.assert_array_equal(mesh.triangle_materials, [0, 0, 1])
+
+
+def test_usemtl_without_a_name_names_its_line(tmp_path):
+    path = tmp_path / "m.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl\nf 1 2 3\n")
+    with pytest.raises(MeshError, match=r"m.obj:4: 'usemtl' needs a name"):
+        read_obj(path)

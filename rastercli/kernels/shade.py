@@ -11,12 +11,9 @@ import numpy as np
 from numba import njit, prange
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR
-
-# Map kinds (their index in materials.MAP_KINDS) and filters, as the texture pool will tag them
-# in rastercli.kernels; here until it lands, with sample_map.
-KIND_DIFFUSE, KIND_NORMAL, KIND_SPECULAR, KIND_GLOSS = range(4)
-FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR = range(3)
+from rastercli.kernels import FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, \
+    KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR
+from rastercli.kernels.texture import sample_map
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -63,71 +60,6 @@ WorldMesh = namedtuple("WorldMesh", [
     "handedness",  # (N, 1) float32, or (0, 1)
     "uv",  # (N, 2) float32
 ])
-
-
-@njit(cache=True)
-def _wrap(index, size):
-    """An integral float index modulo size, as an int in [0, size). The float remainder is exact
-    for every finite integral float, so huge texture coordinates wrap like small ones, and the
-    texel is never out of bounds (where an int64 conversion first would overflow)."""
-    wrapped = index % size if math.isfinite(index) else 0.0
-    result = np.int64(wrapped)
-    return result if 0 <= result < size else 0
-
-
-@njit(inline="always")
-def _texel_index(index, size):
-    """floor(index) mod size without a float remainder where index is already in [0, size)."""
-    if 0.0 <= index < size:
-        return np.int64(index)
-    return _wrap(np.floor(index), size)
-
-
-@njit(inline="always")
-def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
-               du_dx, dv_dx, du_dy, dv_dy):
-    """A material's map of one kind at (u, v): (r, g, b) in [0, 1] for an image (texel / 255),
-    or the material's constant for that kind. texels (T, 3) uint8, maps (n, 4, 4) int64 (offset,
-    width, height, levels; width 0 for a constant), constants (n, 4, 3) float64.
-
-    Repeat wrapping, row 0 at the top. Nearest (the render spec's): texel (floor(u·W) mod W,
-    floor(v·H) mod H). Bilinear: the four texels around (u·W - ½, v·H - ½), weighted by
-    distance, each wrapped. The derivatives are for trilinear filtering, which needs mipmaps.
-    """
-    offset = maps[material, kind, 0]
-    w = maps[material, kind, 1]
-    h = maps[material, kind, 2]
-    if w == 0:
-        return (constants[material, kind, 0], constants[material, kind, 1],
-                constants[material, kind, 2])
-    if filter_mode == FILTER_NEAREST:
-        t = offset + _texel_index(v * h, h) * w + _texel_index(u * w, w)
-        return texels[t, 0] / 255.0, texels[t, 1] / 255.0, texels[t, 2] / 255.0
-    x = u * w - 0.5
-    y = v * h - 0.5
-    x_floor = np.floor(x)
-    y_floor = np.floor(y)
-    fx = x - x_floor
-    fy = y - y_floor
-    c0 = _wrap(x_floor, w)
-    c1 = (c0 + 1) % w
-    r0 = _wrap(y_floor, h)
-    r1 = (r0 + 1) % h
-    t00 = offset + r0 * w + c0
-    t01 = offset + r0 * w + c1
-    t10 = offset + r1 * w + c0
-    t11 = offset + r1 * w + c1
-    w00 = (1.0 - fx) * (1.0 - fy)
-    w01 = fx * (1.0 - fy)
-    w10 = (1.0 - fx) * fy
-    w11 = fx * fy
-    red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
-           + w11 * texels[t11, 0]) / 255.0
-    green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
-             + w11 * texels[t11, 1]) / 255.0
-    blue = (w00 * texels[t00, 2] + w01 * texels[t01, 2] + w10 * texels[t10, 2]
-            + w11 * texels[t11, 2]) / 255.0
-    return red, green, blue
 
 
 @njit(cache=True)
@@ -414,9 +346,17 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
     if not ok:  # a zero-length normal falls back to the face normal
         nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
     u = v = 0.0
+    du_dx = dv_dx = du_dy = dv_dy = 0.0
     if needs_uv:
         u = _at(uv, s, 0, dx, dy, inv_w)
         v = _at(uv, s, 1, dx, dy, inv_w)
+        if filter_mode == FILTER_TRILINEAR:
+            # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w and
+            # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel.
+            du_dx = (uv[s, 0, 0] - (u - uv[s, 0, 3]) * one_over_w[s, 0]) * inv_w
+            du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w
+            dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w
+            dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w
     if normal_map:
         tx, ty, tz, ok = _normalize(_at(tangent, s, 0, dx, dy, inv_w),
                                     _at(tangent, s, 1, dx, dy, inv_w),
@@ -429,7 +369,7 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         by = sign * (nz * tx - nx * tz)
         bz = sign * (nx * ty - ny * tx)
         sr, sg, sb = sample_map(texels, maps, constants, material, KIND_NORMAL, u, v,
-                                filter_mode, 0.0, 0.0, 0.0, 0.0)
+                                filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
         mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
                                     sr * ty + sg * by + sb * ny,
@@ -444,7 +384,7 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
     if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
         # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
         dr, dg, db = sample_map(texels, maps, constants, material, KIND_DIFFUSE, u, v,
-                                filter_mode, 0.0, 0.0, 0.0, 0.0)
+                                filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         r += intensity * dr / math.pi * observed_area
         g += intensity * dg / math.pi * observed_area
         b += intensity * db / math.pi * observed_area
@@ -459,7 +399,7 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         rz = lz - 2.0 * n_dot_l * nz
         cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
         gloss, _, _ = sample_map(texels, maps, constants, material, KIND_GLOSS, u, v,
-                                 filter_mode, 0.0, 0.0, 0.0, 0.0)
+                                 filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         exponent = gloss * shininess
         # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
         if cosine > 0.0:
@@ -467,7 +407,7 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         else:
             phong = 1.0 if exponent == 0.0 else 0.0
         kr, kg, kb = sample_map(texels, maps, constants, material, KIND_SPECULAR, u,
-                                v, filter_mode, 0.0, 0.0, 0.0, 0.0)
+                                v, filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         r += kr * phong * observed_area
         g += kg * phong * observed_area
         b += kb * phong * observed_area
