@@ -229,3 +229,34 @@ def test_msaa_on_the_command_line(tmp_path, default_scene):
     np.testing.assert_array_equal(np.asarray(Image.open(out)), expected)
     result = CliRunner().invoke(main, ["render", "--msaa", "4", "--samples", "4", "-o", str(out)])
     assert result.exit_code == 1 and "cannot be combined with render.samples" in result.output
+
+
+# --- Trilinear ------------------------------------------------------------------------------
+
+
+def textured_plate(tmp_path, texels, screen=4):
+    """A camera-facing triangle over the whole screen² at depth 2, uv = screen position /
+    screen (so ∂u/∂x = ∂v/∂y = 1/screen), normal to the camera, its diffuse map `texels`."""
+    corners = [(-screen, -screen), (3 * screen, -screen), (-screen, 3 * screen)]
+    mesh = write_obj(tmp_path / "plate.obj", screen_to_view(corners, screen, 2.0), [[0, 1, 2]],
+                     uvs=np.asarray(corners, float) / screen, normals=[[0, 0, -1]] * 3)
+    scene = tiny_scene(mesh, size=screen, mode="diffuse", cull="none",
+                       textures=Textures(diffuse=write_png(tmp_path / "d.png", texels)))
+    return dataclasses.replace(scene, light=Light(direction=(0, 0, 1), intensity=math.pi))
+
+
+def test_trilinear_picks_the_level_of_the_analytic_footprint(tmp_path):
+    from rastercli.mipmaps import mipmap_levels
+
+    texels = np.random.default_rng(5).integers(0, 256, (16, 16, 3), dtype=np.uint8)
+    scene = with_render(textured_plate(tmp_path, texels), filter="trilinear")
+    # ρ = 16 texels / 4 pixels = 4: λ = 2 exactly, so level 2 (4×4) alone, each pixel centre on
+    # one of its texel centres.
+    level = mipmap_levels(texels)[2]
+    image = Renderer(scene).render()
+    np.testing.assert_allclose(image.astype(int), level.astype(int), atol=1)
+    assert np.abs(image.astype(int) - texels[::4, ::4]).max() > 8  # not level 0
+    # Twice the pixels: λ = 1, level 1 (8×8).
+    image = Renderer(with_render(textured_plate(tmp_path, texels, screen=8),
+                                 filter="trilinear")).render()
+    np.testing.assert_allclose(image.astype(int), mipmap_levels(texels)[1].astype(int), atol=1)
