@@ -27,9 +27,10 @@ def guard_band_ndc(pixels: int) -> float:
     """The |ndc| up to which screen coordinates stay within ±GUARD_BAND_PIXELS on an axis."""
     return 2.0 * GUARD_BAND_PIXELS / pixels - 1.0
 
-# Multisample positions (render spec, "Quality settings"), in 1/16 pixel from the pixel centre,
-# y down. They are Direct3D's standard sample patterns (D3D11_STANDARD_MULTISAMPLE_PATTERN),
-# which Vulkan's standard sample locations and Mesa's llvmpipe use too: the reason for taking
+# Multisample positions (render spec, "Quality settings beyond the handout"), in 1/16 pixel
+# from the pixel centre, y down. They are Direct3D's standard sample patterns
+# (D3D11_STANDARD_MULTISAMPLE_PATTERN), which Vulkan's standard sample locations and Mesa's
+# llvmpipe use too: the reason for taking
 # them is that a render then has the same edge samples as the GPU renders it is compared with,
 # and each pattern is a rotated grid (no two samples share a row or a column), so near-vertical
 # and near-horizontal edges get k coverage levels. 1/16 pixel is 16 sub-pixel units: every

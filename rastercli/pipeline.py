@@ -77,11 +77,10 @@ SETUP_CHUNKS_PER_THREAD = 4
 def maps_needed(scene: Scene) -> tuple[str, ...]:
     """The texture kinds the scene's shading mode reads (render spec, "PixelShading"): every
     mode that shades with n, observed area included, reads the normal map when it is on. A
-    scene that names no normal map has the unmapped normal (materials: a constant normal map
-    is the unmapped normal), so textureless scenes still shade observed area."""
+    material without a normal map has the unmapped normal (materials: a constant normal map is
+    the unmapped normal), so textureless scenes still shade observed area."""
     kinds = _MAPS_BY_MODE[scene.shading.mode]
-    if (scene.shading.mode != "depth" and scene.shading.normal_map
-            and scene.texture_path("normal") is not None):
+    if scene.shading.mode != "depth" and scene.shading.normal_map:
         kinds += ("normal",)
     return kinds
 
@@ -184,7 +183,10 @@ class Renderer:
             self.mesh, self._tangents, self._handedness = _read_only_mesh(mesh), None, None
             if "normal" in self.maps:
                 self._tangents, self._handedness = map(read_only, compute_tangents(mesh))
-        self._textures = {kind: self._load_texture(kind) for kind in self.maps}
+        if materials is None:  # one material, the scene's [vehicle.textures]
+            textures = {kind: self._load_texture(kind) for kind in self.maps
+                        if kind != "normal" or scene.texture_path(kind) is not None}
+            materials = [Material(name="vehicle", **textures)]
         self.timings_ms: dict[str, float] = {}
 
         n = self.mesh.vertex_count
@@ -210,9 +212,8 @@ class Renderer:
             ambient=read_only(np.asarray(scene.shading.ambient, dtype=np.float64)),
             camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
         self._quality = Quality(filter_mode=FILTER_TAGS[scene.render.filter])
-        pool = build_texture_pool(
-            materials if materials is not None else [Material(name="vehicle", **self._textures)],
-            self.maps, mipmaps=scene.render.filter == "trilinear")
+        pool = build_texture_pool(materials, self.maps,
+                                  mipmaps=scene.render.filter == "trilinear")
         self._texels, self._maps, self._constants = pool.texels, pool.maps, pool.constants
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
@@ -225,7 +226,7 @@ class Renderer:
         # The columns each band drew last (kernels.raster): all of them before the first frame.
         self._band_spans = np.tile(np.array([0, self.width - 1], np.int64), (self._bands, 1))
         self._normal_map = "normal" in self.maps
-        self._needs_uv = bool(set(self.maps) - {"normal"}) or self._normal_map
+        self._needs_uv = bool(self.maps)
         self._needs_world = scene.shading.mode in ("specular", "combined")
         materials = getattr(self.mesh, "triangle_materials", None)
         if materials is None:

@@ -109,7 +109,8 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     assert result.exit_code == 0, result.output
     assert "1spp-nearest" in result.output and "wrote out.json" in result.output
     document = json.loads((tmp_path / "out.json").read_text())
-    assert len(document["configurations"]) == 6
+    # 1, 4, 16 samples and msaa 2, 4, 8, each with nearest, bilinear and trilinear.
+    assert len(document["configurations"]) == 18
 
 
 def _round(rastercli_ms, gl_ms):

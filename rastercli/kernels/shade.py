@@ -272,9 +272,9 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constant
     needs_uv = mode != MODE_OBSERVED_AREA or normal_map
     needs_view = mode == MODE_SPECULAR or mode == MODE_COMBINED
     for x in range(span0, span1):
-        # Multisampling (render spec, "Quality settings"): each triangle covering any of the
-        # pixel's samples is shaded once, at the pixel centre, and its colour counts for the
-        # samples it covers. With one sample this is the plain pixel.
+        # Multisampling (render spec, "Quality settings beyond the handout"): each triangle
+        # covering any of the pixel's samples is shaded once, at the pixel centre, and its
+        # colour counts for the samples it covers. With one sample this is the plain pixel.
         red = green = blue = 0.0
         covered = 0
         for j in range(samples):
@@ -357,7 +357,8 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
             du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w
             dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w
             dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w
-    if normal_map:
+    # A material without a normal map (width 0: a constant) has the unmapped normal.
+    if normal_map and maps[material, KIND_NORMAL, 1] > 0:
         tx, ty, tz, ok = _normalize(_at(tangent, s, 0, dx, dy, inv_w),
                                     _at(tangent, s, 1, dx, dy, inv_w),
                                     _at(tangent, s, 2, dx, dy, inv_w))
