@@ -311,8 +311,14 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
     """A pixel from the sum of its covered samples' colours (each in [0, 1]): the mean of all
     its samples, the uncovered ones the background (transparent: the mean of the covered ones,
     alpha their share)."""
-    if covered == 0:
-        _store_background(image, accumulator, y, x, x + 1, background, transparent)
+    if covered == 0:  # the background, inline (a call per pixel cost depth mode 5x)
+        if accumulator.shape[0] == 0:
+            for c in range(3):
+                image[y, x, c] = 0 if transparent else _to_byte(background[c])
+            if transparent:
+                image[y, x, 3] = 0
+        elif not transparent:
+            _store(image, accumulator, y, x, background[0], background[1], background[2], False)
         return
     if transparent:
         inv = 1.0 / covered
