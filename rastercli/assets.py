@@ -37,7 +37,7 @@ MTL_STATEMENTS = {"diffuse": "Kd or map_Kd", "normal": "norm or map_Bump",
                   "specular": "Ks or map_Ks", "gloss": "Ns or map_Ns"}
 
 
-class _ContentCache:
+class ContentCache:
     """The last few values built from files, keyed by the files' contents (and, where the
     value holds paths resolved from the file's folder or its name, by that too)."""
 
@@ -55,9 +55,9 @@ class _ContentCache:
         return self._items[key]
 
 
-_MESHES = _ContentCache(8)
-_LIBRARIES = _ContentCache(16)
-_IMAGES = _ContentCache(32)
+_MESHES = ContentCache(8)
+_LIBRARIES = ContentCache(16)
+_IMAGES = ContentCache(32)
 
 
 def _read(key: str, path: Path, scene: Scene) -> bytes:
@@ -256,9 +256,10 @@ def _label(part: Part, name: str, definition: MtlMaterial | None) -> str:
 
 def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Material]]:
     """The vehicle's merged mesh (triangle_materials set) and one Material per material slot,
-    each with an image or a constant for every kind in `kinds` and None for the others.
+    each with an image or a constant for every kind in `kinds` and None for the others. A
+    material without a normal map has normal None, even when asked for: it is flat.
 
-    Raises SceneError listing, per material, every needed kind it lacks; MeshError for a bad
+    Raises SceneError listing, per material, every other needed kind it lacks; MeshError for a bad
     OBJ or .mtl (file and line); SceneError naming the key or .mtl line of an unreadable map.
     """
     geometry = load_geometry(scene)
@@ -284,7 +285,7 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
         lacking = []
         for kind in kinds:
             values[kind] = _value(scene, index, part, kind, given, definition)
-            if values[kind] is None:
+            if values[kind] is None and kind != "normal":  # without a normal map: flat
                 lacking.append(kind)
         if lacking:
             missing.append((_label(part, name, definition), lacking))
@@ -327,17 +328,12 @@ def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Pat
 def _missing_error(scene: Scene, kinds: tuple[str, ...],
                    missing: list[tuple[str, list[str]]]) -> SceneError:
     mode = f"shading.mode = {scene.shading.mode!r}"
-    if "normal" in kinds:
-        mode += " with shading.normal_map on"
     listed = "; ".join(f"{label} lacks {', '.join(lacking)}" for label, lacking in missing)
     kinds_lacking = [k for k in TEXTURE_KINDS if any(k in lacking for _, lacking in missing)]
     in_mtl = ", ".join(f"{MTL_STATEMENTS[k]}" for k in kinds_lacking)
-    example = '"map.png"' if kinds_lacking[0] == "normal" else "[0.5, 0.5, 0.5]"
     how = (f"give each in the material's .mtl ({in_mtl}) or for every material in "
            f"[vehicle.textures] as an image file or a constant (such as "
-           f"{kinds_lacking[0]} = {example})")
-    if "normal" in kinds_lacking:
-        how += ", or set shading.normal_map = false"
+           f"{kinds_lacking[0]} = [0.5, 0.5, 0.5])")
     return SceneError("vehicle.textures", f"{mode} needs maps the materials lack: {listed}; "
                                           f"{how}", scene.source)
 

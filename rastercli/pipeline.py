@@ -7,18 +7,16 @@ allocates its buffers once; every `render(t)` after that only runs the kernels.
 
 from __future__ import annotations
 
-import collections
 import dataclasses
-import hashlib
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numba
 import numpy as np
 
 from rastercli import kernels
-from rastercli.errors import AssetError, RenderError, SceneError
+from rastercli.assets import ContentCache, load_vehicle, resolve_scene
+from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
 from rastercli.kernels.raster import rasterize
@@ -28,10 +26,9 @@ from rastercli.kernels.shade import Attributes, Lighting, \
     shade_depth
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import Material
-from rastercli.mesh import Mesh, compute_tangents, parse_obj
+from rastercli.mesh import Mesh, compute_tangents
 from rastercli.scene import Scene
 from rastercli.texture_pool import build_texture_pool
-from rastercli.textures import decode_texture
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
 MODE_TAGS = {
@@ -77,44 +74,39 @@ SETUP_CHUNKS_PER_THREAD = 4
 def maps_needed(scene: Scene) -> tuple[str, ...]:
     """The texture kinds the scene's shading mode reads (render spec, "PixelShading"): every
     mode that shades with n, observed area included, reads the normal map when it is on. A
-    scene that names no normal map has the unmapped normal (materials: a constant normal map
-    is the unmapped normal), so textureless scenes still shade observed area."""
+    material without a normal map is flat: it shades the unmapped normal (see Renderer)."""
     kinds = _MAPS_BY_MODE[scene.shading.mode]
-    if (scene.shading.mode != "depth" and scene.shading.normal_map
-            and scene.texture_path("normal") is not None):
+    if scene.shading.mode != "depth" and scene.shading.normal_map:
         kinds += ("normal",)
     return kinds
 
 
-class _ContentCache:
-    """The last few values built from files, keyed by the files' contents (a file rewritten in
-    place within the file system's timestamp resolution is still seen as new). Renderers of one
-    scene in several modes, and animation workers, share one read-only copy."""
-
-    def __init__(self, size: int):
-        self._size = size
-        self._items: collections.OrderedDict[bytes, object] = collections.OrderedDict()
-
-    def get(self, data: bytes, build):
-        key = hashlib.blake2b(data, digest_size=16).digest()
-        if key in self._items:
-            self._items.move_to_end(key)
-            return self._items[key]
-        value = build()
-        self._items[key] = value
-        while len(self._items) > self._size:
-            self._items.popitem(last=False)
-        return value
+# The normal map's texel for "no change": s = 2·rgb - 1 = (0, 0, 1), exactly the normal itself.
+UNMAPPED_NORMAL = (0.5, 0.5, 1.0)
 
 
-_MESHES = _ContentCache(8)
-_TANGENTS = _ContentCache(8)
-_TEXTURES = _ContentCache(16)
+def _with_normal_maps(materials: list[Material]) -> list[Material]:
+    """Every material with a normal map: a flat one (without) gets the unmapped normal."""
+    return [material if material.normal is not None
+            else dataclasses.replace(material, normal=UNMAPPED_NORMAL) for material in materials]
+
+
+_TANGENTS = ContentCache(8)
 
 
 def _read_only_mesh(mesh: Mesh) -> Mesh:
-    return dataclasses.replace(mesh, positions=read_only(mesh.positions), uvs=read_only(mesh.uvs),
-                               normals=read_only(mesh.normals), triangles=read_only(mesh.triangles))
+    materials = mesh.triangle_materials
+    return dataclasses.replace(
+        mesh, positions=read_only(mesh.positions), uvs=read_only(mesh.uvs),
+        normals=read_only(mesh.normals), triangles=read_only(mesh.triangles),
+        triangle_materials=None if materials is None else read_only(materials))
+
+
+def _tangents_of(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh's tangents and handedness (read-only), from a cache keyed by its arrays."""
+    content = b"".join(np.ascontiguousarray(a).tobytes()
+                       for a in (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles))
+    return _TANGENTS.get(content, lambda: tuple(map(read_only, compute_tangents(mesh))))
 
 
 def _available_memory() -> int | None:
@@ -167,9 +159,10 @@ class Renderer:
 
     def __init__(self, scene: Scene, mesh: Mesh | None = None,
                  materials: list[Material] | None = None):
-        """mesh: a mesh to render instead of reading scene.vehicle.mesh (for benchmarks);
-        materials: the materials its triangle_materials index (None: one material of the
-        scene's [vehicle.textures])."""
+        """mesh: a mesh to render instead of the scene's vehicle (for benchmarks); materials: the
+        materials its triangle_materials index (None: the scene's vehicle's). The scene's
+        framing and pivot are resolved from its mesh first (assets.resolve_scene)."""
+        scene = resolve_scene(scene)
         self.scene = scene
         self.width = scene.render.width
         self.height = scene.render.height
@@ -178,13 +171,19 @@ class Renderer:
                             images=1 + 8 * (scene.render.samples > 1) + (msaa - 1))
         self.mode = MODE_TAGS[scene.shading.mode]
         self.maps = maps_needed(scene)
-        if mesh is None:
-            self.mesh, self._tangents, self._handedness = self._load_mesh()
-        else:
-            self.mesh, self._tangents, self._handedness = _read_only_mesh(mesh), None, None
-            if "normal" in self.maps:
-                self._tangents, self._handedness = map(read_only, compute_tangents(mesh))
-        self._textures = {kind: self._load_texture(kind) for kind in self.maps}
+        if mesh is None or materials is None:
+            vehicle_mesh, vehicle_materials = load_vehicle(scene, self.maps)
+            mesh = vehicle_mesh if mesh is None else mesh
+            materials = vehicle_materials if materials is None else materials
+        if "normal" in self.maps:
+            if all(material.normal is None for material in materials):
+                self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
+            else:
+                materials = _with_normal_maps(materials)
+        self.mesh = _read_only_mesh(mesh)
+        self._tangents = self._handedness = None
+        if "normal" in self.maps:
+            self._tangents, self._handedness = _tangents_of(self.mesh)
         self.timings_ms: dict[str, float] = {}
 
         n = self.mesh.vertex_count
@@ -210,9 +209,7 @@ class Renderer:
             ambient=read_only(np.asarray(scene.shading.ambient, dtype=np.float64)),
             camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
         self._quality = Quality(filter_mode=FILTER_TAGS[scene.render.filter])
-        pool = build_texture_pool(
-            materials if materials is not None else [Material(name="vehicle", **self._textures)],
-            self.maps, mipmaps=scene.render.filter == "trilinear")
+        pool = build_texture_pool(materials, self.maps, mipmaps=scene.render.filter == "trilinear")
         self._texels, self._maps, self._constants = pool.texels, pool.maps, pool.constants
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
@@ -236,39 +233,6 @@ class Renderer:
             triangles=self.mesh.triangles, triangle_materials=read_only(materials),
             world=self._world, normal=self._world_normals, tangent=self._world_tangents,
             handedness=read_only(handedness), uv=self.mesh.uvs)
-
-    def _scene_error(self, key: str, message: str) -> SceneError:
-        return SceneError(key, message, self.scene.source)
-
-    def _read(self, key: str, path: Path) -> bytes:
-        try:
-            return Path(path).read_bytes()
-        except (OSError, ValueError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-            raise self._scene_error(key, f"cannot read {str(path)!r}: {reason}") from None
-
-    def _load_mesh(self):
-        data = self._read("vehicle.mesh", self.scene.vehicle.mesh)
-        shown = str(self.scene.vehicle.mesh)
-        mesh = _MESHES.get(data, lambda: _read_only_mesh(parse_obj(data, shown)))
-        if "normal" in self.maps:
-            tangents, handedness = _TANGENTS.get(
-                data, lambda: tuple(map(read_only, compute_tangents(mesh))))
-            return mesh, tangents, handedness
-        return mesh, None, None
-
-    def _load_texture(self, kind: str) -> np.ndarray:
-        key = f"vehicle.textures.{kind}"
-        path = self.scene.texture_path(kind)
-        if path is None:
-            raise self._scene_error(key, f"is needed by shading.mode = "
-                                         f"{self.scene.shading.mode!r}, but the scene names "
-                                         f"no image")
-        data = self._read(key, path)
-        try:
-            return _TEXTURES.get(data, lambda: read_only(decode_texture(data, path)))
-        except AssetError as exc:
-            raise self._scene_error(key, str(exc)) from None
 
     def render(self, t: float = 0.0) -> np.ndarray:
         """The frame at time t seconds: a new (height, width, 3) uint8 array, or (height, width,

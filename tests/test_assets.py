@@ -132,13 +132,23 @@ def test_one_error_lists_every_kind_every_material_lacks(tmp_path):
                                                            "normal"))
     message = str(caught.value)
     assert "\n" not in message
+    # A material without a normal map is flat, not lacking: only the other kinds are listed.
     assert message.startswith(f"{tmp_path / 'scene.toml'}: vehicle.textures: shading.mode = "
-                              f"'combined' with shading.normal_map on needs maps the materials "
-                              f"lack: 'a' ({tmp_path / 'm.mtl'}:1) lacks specular, gloss, "
-                              f"normal; 'b' ({tmp_path / 'm.mtl'}:4) lacks gloss, normal; ")
-    for hint in ("Ks or map_Ks", "Ns or map_Ns", "norm or map_Bump", "[vehicle.textures]",
-                 "shading.normal_map = false"):
+                              f"'combined' needs maps the materials lack: 'a' "
+                              f"({tmp_path / 'm.mtl'}:1) lacks specular, gloss; 'b' "
+                              f"({tmp_path / 'm.mtl'}:4) lacks gloss; ")
+    for hint in ("Ks or map_Ks", "Ns or map_Ns", "[vehicle.textures]"):
         assert hint in message
+
+
+def test_a_material_without_a_normal_map_is_flat(tmp_path):
+    (tmp_path / "m.mtl").write_text("newmtl a\nKd 1 0 0\nKs 1 1 1\nNs 10\n")
+    (tmp_path / "m.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\n"
+                                    "f 1 2 3\n")
+    (tmp_path / "scene.toml").write_text('vehicle.mesh = "m.obj"\n')
+    _, materials = load_vehicle(load_scene(tmp_path / "scene.toml"),
+                                ("diffuse", "specular", "gloss", "normal"))
+    assert materials[0].normal is None and materials[0].diffuse == (1.0, 0.0, 0.0)
 
 
 def test_a_mesh_without_mtl_lists_what_the_scene_does_not_name(tmp_path):

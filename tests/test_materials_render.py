@@ -1,33 +1,27 @@
 """Pixels of per-material shading: each triangle shows its own material, an .mtl renders as the
 scene naming the same maps, and materials that are alike render as one.
 
-They drive the Renderer as the CLI will, `Renderer(scene, mesh, materials)` with what
-`load_vehicle` gives; until the Renderer takes materials they are skipped.
+They drive the Renderer as the command line does: it reads the materials itself.
 """
 
 import dataclasses
-import inspect
 import math
 
 import numpy as np
 import pytest
 
 from rastercli import load_scene
-from rastercli.assets import load_vehicle, resolve_scene, scene_for_mesh
-from rastercli.pipeline import Renderer, maps_needed
+from rastercli.assets import resolve_scene, scene_for_mesh
+from rastercli.pipeline import Renderer
 from rastercli.scene import DATA_DIR, EMBEDDED_MESH, Textures, Vehicle, override
 from tests.models import MATERIAL_COLOURS, write_materials_model
-
-pytestmark = pytest.mark.skipif(
-    "materials" not in inspect.signature(Renderer.__init__).parameters,
-    reason="needs per-material shading: Renderer(scene, mesh, materials) has not landed")
 
 SMALL = (96, 72)
 
 
 def renderer(scene):
-    mesh, materials = load_vehicle(scene, maps_needed(scene))
-    return Renderer(scene, mesh=mesh, materials=materials), mesh
+    renderer = Renderer(scene)
+    return renderer, renderer.mesh
 
 
 def car_through_mtl(folder, names=("paint",), split=None):

@@ -135,8 +135,8 @@ def test_depth_mode_spans_near_dark_to_far_white(tmp_path):
 def test_a_map_the_mode_needs_but_the_scene_lacks_is_a_scene_error(plate):
     mesh, textures = plate
     scene = tiny_scene(mesh, mode="combined", textures=dataclasses.replace(textures, gloss=None))
-    with pytest.raises(SceneError, match="vehicle.textures.gloss: is needed by shading.mode = "
-                                         "'combined', but the scene names no image"):
+    with pytest.raises(SceneError, match=r"vehicle.textures: shading.mode = 'combined' needs maps "
+                                         r"the materials lack: .*plate.obj lacks gloss; give"):
         Renderer(scene)
 
 
