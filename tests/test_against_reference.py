@@ -53,17 +53,9 @@ def reference_of(scene, t, texture_filter=None):
         normal_map=s.shading.normal_map,
         shininess=s.shading.shininess, ambient=s.shading.ambient,
         background=s.render.background, cull=s.render.cull,
-        texture_filter=texture_filter or s.render.filter, msaa=getattr(s.render, "msaa", 1),
-        msaa_offsets=_msaa_offsets(s),
+        texture_filter=texture_filter or s.render.filter, msaa=s.render.msaa,
         **{kind: getattr(s.vehicle.textures, kind) for kind in ("diffuse", "normal", "specular", "gloss")},
     )
-
-
-def _msaa_offsets(scene):
-    """rastercli's sample positions where it says them (RenderSettings.msaa_offsets(), pixels
-    from the centre, y down), else the reference's own standard ones."""
-    offsets = getattr(scene.render, "msaa_offsets", None)
-    return offsets() if callable(offsets) and getattr(scene.render, "msaa", 1) > 1 else None
 
 
 def assert_agrees(scene, t):

@@ -109,7 +109,10 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     assert result.exit_code == 0, result.output
     assert "1spp-nearest" in result.output and "wrote out.json" in result.output
     document = json.loads((tmp_path / "out.json").read_text())
-    assert len(document["configurations"]) == 6
+    names = [row["name"] for row in document["configurations"]]
+    assert len(names) == 18 and names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
+                                              "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"]
+    assert {"1spp-trilinear", "msaa2-nearest", "msaa4-trilinear", "msaa8-bilinear"} <= set(names)
 
 
 def _round(rastercli_ms, gl_ms):
@@ -170,8 +173,8 @@ def test_a_scene_without_a_map_a_mode_needs_fails_before_any_work(tmp_path, monk
     result = CliRunner().invoke(main, ["bench", "s.toml", "--frames", "2", "--size", "16x16"])
     assert result.exit_code == 1, result.output
     lines = result.output.strip().splitlines()
-    assert len(lines) == 1 and "vehicle.textures.diffuse" in lines[0] \
-        and "names no image" in lines[0], result.output
+    assert len(lines) == 1 and "vehicle.textures: shading.mode = 'diffuse'" in lines[0] \
+        and "tri.obj lacks diffuse" in lines[0], result.output
 
 
 def test_plot_without_matplotlib_fails_before_any_work(tmp_path, monkeypatch, no_work):

@@ -82,8 +82,7 @@ def scene_file(tmp_path, text, name="scene.toml"):
     ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 3\n",
      "car.obj:3: v index 3 is out of range (2 defined in the file)"),
     ('[vehicle]\nmesh = "car.obj"\n', "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-     "Error: scene.toml: vehicle.textures.diffuse: is needed by shading.mode = 'combined', "
-     "but the scene names no image"),
+     "car.obj lacks diffuse, specular, gloss; give each in the material's .mtl"),
     ('[vehicle.textures]\ndiffuse = "fake.png"\n', None, "not an image Pillow can read"),
 ])
 def test_bad_input_is_one_line_exit_1_and_leaves_the_output_alone(run, tmp_path, scene_text,

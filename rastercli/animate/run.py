@@ -40,7 +40,7 @@ class AnimationResult:
 
 def frame_channels(scene: Scene) -> int:
     """4 when the scene renders RGBA frames (render.background = "transparent"), else 3."""
-    return 4 if getattr(scene.render, "transparent", False) else 3
+    return 4 if scene.render.transparent else 3
 
 
 def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
