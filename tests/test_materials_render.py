@@ -94,3 +94,25 @@ def test_parts_keep_their_own_materials(tmp_path):
     assert len(eyes) and (eyes[:, 0] == eyes[:, 2]).all()  # gray, [0.05, 0.05, 0.05]
     assert eyes.mean() < head.mean() / 4
 
+
+
+def test_a_material_without_a_normal_map_is_flat_beside_one_with(tmp_path):
+    """Blue loses its (flat) normal map: with the normal map on, blue's pixels shade the
+    unmapped normal exactly as with it off, and green keeps its tilted map."""
+    path = write_materials_model(tmp_path)
+    mtl = tmp_path / "boxes.mtl"
+    mtl.write_text(mtl.read_text().replace("bump -bm 1 flat_normal.png\n", ""))
+    scene = resolve_scene(override(scene_for_mesh(path)[0], mode="combined", normal_map=True,
+                                   size=SMALL))
+    on, mesh = renderer(scene)
+    off, _ = renderer(override(scene, normal_map=False))
+    assert on.maps[-1] == "normal"
+    frame = on.render_frame(0.7)
+    covered = frame.triangle_ids >= 0
+    material = np.full(frame.triangle_ids.shape, -1)
+    material[covered] = mesh.triangle_materials[frame.triangle_ids[covered]]
+    image_off = off.render(0.7)
+    blue, green = material == 2, material == 1
+    assert blue.sum() > 100 and green.sum() > 100
+    np.testing.assert_array_equal(frame.image[blue], image_off[blue])
+    assert (frame.image[green] != image_off[green]).any()
