@@ -1,33 +1,27 @@
 """Pixels of per-material shading: each triangle shows its own material, an .mtl renders as the
 scene naming the same maps, and materials that are alike render as one.
 
-They drive the Renderer as the CLI will, `Renderer(scene, mesh, materials)` with what
-`load_vehicle` gives; until the Renderer takes materials they are skipped.
+They drive the Renderer as the command line does: it reads the materials itself.
 """
 
 import dataclasses
-import inspect
 import math
 
 import numpy as np
 import pytest
 
 from rastercli import load_scene
-from rastercli.assets import load_vehicle, resolve_scene, scene_for_mesh
-from rastercli.pipeline import Renderer, maps_needed
+from rastercli.assets import resolve_scene, scene_for_mesh
+from rastercli.pipeline import Renderer
 from rastercli.scene import DATA_DIR, EMBEDDED_MESH, Textures, Vehicle, override
 from tests.models import MATERIAL_COLOURS, write_materials_model
-
-pytestmark = pytest.mark.skipif(
-    "materials" not in inspect.signature(Renderer.__init__).parameters,
-    reason="needs per-material shading: Renderer(scene, mesh, materials) has not landed")
 
 SMALL = (96, 72)
 
 
 def renderer(scene):
-    mesh, materials = load_vehicle(scene, maps_needed(scene))
-    return Renderer(scene, mesh=mesh, materials=materials), mesh
+    renderer = Renderer(scene)
+    return renderer, renderer.mesh
 
 
 def car_through_mtl(folder, names=("paint",), split=None):
@@ -100,3 +94,25 @@ def test_parts_keep_their_own_materials(tmp_path):
     assert len(eyes) and (eyes[:, 0] == eyes[:, 2]).all()  # gray, [0.05, 0.05, 0.05]
     assert eyes.mean() < head.mean() / 4
 
+
+
+def test_a_material_without_a_normal_map_is_flat_beside_one_with(tmp_path):
+    """Blue loses its (flat) normal map: with the normal map on, blue's pixels shade the
+    unmapped normal exactly as with it off, and green keeps its tilted map."""
+    path = write_materials_model(tmp_path)
+    mtl = tmp_path / "boxes.mtl"
+    mtl.write_text(mtl.read_text().replace("bump -bm 1 flat_normal.png\n", ""))
+    scene = resolve_scene(override(scene_for_mesh(path)[0], mode="combined", normal_map=True,
+                                   size=SMALL))
+    on, mesh = renderer(scene)
+    off, _ = renderer(override(scene, normal_map=False))
+    assert on.maps[-1] == "normal"
+    frame = on.render_frame(0.7)
+    covered = frame.triangle_ids >= 0
+    material = np.full(frame.triangle_ids.shape, -1)
+    material[covered] = mesh.triangle_materials[frame.triangle_ids[covered]]
+    image_off = off.render(0.7)
+    blue, green = material == 2, material == 1
+    assert blue.sum() > 100 and green.sum() > 100
+    np.testing.assert_array_equal(frame.image[blue], image_off[blue])
+    assert (frame.image[green] != image_off[green]).any()
