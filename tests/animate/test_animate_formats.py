@@ -1,6 +1,7 @@
 """Shareable outputs: GIF, WebP, APNG and WebM decode to the right frames, frame duration and
 loop count; transparent frames keep their alpha in PNG frames and every format that has one."""
 
+import re
 import subprocess
 
 import imageio_ffmpeg
@@ -168,3 +169,29 @@ def test_encode_keeps_the_alpha_of_frames_and_refuses_it_for_mp4(scenes, tmp_pat
     for index, frame in enumerate(frames):
         np.testing.assert_array_equal(frame, disk(index / 20))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames", "x.apng"]
+
+
+@pytest.mark.parametrize("suffix", ["/", ".apng", ".webp", ".gif"])
+def test_a_transparent_scene_has_alpha_zero_exactly_outside_the_model(scenes, tmp_path, suffix):
+    """The real Renderer end to end: alpha is 0 exactly where no sample of the pixel is covered,
+    255 where every sample is, in frames and in each animated format."""
+    from rastercli import Renderer, load_scene
+    from rastercli.scene import override
+
+    scene_file = tmp_path / "clear.toml"
+    text = scenes["vehicle"].read_text()
+    scene_file.write_text(re.sub(r"(?m)^background = .*$", 'background = "transparent"', text))
+    out = f"{tmp_path}/frames/" if suffix == "/" else tmp_path / f"turn{suffix}"
+    result = run_cli("animate", scene_file, "--seconds", "0.2", "--fps", "20", "-o", out)
+    assert result.exit_code == 0, result.output
+    if suffix == "/":
+        frames = [np.asarray(Image.open(p)) for p in sorted((tmp_path / "frames").iterdir())]
+    else:
+        frames = pillow_frames(out)[0]
+    renderer = Renderer(override(load_scene(scene_file), mode="depth"))
+    assert len(frames) == 4
+    for index, frame in enumerate(frames):
+        covered = renderer.render_frame(index / 20).triangle_ids >= 0
+        assert covered.sum() > 100 and (~covered).sum() > 100
+        assert (frame[..., 3][~covered] == 0).all()
+        assert (frame[..., 3][covered] == 255).all()
