@@ -12,13 +12,16 @@ import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import TYPE_CHECKING, Callable, Iterator
 
 import click
 
 from rastercli.errors import RastercliError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
+
+if TYPE_CHECKING:
+    from rastercli.pipeline import Renderer
 
 
 def check_output_path(path: Path) -> None:
@@ -41,13 +44,9 @@ def library_errors() -> Iterator[None]:
         raise click.ClickException(str(exc)) from None
 
 
-def warn_if_never_in_view(scene: Scene, times: list[float], consequence: str) -> None:
+def warn_if_never_in_view(renderer: Renderer, times: list[float], consequence: str) -> None:
     """One line on stderr when the model is outside the view at every one of `times`: once for
     a whole sequence, since a turntable may leave the view for a while. The exit status stays 0."""
-    from rastercli.pipeline import Renderer
-
-    with library_errors():
-        renderer = Renderer(scene)  # the mesh comes from the asset cache
     if not any(renderer.in_view(t) for t in times):
         click.echo("warning: the model is outside the view (behind the camera, past camera.far "
                    f"or beyond an image edge) {consequence}", err=True)
@@ -179,16 +178,18 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     with library_errors():
         if sheet:
             check_buffer_memory(scene.render.width, scene.render.height, images=len(HANDOUT_MODES))
-            images = [Renderer(override(scene, mode=m)).render(t) for m in HANDOUT_MODES]
-            image, text = contact_sheet(images, list(HANDOUT_MODES)), None
+            renderers = [Renderer(override(scene, mode=m)) for m in HANDOUT_MODES]
+            image = contact_sheet([r.render(t) for r in renderers], list(HANDOUT_MODES))
+            text = None
         else:
-            image = Renderer(scene).render(t)
+            renderers = [Renderer(scene)]
+            image = renderers[0].render(t)
             # As the frame at t of `animate` carries it (rastercli.provenance).
             text = {KEYWORD: frame_text(making_digest(scene_making(scene)), t)}
         write_png(out, image, text)
     height, width = image.shape[:2]
     what = "the four handout modes" if sheet else scene.shading.mode
-    warn_if_never_in_view(scene, [t], f"at t = {t:g} s: {out} shows only the background")
+    warn_if_never_in_view(renderers[0], [t], f"at t = {t:g} s: {out} shows only the background")
     click.echo(f"wrote {out} ({width}×{height}, {what}, t = {t:g} s) "
                f"in {time.perf_counter() - started:.2f} s")
 
@@ -517,7 +518,11 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         result = run_animation(scene, plan, target, resume=resume, crf=crf, scheduler=scheduler,
                                on_start=progress.start, on_frame=progress.frame)
     count = len(plan.frames)
-    warn_if_never_in_view(result.scene, [plan.seconds_of(frame) for frame in plan.frames],
+    from rastercli.pipeline import Renderer
+
+    with library_errors():  # the geometry alone: depth mode reads no map
+        geometry = Renderer(override(result.scene, mode="depth"))
+    warn_if_never_in_view(geometry, [plan.seconds_of(frame) for frame in plan.frames],
                           "in every frame: each shows only the background")
     kept = f", {result.kept} kept from before" if result.kept else ""
     rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
