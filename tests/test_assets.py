@@ -110,7 +110,7 @@ def test_only_the_kinds_the_mode_needs_are_read(tmp_path):
 
 
 def test_scene_textures_override_the_mtl_and_may_be_constants(tmp_path):
-    model = write_materials_model(tmp_path)
+    write_materials_model(tmp_path)
     (tmp_path / "scene.toml").write_text(
         'vehicle.mesh = "boxes.obj"\n[vehicle.textures]\nspecular = [0.5, 0.25, 0.0]\n'
         'gloss = 2\nnormal = "flat_normal.png"\n')
