@@ -21,9 +21,8 @@ from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_1
     guard_band_ndc
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import ScreenTriangles, setup_triangles
-from rastercli.kernels.shade import Attributes, Lighting, \
-    Quality, WorldMesh, accumulate_depth, resolve, resolve_depth, setup_attributes, shade, \
-    shade_depth
+from rastercli.kernels.shade import SHADER_VARIANT, Attributes, Lighting, WorldMesh, \
+    accumulate_depth, resolve, resolve_depth, setup_attributes, shade, shade_depth
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import Material
 from rastercli.mesh import Mesh, compute_tangents
@@ -174,6 +173,7 @@ class Renderer:
         if "normal" in self.maps:
             self._tangents, self._handedness = _tangents_of(self.mesh)
         self.timings_ms: dict[str, float] = {}
+        self._shader = None  # the shade kernel of this mode (kernels.specialized)
 
         n = self.mesh.vertex_count
         try:
@@ -197,7 +197,7 @@ class Renderer:
             intensity=float(scene.light.intensity), shininess=float(scene.shading.shininess),
             ambient=read_only(np.asarray(scene.shading.ambient, dtype=np.float64)),
             camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
-        self._quality = Quality(filter_mode=FILTER_TAGS[scene.render.filter])
+        self._filter = FILTER_TAGS[scene.render.filter]
         pool = build_texture_pool(materials, self.maps, mipmaps=scene.render.filter == "trilinear")
         self._texels, self._maps, self._constants = pool.texels, pool.maps, pool.constants
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
@@ -331,9 +331,13 @@ class Renderer:
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
-        shade(order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes, self._texels,
-              self._maps, self._constants, self._lighting, self._quality, self.mode,
-              self._normal_map, self._background, self._transparent, image, accumulator)
+        args = (order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes,
+                self._texels, self._maps, self._constants, self._lighting, self.mode,
+                self._normal_map, self._filter, self.scene.render.msaa > 1, self._background,
+                self._transparent, image, accumulator)
+        if self._shader is None:  # this variant's shader, for these arguments' types
+            self._shader = kernels.specialized(shade, args, literal=SHADER_VARIANT)
+        self._shader(*args)
 
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:

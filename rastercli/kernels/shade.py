@@ -7,8 +7,11 @@ triangle the raster stage left visible there, and interpolates only what the mod
 import math
 from collections import namedtuple
 
+import numba
 import numpy as np
 from numba import njit, prange
+from numba.core import types
+from numba.extending import overload
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, \
@@ -24,11 +27,6 @@ Lighting = namedtuple("Lighting", [
     "shininess",  # float: the Phong exponent before the gloss map's scale
     "ambient",  # (3,) float64
     "camera_position",  # (3,) float64, world space
-])
-
-# The quality settings the shader reads (render spec, "Quality settings beyond the handout").
-Quality = namedtuple("Quality", [
-    "filter_mode",  # FILTER_* tag: how maps are sampled
 ])
 
 # The spec's per-pixel attributes, as planes over the screen, one row per screen triangle (S):
@@ -229,17 +227,28 @@ def setup_attributes(visible, screen, mesh, attributes):
 
 @njit(parallel=True, cache=True, nogil=True)
 def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, maps, constants,
-          lighting, quality, mode, normal_map, background, transparent, image, accumulator):
+          lighting, mode, normal_map, filter_mode, multisampled, background, transparent, image,
+          accumulator):
     """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
     screen triangle per sample (triangle_ids (H, W, K) int32, -1 for none, K the multisamples;
     band_spans (B, 2) int64 the columns where a band can have any, as the raster stage left them).
 
     attributes: Attributes set up for the visible triangles; texels, maps, constants: the
-    materials' maps as sample_map reads them; lighting: Lighting; quality: Quality; mode a
-    MODE_* tag (not depth); normal_map: bool, shading.normal_map; background (3,) float64;
+    materials' maps as sample_map reads them; lighting: Lighting; background (3,) float64;
     transparent: bool, the image is (H, W, 4) RGBA (straight alpha) and the accumulator has the
     covered-sample count as its fourth channel.
+
+    The shader variant, compile-time constants (SHADER_VARIANT; call through
+    kernels.specialized): mode, a MODE_* tag (not depth); normal_map, shading.normal_map;
+    filter_mode, a FILTER_* tag; multisampled, K > 1 (render spec, "Quality settings beyond the
+    handout"). numba
+    compiles one shader per variant a render asks for, without the other variants' code: one
+    shader for all of them, branching per pixel, took twice as long per pixel.
     """
+    numba.literally(mode)
+    numba.literally(normal_map)
+    numba.literally(filter_mode)
+    numba.literally(multisampled)
     height, width = triangle_ids.shape[:2]
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
@@ -250,31 +259,116 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
             _store_background(image, accumulator, y, 0, span0, background, transparent)
             _store_background(image, accumulator, y, span1, width, background, transparent)
             _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                       lighting, quality, mode, normal_map, background, transparent, image,
-                       accumulator)
+                       lighting, mode, normal_map, filter_mode, multisampled, background,
+                       transparent, image, accumulator)
 
 
-@njit(cache=True, nogil=True)
+# The names of shade's compile-time arguments, for kernels.specialized.
+SHADER_VARIANT = ("mode", "normal_map", "filter_mode", "multisampled")
+
+
+@njit(cache=True, nogil=True, _nrt=False)
 def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               quality, mode, normal_map, background, transparent, image, accumulator):
+               mode, normal_map, filter_mode, multisampled, background, transparent, image,
+               accumulator):
     """Pixels span0…span1 - 1 of row y (shade's arguments). A function of its own, called per
-    row: the per-pixel code compiled inside the parallel loop took twice as long to compile."""
+    row: the per-pixel code compiled inside the parallel loop took twice as long to compile.
+
+    The variant stays literal here, and _row_pixels turns it into constants. Compiled without
+    reference counting (_nrt=False: it allocates nothing): numba counted references to the
+    arrays handed to the inlined per-pixel functions on every pixel, two atomic operations per
+    array, which took more time than the shading."""
+    numba.literally(mode)
+    numba.literally(normal_map)
+    numba.literally(filter_mode)
+    numba.literally(multisampled)
+    _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+                background, transparent, image, accumulator, mode, normal_map, filter_mode,
+                multisampled)
+
+
+def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+                background, transparent, image, accumulator, mode, normal_map, filter_mode,
+                multisampled):
+    """_shade_pixels with the variant as constants (the overload below); compiled code only."""
+    raise NotImplementedError("only called from compiled code")
+
+
+@overload(_row_pixels, jit_options={"_nrt": False})
+def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
+                         lighting, background, transparent, image, accumulator, mode,
+                         normal_map, filter_mode, multisampled):
+    """At compile time: _shade_pixels with the literal variant's values as constants (free
+    variables of the function returned). numba prunes a branch on constants before it compiles
+    it; on a literal argument it does not, and it keeps the references counted."""
+    variant = (mode, normal_map, filter_mode, multisampled)
+    if not all(isinstance(value, types.Literal) for value in variant):
+        def ask_for_literals(y, span0, span1, triangle_ids, attributes, texels, maps,
+                             constants, lighting, background, transparent, image, accumulator,
+                             mode, normal_map, filter_mode, multisampled):
+            numba.literally(mode)
+            numba.literally(normal_map)
+            numba.literally(filter_mode)
+            numba.literally(multisampled)
+        return ask_for_literals
+    mode_value, normal_map_value, filter_value, multisampled = (
+        value.literal_value for value in variant)
+    # One of the two loops, chosen here: the inliner works through every call in a function,
+    # pruned branch or not, and one loop with both took twice as long to compile.
+    loop = _multisampled_pixels if multisampled else _one_sample_pixels
+
+    def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+               background, transparent, image, accumulator, mode, normal_map, filter_mode,
+               multisampled):
+        loop(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+             background, transparent, image, accumulator, mode_value, normal_map_value,
+             filter_value)
+    return pixels
+
+
+@njit(inline="always")
+def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
+                       lighting, background, transparent, image, accumulator, mode, normal_map,
+                       filter_mode):
+    """_shade_row's pixels with one sample each, for a variant given as constants: a pixel is
+    the colour of its triangle, or the background."""
+    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
+    intensity = lighting.intensity
+    shininess = lighting.shininess
+    ambient = lighting.ambient
+    camera = lighting.camera_position
+    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
+        attributes
+    for x in range(span0, span1):
+        s = triangle_ids[y, x, 0]
+        if s < 0:
+            _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background, transparent)
+            continue
+        r, g, b = _shade_pixel(
+            s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
+            materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
+            ambient, camera, filter_mode, mode, normal_map)
+        _store(image, accumulator, y, x, min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0),
+               min(max(b, 0.0), 1.0), transparent)
+
+
+@njit(inline="always")
+def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
+                         lighting, background, transparent, image, accumulator, mode,
+                         normal_map, filter_mode):
+    """_shade_row's pixels with K > 1 samples each, for a variant given as constants."""
     samples = triangle_ids.shape[2]
     lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
     intensity = lighting.intensity
     shininess = lighting.shininess
     ambient = lighting.ambient
     camera = lighting.camera_position
-    filter_mode = quality.filter_mode
-    # Named arrays out of the tuple once per row, not per pixel (each would be a new reference).
     one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
         attributes
-    needs_uv = mode != MODE_OBSERVED_AREA or normal_map
-    needs_view = mode == MODE_SPECULAR or mode == MODE_COMBINED
     for x in range(span0, span1):
         # Multisampling (render spec, "Quality settings beyond the handout"): each triangle
         # covering any of the pixel's samples is shaded once, at the pixel centre, and its
-        # colour counts for the samples it covers. With one sample this is the plain pixel.
+        # colour counts for the samples it covers.
         red = green = blue = 0.0
         covered = 0
         for j in range(samples):
@@ -287,7 +381,7 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constant
             r, g, b = _shade_pixel(
                 s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
                 materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
-                ambient, camera, filter_mode, mode, normal_map, needs_uv, needs_view)
+                ambient, camera, filter_mode, mode, normal_map)
             red += count * min(max(r, 0.0), 1.0)
             green += count * min(max(g, 0.0), 1.0)
             blue += count * min(max(b, 0.0), 1.0)
@@ -337,7 +431,7 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
 @njit(inline="always")
 def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
                  materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
-                 ambient, camera, filter_mode, mode, normal_map, needs_uv, needs_view):
+                 ambient, camera, filter_mode, mode, normal_map):
     """PixelShading of screen triangle s at the centre of pixel (x, y), before clamping: the
     colour after MaxToOne."""
     # Perspective-correct attributes from the triangle's planes (render spec,
@@ -353,7 +447,7 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
     u = v = 0.0
     du_dx = dv_dx = du_dy = dv_dy = 0.0
-    if needs_uv:
+    if mode != MODE_OBSERVED_AREA or normal_map:  # conditions on constants alone are pruned
         u = _at(uv, s, 0, dx, dy, inv_w)
         v = _at(uv, s, 1, dx, dy, inv_w)
         if filter_mode == FILTER_TRILINEAR:
@@ -395,7 +489,7 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         r += intensity * dr / math.pi * observed_area
         g += intensity * dg / math.pi * observed_area
         b += intensity * db / math.pi * observed_area
-    if needs_view:
+    if mode == MODE_SPECULAR or mode == MODE_COMBINED:  # the view vector
         # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
         vx, vy, vz, ok = _normalize(_at(world, s, 0, dx, dy, inv_w) - camera[0],
                                     _at(world, s, 1, dx, dy, inv_w) - camera[1],
