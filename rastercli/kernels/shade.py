@@ -16,7 +16,7 @@ from numba.extending import overload
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, \
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR
-from rastercli.kernels.texture import sample_map
+from rastercli.kernels.texture import NO_FOOTPRINT, sample_shared
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -165,6 +165,15 @@ def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
 def _at(plane, s, c, dx, dy, inv_w):
     """Component c of a perspective-correct attribute at (dx, dy) from the planes' origin."""
     return plane[s, c, 3] + (plane[s, c, 0] * dx + plane[s, c, 1] * dy + plane[s, c, 2]) * inv_w
+
+
+@njit(inline="always")
+def _at3(plane, s, dx, dy, inv_w):
+    """Components 0, 1 and 2 of _at (one inlined call instead of three: numba's inliner costs
+    compile time per call)."""
+    return (plane[s, 0, 3] + (plane[s, 0, 0] * dx + plane[s, 0, 1] * dy + plane[s, 0, 2]) * inv_w,
+            plane[s, 1, 3] + (plane[s, 1, 0] * dx + plane[s, 1, 1] * dy + plane[s, 1, 2]) * inv_w,
+            plane[s, 2, 3] + (plane[s, 2, 0] * dx + plane[s, 2, 1] * dy + plane[s, 2, 2]) * inv_w)
 
 
 @njit(cache=True, nogil=True)
@@ -440,9 +449,8 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
     dy = y - origin[s, 1]
     inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
     material = materials[s]
-    nx, ny, nz, ok = _normalize(_at(normal, s, 0, dx, dy, inv_w),
-                                _at(normal, s, 1, dx, dy, inv_w),
-                                _at(normal, s, 2, dx, dy, inv_w))
+    nx, ny, nz = _at3(normal, s, dx, dy, inv_w)
+    nx, ny, nz, ok = _normalize(nx, ny, nz)
     if not ok:  # a zero-length normal falls back to the face normal
         nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
     u = v = 0.0
@@ -457,11 +465,27 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
             du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w
             dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w
             dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w
+    # Every map the pixel reads, first: the fetches do not wait for one another (a minified
+    # map misses the cache on most fetches), and the maps of one size are read at one
+    # footprint, found by the first of them.
+    at = NO_FOOTPRINT
     # A material without a normal map (width 0: a constant) has the unmapped normal.
-    if normal_map and maps[material, KIND_NORMAL, 1] > 0:
-        tx, ty, tz, ok = _normalize(_at(tangent, s, 0, dx, dy, inv_w),
-                                    _at(tangent, s, 1, dx, dy, inv_w),
-                                    _at(tangent, s, 2, dx, dy, inv_w))
+    mapped = normal_map and maps[material, KIND_NORMAL, 1] > 0
+    sr = sg = sb = dr = dg = db = kr = kg = kb = gloss = 0.0
+    if mapped:
+        sr, sg, sb, at = sample_shared(texels, maps, constants, material, KIND_NORMAL, u, v,
+                                       filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
+    if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
+        dr, dg, db, at = sample_shared(texels, maps, constants, material, KIND_DIFFUSE, u, v,
+                                       filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
+    if mode == MODE_SPECULAR or mode == MODE_COMBINED:
+        kr, kg, kb, at = sample_shared(texels, maps, constants, material, KIND_SPECULAR, u, v,
+                                       filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
+        gloss, _, _, at = sample_shared(texels, maps, constants, material, KIND_GLOSS, u, v,
+                                        filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
+    if mapped:
+        tx, ty, tz = _at3(tangent, s, dx, dy, inv_w)
+        tx, ty, tz, ok = _normalize(tx, ty, tz)
         if not ok:
             tx, ty, tz = _perpendicular(nx, ny, nz)
         h = _at(handedness, s, 0, dx, dy, inv_w)
@@ -469,8 +493,6 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         bx = sign * (ny * tz - nz * ty)
         by = sign * (nz * tx - nx * tz)
         bz = sign * (nx * ty - ny * tx)
-        sr, sg, sb = sample_map(texels, maps, constants, material, KIND_NORMAL, u, v,
-                                filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
         mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
                                     sr * ty + sg * by + sb * ny,
@@ -484,31 +506,27 @@ def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedne
         r = g = b = observed_area
     if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
         # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
-        dr, dg, db = sample_map(texels, maps, constants, material, KIND_DIFFUSE, u, v,
-                                filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         r += intensity * dr / math.pi * observed_area
         g += intensity * dg / math.pi * observed_area
         b += intensity * db / math.pi * observed_area
-    if mode == MODE_SPECULAR or mode == MODE_COMBINED:  # the view vector
+    # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a pixel
+    # needs no view vector and no pow.
+    if ((mode == MODE_SPECULAR or mode == MODE_COMBINED) and observed_area > 0.0
+            and (kr != 0.0 or kg != 0.0 or kb != 0.0)):
         # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
-        vx, vy, vz, ok = _normalize(_at(world, s, 0, dx, dy, inv_w) - camera[0],
-                                    _at(world, s, 1, dx, dy, inv_w) - camera[1],
-                                    _at(world, s, 2, dx, dy, inv_w) - camera[2])
+        px, py, pz = _at3(world, s, dx, dy, inv_w)
+        vx, vy, vz, ok = _normalize(px - camera[0], py - camera[1], pz - camera[2])
         n_dot_l = nx * lx + ny * ly + nz * lz
         rx = lx - 2.0 * n_dot_l * nx
         ry = ly - 2.0 * n_dot_l * ny
         rz = lz - 2.0 * n_dot_l * nz
         cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
-        gloss, _, _ = sample_map(texels, maps, constants, material, KIND_GLOSS, u, v,
-                                 filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         exponent = gloss * shininess
         # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
         if cosine > 0.0:
             phong = cosine ** exponent
         else:
             phong = 1.0 if exponent == 0.0 else 0.0
-        kr, kg, kb = sample_map(texels, maps, constants, material, KIND_SPECULAR, u,
-                                v, filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         r += kr * phong * observed_area
         g += kg * phong * observed_area
         b += kb * phong * observed_area

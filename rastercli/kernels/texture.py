@@ -6,7 +6,12 @@ Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major 
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
 
-Only sample_map and the texel gather are inlined into the caller (they read arrays; a call
+A shader that reads several maps of one size at one (u, v) finds the texels once: footprint
+gives where a map of that size is read, relative to its first texel, and sample_shared reads a
+map at a footprint it is handed when the sizes agree (and finds its own when not). The result
+is the very texels and weights sample_map uses.
+
+Only sample_map, sample_shared and the texel gather are inlined into the caller (they read arrays; a call
 would keep numba's reference counting in the per-pixel loop); the address and weight
 arithmetic are separate compiled functions over scalars. Inlining all of it made a kernel with
 four sample_map calls take 85 s of CPU to compile, instead of 5-8; inlining the nearest texel's
@@ -117,6 +122,74 @@ def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
     return red, green, blue
 
 
+# Where a map is read at one (u, v), relative to its first texel, for maps of one size:
+# (width, height, levels, t00, t01, t10, t11, w00, w01, w10, w11, frac, c00, c01, c10, c11,
+#  v00, v01, v10, v11). Nearest reads t00 alone; bilinear the four taps t with weights w;
+# trilinear those on its finer level and, when frac > 0, the coarser level's taps c with
+# weights v, blended by frac.
+NO_FOOTPRINT = (-1, -1, -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy):
+    """The footprint (NO_FOOTPRINT's layout) of a map of this size at (u, v), for filter_mode
+    and the derivatives (uv units per pixel; trilinear only). Scalars in and out, so one compiled
+    function serves every shader."""
+    if filter_mode == FILTER_NEAREST:
+        return (width, height, levels, _nearest_texel(0, width, height, u, v), 0, 0, 0, 0.0, 0.0,
+                0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
+    offset = 0
+    level_width = width
+    level_height = height
+    frac = 0.0
+    if filter_mode == FILTER_TRILINEAR and levels > 1:
+        offset, level_width, level_height, frac = _trilinear_level(
+            0, width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
+    t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, level_width, level_height,
+                                                            u, v)
+    c00 = c01 = c10 = c11 = 0
+    v00 = v01 = v10 = v11 = 0.0
+    if frac > 0.0:  # the next level: (1 - frac)·this + frac·next
+        c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
+            offset + level_width * level_height, max(1, level_width >> 1),
+            max(1, level_height >> 1), u, v)
+    return (width, height, levels, t00, t01, t10, t11, w00, w01, w10, w11, frac, c00, c01, c10,
+            c11, v00, v01, v10, v11)
+
+
+@njit(inline="always")
+def sample_shared(texels, maps, constants, material, kind, u, v, filter_mode,
+                  du_dx, dv_dx, du_dy, dv_dy, shared):
+    """sample_map, at the footprint `shared` when the map has its size: (r, g, b, footprint),
+    the footprint the map was read at (`shared`, or the map's own), for the next map."""
+    # Every read of maps and constants first, and one return: an array whose last use lies in
+    # one branch only keeps numba's reference counting (two atomic operations) in the caller's
+    # loop, where a pair that spans the whole function is pruned.
+    offset = maps[material, kind, MAP_OFFSET]
+    width = maps[material, kind, MAP_WIDTH]
+    height = maps[material, kind, MAP_HEIGHT]
+    levels = maps[material, kind, MAP_LEVELS]
+    r, g, b = constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    at = shared
+    if width != 0:
+        if width != at[0] or height != at[1] or levels != at[2]:
+            at = footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy)
+        if filter_mode == FILTER_NEAREST:
+            t = offset + at[3]
+            r, g, b = _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
+        else:
+            r, g, b = _gather(texels, offset + at[3], offset + at[4], offset + at[5],
+                              offset + at[6], at[7], at[8], at[9], at[10])
+            frac = at[11]
+            if frac > 0.0:
+                r1, g1, b1 = _gather(texels, offset + at[12], offset + at[13], offset + at[14],
+                                     offset + at[15], at[16], at[17], at[18], at[19])
+                r = (1.0 - frac) * r + frac * r1
+                g = (1.0 - frac) * g + frac * g1
+                b = (1.0 - frac) * b + frac * b1
+    return r, g, b, at
+
+
 @njit(inline="always")
 def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
                du_dx, dv_dx, du_dy, dv_dy):
@@ -128,33 +201,6 @@ def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
     derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
     mipmaps is bilinear.
     """
-    # Every read of maps and constants first, and one return: an array whose last use lies in
-    # one branch only keeps numba's reference counting (two atomic operations) in the caller's
-    # loop, where a pair that spans the whole function is pruned.
-    offset = maps[material, kind, MAP_OFFSET]
-    width = maps[material, kind, MAP_WIDTH]
-    height = maps[material, kind, MAP_HEIGHT]
-    levels = maps[material, kind, MAP_LEVELS]
-    r, g, b = constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
-    if width == 0:
-        pass
-    elif filter_mode == FILTER_NEAREST:
-        t = _nearest_texel(offset, width, height, u, v)
-        r, g, b = _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
-    else:
-        frac = 0.0
-        if filter_mode == FILTER_TRILINEAR and levels > 1:
-            offset, width, height, frac = _trilinear_level(offset, width, height, levels,
-                                                           du_dx, dv_dx, du_dy, dv_dy)
-        t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
-        r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
-        if frac > 0.0:  # blend with the next level: (1 - frac)·this + frac·next
-            offset += width * height
-            width = max(1, width >> 1)
-            height = max(1, height >> 1)
-            t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
-            r1, g1, b1 = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
-            r = (1.0 - frac) * r + frac * r1
-            g = (1.0 - frac) * g + frac * g1
-            b = (1.0 - frac) * b + frac * b1
+    r, g, b, _ = sample_shared(texels, maps, constants, material, kind, u, v, filter_mode,
+                               du_dx, dv_dx, du_dy, dv_dy, NO_FOOTPRINT)
     return r, g, b
