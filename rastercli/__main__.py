@@ -1,3 +1,3 @@
-from rastercli.cli import main
+from rastercli.cli import run
 
-main()
+run()

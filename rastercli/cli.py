@@ -7,6 +7,7 @@ line on stderr. The renderer is imported inside the commands so that `--help` st
 from __future__ import annotations
 
 import contextlib
+import importlib
 import math
 import shutil
 import sys
@@ -132,6 +133,28 @@ def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | No
                           samples=int(samples) if samples else None, filter=texture_filter,
                           msaa=int(msaa) if msaa else None)
         return resolve_scene(scene)
+
+
+def run() -> None:
+    """The `rastercli` command and `python -m rastercli`: main, in a process of its own."""
+    _skip_numba_blas_probe()
+    main()
+
+
+def _skip_numba_blas_probe() -> None:
+    """numba's first compile or cache load imports scipy.linalg, where scipy is installed, only
+    to learn whether it may offer linear algebra in compiled code: 0.12 s of a 0.95 s warm
+    render. rastercli's kernels use none, so in the command's own process that probe is made to
+    fail at once (scipy.linalg is hidden while numba's module makes it, then importable again).
+    Not done for rastercli as a library: numba would lose linear algebra in the caller's process.
+    """
+    if "scipy.linalg" in sys.modules:
+        return
+    sys.modules["scipy.linalg"] = None  # an import of it now fails at once
+    try:
+        importlib.import_module("numba.np.arraymath")  # its probe runs on import
+    finally:
+        del sys.modules["scipy.linalg"]
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

@@ -30,74 +30,83 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
     (+inf, -1): only that span is cleared again, and the new span recorded. Rendering a 1080p
     frame clears the pixels near the model instead of 2 million of them.
     """
+    for k in prange(band_order.shape[0]):
+        _rasterize_band(band_order[k], band_start, band_triangles, edges, areas, info, zw,
+                        band_rows, sample_offsets, depth, triangle_ids, coverage, visible,
+                        band_spans)
+
+
+@njit(cache=True, nogil=True)
+def _rasterize_band(band, band_start, band_triangles, edges, areas, info, zw, band_rows,
+                    sample_offsets, depth, triangle_ids, coverage, visible, band_spans):
+    """rasterize for one band of rows. A function of its own, called per band: compiled
+    inside the parallel loop, rasterize took 2.1 s of cold compile instead of 1.7."""
     height, width, samples = depth.shape
     count_coverage = coverage.shape[0] == height
-    for k in prange(band_order.shape[0]):
-        band = band_order[k]
-        row0 = band * band_rows
-        row1 = min(height, row0 + band_rows)
-        span0 = width
-        span1 = -1
-        for e in range(band_start[band], band_start[band + 1]):
-            s = band_triangles[e]
-            span0 = min(span0, info[s, 2])
-            span1 = max(span1, info[s, 3])
-        # Clear what the last frame may have drawn and what this one may draw.
-        for y in range(row0, row1):
-            for x in range(min(span0, band_spans[band, 0]), max(span1, band_spans[band, 1]) + 1):
-                for j in range(samples):
-                    depth[y, x, j] = np.inf
-                    triangle_ids[y, x, j] = -1
-        band_spans[band, 0] = span0
-        band_spans[band, 1] = span1
-        for e in range(band_start[band], band_start[band + 1]):
-            s = band_triangles[e]
-            a0, b0, c0, bias0 = edges[s, 0, 0], edges[s, 0, 1], edges[s, 0, 2], edges[s, 0, 3]
-            a1, b1, c1, bias1 = edges[s, 1, 0], edges[s, 1, 1], edges[s, 1, 2], edges[s, 1, 3]
-            a2, b2, c2, bias2 = edges[s, 2, 0], edges[s, 2, 1], edges[s, 2, 2], edges[s, 2, 3]
-            inv_area = 1.0 / areas[s]
-            z0, z1, z2 = zw[s, 0, 0], zw[s, 0, 1], zw[s, 0, 2]
-            x0, x1 = info[s, 2], info[s, 3]
-            y_first = max(info[s, 4], row0)
-            y_last = min(info[s, 5], row1 - 1)
-            px0 = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
-            step0 = a0 * SUBPIXEL_ONE
-            step1 = a1 * SUBPIXEL_ONE
-            step2 = a2 * SUBPIXEL_ONE
-            for y in range(y_first, y_last + 1):
-                py = np.int64(y) * SUBPIXEL_ONE + SUBPIXEL_HALF
-                e0 = a0 * px0 + b0 * py + c0
-                e1 = a1 * px0 + b1 * py + c1
-                e2 = a2 * px0 + b2 * py + c2
-                for x in range(x0, x1 + 1):
-                    if samples == 1:  # the pixel centre alone: no per-sample offsets
-                        if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0:
-                            if count_coverage:
-                                coverage[y, x] += 1
-                            z = (e0 * z0 + e1 * z1 + e2 * z2) * inv_area
-                            if z <= 1.0 and z < depth[y, x, 0]:
-                                depth[y, x, 0] = z
-                                triangle_ids[y, x, 0] = s
-                                visible[s] = 1
-                        e0 += step0
-                        e1 += step1
-                        e2 += step2
-                        continue
-                    for j in range(samples):
-                        ox = sample_offsets[j, 0]
-                        oy = sample_offsets[j, 1]
-                        f0 = e0 + a0 * ox + b0 * oy
-                        f1 = e1 + a1 * ox + b1 * oy
-                        f2 = e2 + a2 * ox + b2 * oy
-                        if ((f0 - bias0) | (f1 - bias1) | (f2 - bias2)) >= 0:
-                            if count_coverage:
-                                coverage[y, x] += 1
-                            # z/w is affine in screen space: the screen barycentrics weight it.
-                            z = (f0 * z0 + f1 * z1 + f2 * z2) * inv_area
-                            if z <= 1.0 and z < depth[y, x, j]:
-                                depth[y, x, j] = z
-                                triangle_ids[y, x, j] = s
-                                visible[s] = 1
+    row0 = band * band_rows
+    row1 = min(height, row0 + band_rows)
+    span0 = width
+    span1 = -1
+    for e in range(band_start[band], band_start[band + 1]):
+        s = band_triangles[e]
+        span0 = min(span0, info[s, 2])
+        span1 = max(span1, info[s, 3])
+    # Clear what the last frame may have drawn and what this one may draw.
+    for y in range(row0, row1):
+        for x in range(min(span0, band_spans[band, 0]), max(span1, band_spans[band, 1]) + 1):
+            for j in range(samples):
+                depth[y, x, j] = np.inf
+                triangle_ids[y, x, j] = -1
+    band_spans[band, 0] = span0
+    band_spans[band, 1] = span1
+    for e in range(band_start[band], band_start[band + 1]):
+        s = band_triangles[e]
+        a0, b0, c0, bias0 = edges[s, 0, 0], edges[s, 0, 1], edges[s, 0, 2], edges[s, 0, 3]
+        a1, b1, c1, bias1 = edges[s, 1, 0], edges[s, 1, 1], edges[s, 1, 2], edges[s, 1, 3]
+        a2, b2, c2, bias2 = edges[s, 2, 0], edges[s, 2, 1], edges[s, 2, 2], edges[s, 2, 3]
+        inv_area = 1.0 / areas[s]
+        z0, z1, z2 = zw[s, 0, 0], zw[s, 0, 1], zw[s, 0, 2]
+        x0, x1 = info[s, 2], info[s, 3]
+        y_first = max(info[s, 4], row0)
+        y_last = min(info[s, 5], row1 - 1)
+        px0 = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
+        step0 = a0 * SUBPIXEL_ONE
+        step1 = a1 * SUBPIXEL_ONE
+        step2 = a2 * SUBPIXEL_ONE
+        for y in range(y_first, y_last + 1):
+            py = np.int64(y) * SUBPIXEL_ONE + SUBPIXEL_HALF
+            e0 = a0 * px0 + b0 * py + c0
+            e1 = a1 * px0 + b1 * py + c1
+            e2 = a2 * px0 + b2 * py + c2
+            for x in range(x0, x1 + 1):
+                if samples == 1:  # the pixel centre alone: no per-sample offsets
+                    if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0:
+                        if count_coverage:
+                            coverage[y, x] += 1
+                        z = (e0 * z0 + e1 * z1 + e2 * z2) * inv_area
+                        if z <= 1.0 and z < depth[y, x, 0]:
+                            depth[y, x, 0] = z
+                            triangle_ids[y, x, 0] = s
+                            visible[s] = 1
                     e0 += step0
                     e1 += step1
                     e2 += step2
+                    continue
+                for j in range(samples):
+                    ox = sample_offsets[j, 0]
+                    oy = sample_offsets[j, 1]
+                    f0 = e0 + a0 * ox + b0 * oy
+                    f1 = e1 + a1 * ox + b1 * oy
+                    f2 = e2 + a2 * ox + b2 * oy
+                    if ((f0 - bias0) | (f1 - bias1) | (f2 - bias2)) >= 0:
+                        if count_coverage:
+                            coverage[y, x] += 1
+                        # z/w is affine in screen space: the screen barycentrics weight it.
+                        z = (f0 * z0 + f1 * z1 + f2 * z2) * inv_area
+                        if z <= 1.0 and z < depth[y, x, j]:
+                            depth[y, x, j] = z
+                            triangle_ids[y, x, j] = s
+                            visible[s] = 1
+                e0 += step0
+                e1 += step1
+                e2 += step2

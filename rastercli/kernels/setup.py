@@ -209,6 +209,63 @@ def _bin(info, slots, used, height, band_rows):
     return band_start, band_triangles
 
 
+@njit(cache=True, nogil=True)
+def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, sample_reach,
+                 guard_x, guard_y, cull_mode, first, last, first_slot, first_clip_slot, edges,
+                 areas, info, zw, weights):
+    """setup_triangles for mesh triangles first…last - 1, into the slots from first_slot on
+    (and the clip weights from first_clip_slot on); returns the first slot left unused. A
+    function of its own, called per chunk: compiled inside the parallel loop, setup_triangles
+    took 5.3 s of cold compile instead of 4.4."""
+    corners = np.empty((3, 4), np.float64)
+    polygon = np.empty((MAX_POLYGON, 4), np.float64)
+    polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
+    scratch = np.empty((MAX_POLYGON, 4), np.float64)
+    scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
+    count = first_slot
+    clip_count = first_clip_slot
+    for f in range(first, last):
+        a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
+        if outcodes[a] & outcodes[b] & outcodes[d]:
+            continue  # wholly outside one plane
+        planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
+        n = 3
+        for k in range(3):
+            for q in range(4):
+                polygon[k, q] = clip[triangles[f, k], q]
+            for q in range(3):
+                polygon_weights[k, q] = 1.0 if q == k else 0.0
+        for plane in PLANE_ORDER:
+            if planes & plane and n >= 3:
+                n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
+                                  scratch, scratch_weights)
+                for i in range(n):
+                    for q in range(4):
+                        polygon[i, q] = scratch[i, q]
+                    for q in range(3):
+                        polygon_weights[i, q] = scratch_weights[i, q]
+        # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
+        for i in range(1, n - 1):
+            for q in range(4):
+                corners[0, q] = polygon[0, q]
+                corners[1, q] = polygon[i, q]
+                corners[2, q] = polygon[i + 1, q]
+            if _setup_screen_triangle(corners, width, height, offset_x, offset_y,
+                                      sample_reach, cull_mode, count, edges, areas, info,
+                                      zw):
+                info[count, 0] = f
+                info[count, 1] = -1
+                if planes:
+                    for q in range(3):
+                        weights[clip_count, 0, q] = polygon_weights[0, q]
+                        weights[clip_count, 1, q] = polygon_weights[i, q]
+                        weights[clip_count, 2, q] = polygon_weights[i + 1, q]
+                    info[count, 1] = clip_count
+                    clip_count += 1
+                count += 1
+    return count
+
+
 @njit(parallel=True, cache=True, nogil=True)
 def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, sample_reach,
                     guard_x, guard_y, cull_mode, band_rows, chunks):
@@ -244,53 +301,10 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
     used = np.zeros(chunks, np.int64)
 
     for c in prange(chunks):
-        corners = np.empty((3, 4), np.float64)
-        polygon = np.empty((MAX_POLYGON, 4), np.float64)
-        polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
-        scratch = np.empty((MAX_POLYGON, 4), np.float64)
-        scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
-        count = slots[c]
-        clip_count = clip_slots[c]
-        for f in range(bounds[c], bounds[c + 1]):
-            a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-            if outcodes[a] & outcodes[b] & outcodes[d]:
-                continue  # wholly outside one plane
-            planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
-            n = 3
-            for k in range(3):
-                for q in range(4):
-                    polygon[k, q] = clip[triangles[f, k], q]
-                for q in range(3):
-                    polygon_weights[k, q] = 1.0 if q == k else 0.0
-            for plane in PLANE_ORDER:
-                if planes & plane and n >= 3:
-                    n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
-                                      scratch, scratch_weights)
-                    for i in range(n):
-                        for q in range(4):
-                            polygon[i, q] = scratch[i, q]
-                        for q in range(3):
-                            polygon_weights[i, q] = scratch_weights[i, q]
-            # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
-            for i in range(1, n - 1):
-                for q in range(4):
-                    corners[0, q] = polygon[0, q]
-                    corners[1, q] = polygon[i, q]
-                    corners[2, q] = polygon[i + 1, q]
-                if _setup_screen_triangle(corners, width, height, offset_x, offset_y,
-                                          sample_reach, cull_mode, count, edges, areas, info,
-                                          zw):
-                    info[count, 0] = f
-                    info[count, 1] = -1
-                    if planes:
-                        for q in range(3):
-                            weights[clip_count, 0, q] = polygon_weights[0, q]
-                            weights[clip_count, 1, q] = polygon_weights[i, q]
-                            weights[clip_count, 2, q] = polygon_weights[i + 1, q]
-                        info[count, 1] = clip_count
-                        clip_count += 1
-                    count += 1
-        used[c] = count - slots[c]
+        used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
+                               sample_reach, guard_x, guard_y, cull_mode, bounds[c],
+                               bounds[c + 1], slots[c], clip_slots[c], edges, areas, info, zw,
+                               weights) - slots[c]
 
     band_start, band_triangles = _bin(info, slots, used, height, band_rows)
     return edges, areas, info, zw, weights, band_start, band_triangles

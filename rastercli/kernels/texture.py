@@ -11,11 +11,13 @@ gives where a map of that size is read, relative to its first texel, and sample_
 map at a footprint it is handed when the sizes agree (and finds its own when not). The result
 is the very texels and weights sample_map uses.
 
-Only sample_map, sample_shared and the texel gather are inlined into the caller (they read arrays; a call
-would keep numba's reference counting in the per-pixel loop); the address and weight
-arithmetic are separate compiled functions over scalars. Inlining all of it made a kernel with
-four sample_map calls take 85 s of CPU to compile, instead of 5-8; inlining the nearest texel's
-address alone saved about 1 ns per fetch and cost 7 s.
+Only sample_map and sample_shared are inlined into the caller; the address and weight
+arithmetic and the bilinear gather are separate compiled functions (the gather is compiled
+without reference counting, so a call costs no atomic operations). Inlining all of it made a
+kernel with four sample_map calls take 85 s of CPU to compile, instead of 5-8; numba's inliner
+costs about 0.35 s of cold compile per inlined call, and the gather, inlined twice into each of
+four sample_shared calls, cost 1.5 s with no measurable gain per frame (1080p bilinear, three
+alternated rounds).
 """
 
 import math
@@ -110,7 +112,7 @@ def _trilinear_level(offset, width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     return offset, width, height, frac
 
 
-@njit(inline="always")
+@njit(cache=True, _nrt=False)
 def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
     """Σ weight · texel over four pool rows, as floats in [0, 1]."""
     red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
