@@ -131,6 +131,19 @@ def test_python_dash_m_and_help(tmp_path):
         assert option in result.stdout
 
 
+def test_the_command_skips_numbas_blas_probe_and_leaves_scipy_importable():
+    """rastercli's own process skips numba's scipy.linalg import (a BLAS probe no kernel needs),
+    and scipy.linalg imports as usual afterwards; rastercli as a library does not touch it."""
+    pytest.importorskip("scipy.linalg")
+    probe = ("import sys; from rastercli.cli import _skip_numba_blas_probe; {call}"
+             "import numba.np.arraymath as m; skipped = 'scipy.linalg' not in sys.modules; "
+             "import scipy.linalg; print(not m._HAVE_BLAS, skipped)")
+    for call, expected in (("_skip_numba_blas_probe(); ", "True True"), ("", "False False")):
+        result = subprocess.run([sys.executable, "-c", probe.format(call=call)],
+                                capture_output=True, text=True, check=True, cwd=REPO)
+        assert result.stdout.split() == expected.split()
+
+
 def render_in_subprocess(tmp_path, threads, name, *args):
     env = dict(os.environ, NUMBA_NUM_THREADS=str(threads))
     out = tmp_path / name
