@@ -341,22 +341,13 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
                        filter_mode):
     """_shade_row's pixels with one sample each, for a variant given as constants: a pixel is
     the colour of its triangle, or the background."""
-    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
-    intensity = lighting.intensity
-    shininess = lighting.shininess
-    ambient = lighting.ambient
-    camera = lighting.camera_position
-    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
-        attributes
     for x in range(span0, span1):
         s = triangle_ids[y, x, 0]
         if s < 0:
             _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background, transparent)
             continue
-        r, g, b = _shade_pixel(
-            s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
-            materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
-            ambient, camera, filter_mode, mode, normal_map)
+        r, g, b = _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting,
+                               filter_mode, mode, normal_map)
         _store(image, accumulator, y, x, min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0),
                min(max(b, 0.0), 1.0), transparent)
 
@@ -367,13 +358,6 @@ def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps
                          normal_map, filter_mode):
     """_shade_row's pixels with K > 1 samples each, for a variant given as constants."""
     samples = triangle_ids.shape[2]
-    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
-    intensity = lighting.intensity
-    shininess = lighting.shininess
-    ambient = lighting.ambient
-    camera = lighting.camera_position
-    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
-        attributes
     for x in range(span0, span1):
         # Multisampling (render spec, "Quality settings beyond the handout"): each triangle
         # covering any of the pixel's samples is shaded once, at the pixel centre, and its
@@ -387,10 +371,8 @@ def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps
             count = 1
             for i in range(j + 1, samples):
                 count += triangle_ids[y, x, i] == s
-            r, g, b = _shade_pixel(
-                s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
-                materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
-                ambient, camera, filter_mode, mode, normal_map)
+            r, g, b = _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting,
+                                   filter_mode, mode, normal_map)
             red += count * min(max(r, 0.0), 1.0)
             green += count * min(max(g, 0.0), 1.0)
             blue += count * min(max(b, 0.0), 1.0)
@@ -438,11 +420,18 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
 
 
 @njit(inline="always")
-def _shade_pixel(s, x, y, one_over_w, normal, face_normal, uv, tangent, handedness, world,
-                 materials, origin, texels, maps, constants, lx, ly, lz, intensity, shininess,
-                 ambient, camera, filter_mode, mode, normal_map):
+def _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
+                 normal_map):
     """PixelShading of screen triangle s at the centre of pixel (x, y), before clamping: the
-    colour after MaxToOne."""
+    colour after MaxToOne. The tuples are unpacked here, per pixel: without reference counting
+    that costs nothing, and the compiler keeps what does not change in registers."""
+    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
+        attributes
+    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
+    intensity = lighting.intensity
+    shininess = lighting.shininess
+    ambient = lighting.ambient
+    camera = lighting.camera_position
     # Perspective-correct attributes from the triangle's planes (render spec,
     # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
     dx = x - origin[s, 0]
