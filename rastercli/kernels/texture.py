@@ -60,11 +60,11 @@ def _wrap(index, size):
 
 
 @njit(cache=True)
-def _nearest_texel(offset, width, height, u, v):
-    """The pool row of texel (floor(u·W) mod W, floor(v·H) mod H) of the level at `offset`."""
+def _nearest_texel(width, height, u, v):
+    """The row of texel (floor(u·W) mod W, floor(v·H) mod H), counted from the map's first."""
     col = _wrap(np.floor(u * width), width)
     row = _wrap(np.floor(v * height), height)
-    return offset + row * width + col
+    return row * width + col
 
 
 @njit(cache=True)
@@ -91,9 +91,9 @@ def _bilinear_taps(offset, width, height, u, v):
 
 
 @njit(cache=True)
-def _trilinear_level(offset, width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
-    """The finer of the two levels trilinear blends, (offset, width, height), and the weight of
-    the next one. λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square root), with ρ the
+def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
+    """The finer of the two levels trilinear blends, (offset, width, height) with the offset
+    counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square root), with ρ the
     larger footprint in level-0 texels of a pixel step in x and in y. Level 0 alone (weight 0)
     for λ ≤ 0 and NaN derivatives, the last level alone from λ ≥ levels - 1 on."""
     sx = du_dx * width
@@ -105,6 +105,7 @@ def _trilinear_level(offset, width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     last = levels - 1
     base = last if lod >= last else np.int64(math.floor(lod))
     frac = 0.0 if base == last else lod - base
+    offset = 0
     for _ in range(base):
         offset += width * height
         width = max(1, width >> 1)
@@ -135,10 +136,10 @@ NO_FOOTPRINT = (-1, -1, -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0
 @njit(cache=True)
 def footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy):
     """The footprint (NO_FOOTPRINT's layout) of a map of this size at (u, v), for filter_mode
-    and the derivatives (uv units per pixel; trilinear only). Scalars in and out, so one compiled
-    function serves every shader."""
+    and the derivatives (uv units per pixel; trilinear only). Scalars in and out: a call, not
+    inlined, compiled once per filter (numba passes the shader's constant filter as a literal)."""
     if filter_mode == FILTER_NEAREST:
-        return (width, height, levels, _nearest_texel(0, width, height, u, v), 0, 0, 0, 0.0, 0.0,
+        return (width, height, levels, _nearest_texel(width, height, u, v), 0, 0, 0, 0.0, 0.0,
                 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
     offset = 0
     level_width = width
@@ -146,7 +147,7 @@ def footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_
     frac = 0.0
     if filter_mode == FILTER_TRILINEAR and levels > 1:
         offset, level_width, level_height, frac = _trilinear_level(
-            0, width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
+            width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
     t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, level_width, level_height,
                                                             u, v)
     c00 = c01 = c10 = c11 = 0
