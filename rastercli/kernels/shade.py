@@ -264,24 +264,32 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
         row1 = min(height, row0 + band_rows)
         span0 = min(band_spans[band_order[k], 0], width)
         span1 = max(band_spans[band_order[k], 1] + 1, span0)  # pixels span0…span1 - 1
+        deferred = np.empty((DEFERRED_ROWS, width))  # a row's pixels that wait for pow
         for y in range(row0, row1):
             _store_background(image, accumulator, y, 0, span0, background, transparent)
             _store_background(image, accumulator, y, span1, width, background, transparent)
             _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
                        lighting, mode, normal_map, filter_mode, multisampled, background,
-                       transparent, image, accumulator)
+                       transparent, image, accumulator, deferred)
 
 
 # The names of shade's compile-time arguments, for kernels.specialized.
 SHADER_VARIANT = ("mode", "normal_map", "filter_mode", "multisampled")
 
+# The rows of the one-sample shader's `deferred` array (DEFERRED_ROWS, W), a column per pixel
+# of the row whose Phong pow is left for a second pass: its column, the colour before the
+# specular term, the specular colour k, OA, and pow's base and exponent.
+D_X, D_RED, D_GREEN, D_BLUE, D_KR, D_KG, D_KB, D_OA, D_COSINE, D_EXPONENT = range(10)
+DEFERRED_ROWS = 10
+
 
 @njit(cache=True, nogil=True, _nrt=False)
 def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
                mode, normal_map, filter_mode, multisampled, background, transparent, image,
-               accumulator):
-    """Pixels span0…span1 - 1 of row y (shade's arguments). A function of its own, called per
-    row: the per-pixel code compiled inside the parallel loop took twice as long to compile.
+               accumulator, deferred):
+    """Pixels span0…span1 - 1 of row y (shade's arguments; deferred, scratch space for the
+    row). A function of its own, called per row: the per-pixel code compiled inside the parallel
+    loop took twice as long to compile.
 
     The variant stays literal here, and _row_pixels turns it into constants. Compiled without
     reference counting (_nrt=False: it allocates nothing): numba counted references to the
@@ -292,12 +300,12 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constant
     numba.literally(filter_mode)
     numba.literally(multisampled)
     _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-                background, transparent, image, accumulator, mode, normal_map, filter_mode,
+                background, transparent, image, accumulator, deferred, mode, normal_map, filter_mode,
                 multisampled)
 
 
 def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-                background, transparent, image, accumulator, mode, normal_map, filter_mode,
+                background, transparent, image, accumulator, deferred, mode, normal_map, filter_mode,
                 multisampled):
     """_shade_pixels with the variant as constants (the overload below); compiled code only."""
     raise NotImplementedError("only called from compiled code")
@@ -305,7 +313,7 @@ def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constan
 
 @overload(_row_pixels, jit_options={"_nrt": False})
 def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                         lighting, background, transparent, image, accumulator, mode,
+                         lighting, background, transparent, image, accumulator, deferred, mode,
                          normal_map, filter_mode, multisampled):
     """At compile time: _shade_pixels with the literal variant's values as constants (free
     variables of the function returned). numba prunes a branch on constants before it compiles
@@ -313,7 +321,7 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
     variant = (mode, normal_map, filter_mode, multisampled)
     if not all(isinstance(value, types.Literal) for value in variant):
         def ask_for_literals(y, span0, span1, triangle_ids, attributes, texels, maps,
-                             constants, lighting, background, transparent, image, accumulator,
+                             constants, lighting, background, transparent, image, accumulator, deferred,
                              mode, normal_map, filter_mode, multisampled):
             numba.literally(mode)
             numba.literally(normal_map)
@@ -327,36 +335,68 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
     loop = _multisampled_pixels if multisampled else _one_sample_pixels
 
     def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               background, transparent, image, accumulator, mode, normal_map, filter_mode,
+               background, transparent, image, accumulator, deferred, mode, normal_map, filter_mode,
                multisampled):
         loop(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-             background, transparent, image, accumulator, mode_value, normal_map_value,
+             background, transparent, image, accumulator, deferred, mode_value, normal_map_value,
              filter_value)
     return pixels
 
 
 @njit(inline="always")
 def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                       lighting, background, transparent, image, accumulator, mode, normal_map,
+                       lighting, background, transparent, image, accumulator, deferred, mode, normal_map,
                        filter_mode):
     """_shade_row's pixels with one sample each, for a variant given as constants: a pixel is
-    the colour of its triangle, or the background."""
+    the colour of its triangle, or the background.
+
+    Two passes: the first shades every pixel but those whose specular term needs pow, and
+    keeps what those need in `deferred`; the second takes pow and finishes them. The same
+    operations on the same values as one pass, so the same bits; but pow is a library call,
+    and in the first pass each call spilled the pixel's live registers and stalled its
+    neighbours: 25 ns a call there, 12 in a loop of calls alone (1080p textured scene; the
+    stage 5-7 % faster)."""
+    waiting = 0
     for x in range(span0, span1):
         s = triangle_ids[y, x, 0]
         if s < 0:
             _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background, transparent)
             continue
-        r, g, b = _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting,
-                               filter_mode, mode, normal_map)
+        r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
+            s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
+            normal_map)
+        if specular and cosine > 0.0:
+            deferred[D_X, waiting] = x
+            deferred[D_RED, waiting] = r
+            deferred[D_GREEN, waiting] = g
+            deferred[D_BLUE, waiting] = b
+            deferred[D_KR, waiting] = kr
+            deferred[D_KG, waiting] = kg
+            deferred[D_KB, waiting] = kb
+            deferred[D_OA, waiting] = oa
+            deferred[D_COSINE, waiting] = cosine
+            deferred[D_EXPONENT, waiting] = exponent
+            waiting += 1
+            continue
+        r, g, b = _pixel_finish(r, g, b, kr, kg, kb, oa, _phong(cosine, exponent), specular,
+                                lighting, mode)
         _store(image, accumulator, y, x, min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0),
                min(max(b, 0.0), 1.0), transparent)
+    for i in range(waiting):
+        phong = deferred[D_COSINE, i] ** deferred[D_EXPONENT, i]
+        r, g, b = _pixel_finish(deferred[D_RED, i], deferred[D_GREEN, i], deferred[D_BLUE, i],
+                                deferred[D_KR, i], deferred[D_KG, i], deferred[D_KB, i],
+                                deferred[D_OA, i], phong, True, lighting, mode)
+        _store(image, accumulator, y, np.int64(deferred[D_X, i]), min(max(r, 0.0), 1.0),
+               min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent)
 
 
 @njit(inline="always")
 def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                         lighting, background, transparent, image, accumulator, mode,
+                         lighting, background, transparent, image, accumulator, deferred, mode,
                          normal_map, filter_mode):
-    """_shade_row's pixels with K > 1 samples each, for a variant given as constants."""
+    """_shade_row's pixels with K > 1 samples each, for a variant given as constants (one
+    pass: `deferred` is not used)."""
     samples = triangle_ids.shape[2]
     for x in range(span0, span1):
         # Multisampling (render spec, "Quality settings beyond the handout"): each triangle
@@ -423,14 +463,50 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
 def _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
                  normal_map):
     """PixelShading of screen triangle s at the centre of pixel (x, y), before clamping: the
-    colour after MaxToOne. The tuples are unpacked here, per pixel: without reference counting
-    that costs nothing, and the compiler keeps what does not change in registers."""
+    colour after MaxToOne."""
+    r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
+        s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode, normal_map)
+    phong = cosine ** exponent if cosine > 0.0 else _phong(cosine, exponent)
+    return _pixel_finish(r, g, b, kr, kg, kb, oa, phong, specular, lighting, mode)
+
+
+@njit(inline="always")
+def _phong(cosine, exponent):
+    """max(0, cosine)^exponent where cosine <= 0, without pow: 0^e = 0 for e > 0, and 0^0 = 1."""
+    return 1.0 if exponent == 0.0 else 0.0
+
+
+@njit(inline="always")
+def _pixel_finish(r, g, b, kr, kg, kb, observed_area, phong, specular, lighting, mode):
+    """The colour after MaxToOne, from _pixel_terms' colour before the specular term, its k,
+    OA and whether it has one (specular), and phong = max(0, reflect·(-v))^exponent."""
+    if specular:
+        r += kr * phong * observed_area
+        g += kg * phong * observed_area
+        b += kb * phong * observed_area
+    if mode == MODE_COMBINED:
+        r += lighting.ambient[0]
+        g += lighting.ambient[1]
+        b += lighting.ambient[2]
+    top = max(r, max(g, b))
+    if top > 1.0:
+        r, g, b = r / top, g / top, b / top
+    return r, g, b
+
+
+@njit(inline="always")
+def _pixel_terms(s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
+                 normal_map):
+    """PixelShading of screen triangle s at the centre of pixel (x, y) up to Phong's pow:
+    (r, g, b) before the specular term, (kr, kg, kb) and OA of that term, pow's base and
+    exponent, and whether the pixel has the term at all; _pixel_finish does the rest. The
+    tuples are unpacked here, per pixel: without reference counting that costs nothing, and the
+    compiler keeps what does not change in registers."""
     one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
         attributes
     lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
     intensity = lighting.intensity
     shininess = lighting.shininess
-    ambient = lighting.ambient
     camera = lighting.camera_position
     # Perspective-correct attributes from the triangle's planes (render spec,
     # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
@@ -500,8 +576,11 @@ def _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting, filter_
         b += intensity * db / math.pi * observed_area
     # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a pixel
     # needs no view vector and no pow.
+    specular = False
+    cosine = exponent = 0.0
     if ((mode == MODE_SPECULAR or mode == MODE_COMBINED) and observed_area > 0.0
             and (kr != 0.0 or kg != 0.0 or kb != 0.0)):
+        specular = True
         # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
         px, py, pz = _at3(world, s, dx, dy, inv_w)
         vx, vy, vz, ok = _normalize(px - camera[0], py - camera[1], pz - camera[2])
@@ -511,23 +590,7 @@ def _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting, filter_
         rz = lz - 2.0 * n_dot_l * nz
         cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
         exponent = gloss * shininess
-        # pow only where it matters: 0^e = 0 for e > 0, and 0^0 = 1.
-        if cosine > 0.0:
-            phong = cosine ** exponent
-        else:
-            phong = 1.0 if exponent == 0.0 else 0.0
-        r += kr * phong * observed_area
-        g += kg * phong * observed_area
-        b += kb * phong * observed_area
-    if mode == MODE_COMBINED:
-        r += ambient[0]
-        g += ambient[1]
-        b += ambient[2]
-    # MaxToOne: if the largest channel exceeds 1, divide all three by it.
-    top = max(r, max(g, b))
-    if top > 1.0:
-        r, g, b = r / top, g / top, b / top
-    return r, g, b
+    return r, g, b, kr, kg, kb, observed_area, cosine, exponent, specular
 
 
 @njit(parallel=True, cache=True, nogil=True)
