@@ -530,9 +530,10 @@ def _pixel_terms(s, x, y, attributes, texels, maps, constants, lighting, filter_
             du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w
             dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w
             dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w
-    # Every map the pixel reads, first: the fetches do not wait for one another (a minified
-    # map misses the cache on most fetches), and the maps of one size are read at one
-    # footprint, found by the first of them.
+    # Every map the pixel reads, first, so that the fetches do not wait for one another; the
+    # maps of one size are read at one footprint, found by the first of them. (Texel cache
+    # misses do not limit the stage: reading every map's first row instead, always cached,
+    # left the textured scene's time unchanged at 640×480 and at 1080p.)
     at = NO_FOOTPRINT
     # A material without a normal map (width 0: a constant) has the unmapped normal.
     mapped = normal_map and maps[material, KIND_NORMAL, 1] > 0
