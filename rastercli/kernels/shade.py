@@ -138,7 +138,8 @@ def _corner(values, i0, i1, i2, weights, row, k, c):
     if row < 0:
         return np.float64(values[(i0, i1, i2)[k], c])
     a0 = np.float64(values[i0, c])
-    return a0 + weights[row, k, 1] * (values[i1, c] - a0) + weights[row, k, 2] * (values[i2, c] - a0)
+    return (a0 + weights[row, k, 1] * (values[i1, c] - a0)
+            + weights[row, k, 2] * (values[i2, c] - a0))
 
 
 @njit(inline="always")
@@ -264,7 +265,7 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
         row1 = min(height, row0 + band_rows)
         span0 = min(band_spans[band_order[k], 0], width)
         span1 = max(band_spans[band_order[k], 1] + 1, span0)  # pixels span0…span1 - 1
-        deferred = np.empty((DEFERRED_ROWS, width))  # a row's pixels that wait for pow
+        deferred = np.empty((DEFERRED_ROWS, DEFERRED_RUN))  # pixels waiting for pass two
         for y in range(row0, row1):
             _store_background(image, accumulator, y, 0, span0, background, transparent)
             _store_background(image, accumulator, y, span1, width, background, transparent)
@@ -276,20 +277,24 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
 # The names of shade's compile-time arguments, for kernels.specialized.
 SHADER_VARIANT = ("mode", "normal_map", "filter_mode", "multisampled")
 
-# The rows of the one-sample shader's `deferred` array (DEFERRED_ROWS, W), a column per pixel
-# of the row whose Phong pow is left for a second pass: its column, the colour before the
-# specular term, the specular colour k, OA, and pow's base and exponent.
-D_X, D_RED, D_GREEN, D_BLUE, D_KR, D_KG, D_KB, D_OA, D_COSINE, D_EXPONENT = range(10)
-DEFERRED_ROWS = 10
+# The one-sample shader's `deferred` array (DEFERRED_ROWS, DEFERRED_RUN): a column per covered
+# pixel of a run of the row, what its second pass needs. Its rows: the pixel's column, the
+# colour before the specular term, the specular colour k, OA, pow's base and exponent, and
+# whether the pixel has a specular term (1.0 or 0.0). A run of 256 pixels keeps the array
+# (22 KB) in the first-level cache.
+(D_X, D_RED, D_GREEN, D_BLUE, D_KR, D_KG, D_KB, D_OA, D_COSINE, D_EXPONENT,
+ D_SPECULAR) = range(11)
+DEFERRED_ROWS = 11
+DEFERRED_RUN = 256
 
 
 @njit(cache=True, nogil=True, _nrt=False)
 def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
                mode, normal_map, filter_mode, multisampled, background, transparent, image,
                accumulator, deferred):
-    """Pixels span0…span1 - 1 of row y (shade's arguments; deferred, scratch space for the
-    row). A function of its own, called per row: the per-pixel code compiled inside the parallel
-    loop took twice as long to compile.
+    """Pixels span0…span1 - 1 of row y (shade's arguments; deferred, the band's scratch
+    array, DEFERRED_ROWS). A function of its own, called per row: the per-pixel code compiled
+    inside the parallel loop took twice as long to compile.
 
     The variant stays literal here, and _row_pixels turns it into constants. Compiled without
     reference counting (_nrt=False: it allocates nothing): numba counted references to the
@@ -300,13 +305,13 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constant
     numba.literally(filter_mode)
     numba.literally(multisampled)
     _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-                background, transparent, image, accumulator, deferred, mode, normal_map, filter_mode,
-                multisampled)
+                background, transparent, image, accumulator, deferred, mode, normal_map,
+                filter_mode, multisampled)
 
 
 def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-                background, transparent, image, accumulator, deferred, mode, normal_map, filter_mode,
-                multisampled):
+                background, transparent, image, accumulator, deferred, mode, normal_map,
+                filter_mode, multisampled):
     """_shade_pixels with the variant as constants (the overload below); compiled code only."""
     raise NotImplementedError("only called from compiled code")
 
@@ -321,8 +326,8 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
     variant = (mode, normal_map, filter_mode, multisampled)
     if not all(isinstance(value, types.Literal) for value in variant):
         def ask_for_literals(y, span0, span1, triangle_ids, attributes, texels, maps,
-                             constants, lighting, background, transparent, image, accumulator, deferred,
-                             mode, normal_map, filter_mode, multisampled):
+                             constants, lighting, background, transparent, image, accumulator,
+                             deferred, mode, normal_map, filter_mode, multisampled):
             numba.literally(mode)
             numba.literally(normal_map)
             numba.literally(filter_mode)
@@ -335,8 +340,8 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
     loop = _multisampled_pixels if multisampled else _one_sample_pixels
 
     def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               background, transparent, image, accumulator, deferred, mode, normal_map, filter_mode,
-               multisampled):
+               background, transparent, image, accumulator, deferred, mode, normal_map,
+               filter_mode, multisampled):
         loop(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
              background, transparent, image, accumulator, deferred, mode_value, normal_map_value,
              filter_value)
@@ -345,50 +350,51 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
 
 @njit(inline="always")
 def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                       lighting, background, transparent, image, accumulator, deferred, mode, normal_map,
-                       filter_mode):
+                       lighting, background, transparent, image, accumulator, deferred, mode,
+                       normal_map, filter_mode):
     """_shade_row's pixels with one sample each, for a variant given as constants: a pixel is
     the colour of its triangle, or the background.
 
-    Two passes: the first shades every pixel but those whose specular term needs pow, and
-    keeps what those need in `deferred`; the second takes pow and finishes them. The same
-    operations on the same values as one pass, so the same bits; but pow is a library call,
-    and in the first pass each call spilled the pixel's live registers and stalled its
-    neighbours: 25 ns a call there, 12 in a loop of calls alone (1080p textured scene; the
-    stage 5-7 % faster)."""
-    waiting = 0
-    for x in range(span0, span1):
-        s = triangle_ids[y, x, 0]
-        if s < 0:
-            _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background, transparent)
-            continue
-        r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
-            s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-            normal_map)
-        if specular and cosine > 0.0:
-            deferred[D_X, waiting] = x
-            deferred[D_RED, waiting] = r
-            deferred[D_GREEN, waiting] = g
-            deferred[D_BLUE, waiting] = b
-            deferred[D_KR, waiting] = kr
-            deferred[D_KG, waiting] = kg
-            deferred[D_KB, waiting] = kb
-            deferred[D_OA, waiting] = oa
-            deferred[D_COSINE, waiting] = cosine
-            deferred[D_EXPONENT, waiting] = exponent
-            waiting += 1
-            continue
-        r, g, b = _pixel_finish(r, g, b, kr, kg, kb, oa, _phong(cosine, exponent), specular,
-                                lighting, mode)
-        _store(image, accumulator, y, x, min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0),
-               min(max(b, 0.0), 1.0), transparent)
-    for i in range(waiting):
-        phong = deferred[D_COSINE, i] ** deferred[D_EXPONENT, i]
-        r, g, b = _pixel_finish(deferred[D_RED, i], deferred[D_GREEN, i], deferred[D_BLUE, i],
-                                deferred[D_KR, i], deferred[D_KG, i], deferred[D_KB, i],
-                                deferred[D_OA, i], phong, True, lighting, mode)
-        _store(image, accumulator, y, np.int64(deferred[D_X, i]), min(max(r, 0.0), 1.0),
-               min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent)
+    Two passes over each run of up to DEFERRED_RUN pixels: the first takes every covered pixel
+    up to Phong's pow and keeps what the rest needs in `deferred`; the second takes pow and
+    finishes them. The same operations on the same values as one pass, so the same bits; but
+    pow is a library call, and in a one-pass loop each call spilled the pixel's live
+    registers and held up its neighbours: 25 ns a call there, 12 in a loop of calls (1080p
+    textured scene; the frame 5-10 % faster). Every covered pixel goes through both passes,
+    so that the code after pow is compiled once: with it also in the first pass, for the
+    pixels without pow, the shader took 1.5-3 s longer to compile."""
+    for run0 in range(span0, span1, DEFERRED_RUN):
+        run1 = min(run0 + DEFERRED_RUN, span1)
+        covered = 0
+        for x in range(run0, run1):
+            s = triangle_ids[y, x, 0]
+            if s < 0:
+                _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background,
+                           transparent)
+                continue
+            r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
+                s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
+                normal_map)
+            deferred[D_X, covered] = x
+            deferred[D_RED, covered] = r
+            deferred[D_GREEN, covered] = g
+            deferred[D_BLUE, covered] = b
+            deferred[D_KR, covered] = kr
+            deferred[D_KG, covered] = kg
+            deferred[D_KB, covered] = kb
+            deferred[D_OA, covered] = oa
+            deferred[D_COSINE, covered] = cosine
+            deferred[D_EXPONENT, covered] = exponent
+            deferred[D_SPECULAR, covered] = specular
+            covered += 1
+        for i in range(covered):
+            phong = _phong(deferred[D_COSINE, i], deferred[D_EXPONENT, i])
+            r, g, b = _pixel_finish(deferred[D_RED, i], deferred[D_GREEN, i],
+                                    deferred[D_BLUE, i], deferred[D_KR, i], deferred[D_KG, i],
+                                    deferred[D_KB, i], deferred[D_OA, i], phong,
+                                    deferred[D_SPECULAR, i] != 0.0, lighting, mode)
+            _store(image, accumulator, y, np.int64(deferred[D_X, i]), min(max(r, 0.0), 1.0),
+                   min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent)
 
 
 @njit(inline="always")
@@ -466,13 +472,16 @@ def _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting, filter_
     colour after MaxToOne."""
     r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
         s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode, normal_map)
-    phong = cosine ** exponent if cosine > 0.0 else _phong(cosine, exponent)
-    return _pixel_finish(r, g, b, kr, kg, kb, oa, phong, specular, lighting, mode)
+    return _pixel_finish(r, g, b, kr, kg, kb, oa, _phong(cosine, exponent), specular, lighting,
+                         mode)
 
 
 @njit(inline="always")
 def _phong(cosine, exponent):
-    """max(0, cosine)^exponent where cosine <= 0, without pow: 0^e = 0 for e > 0, and 0^0 = 1."""
+    """cosine^exponent for cosine >= 0, with pow only where it matters: 0^e = 0 for e > 0,
+    and 0^0 = 1."""
+    if cosine > 0.0:
+        return cosine ** exponent
     return 1.0 if exponent == 0.0 else 0.0
 
 
@@ -639,8 +648,9 @@ def resolve(accumulator, samples, transparent, image):
 @njit(parallel=True, cache=True, nogil=True)
 def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
     """Depth mode, one supersampling pass: add each covered sample's z/w to accumulator[..., 0]
-    and count it in accumulator[..., 1] (H, W, 3 or 4) float64 (one multisample: (H, W, 1)). The gray of a sample is affine
-    in z, so resolve_depth can map the sums with the frame's one z range once every pass is in."""
+    and count it in accumulator[..., 1] (H, W, 3 or 4) float64 (one multisample: (H, W, 1)).
+    The gray of a sample is affine in z, so resolve_depth can map the sums with the frame's one
+    z range once every pass is in."""
     height, width = triangle_ids.shape[:2]
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows

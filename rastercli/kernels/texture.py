@@ -93,7 +93,8 @@ def _bilinear_taps(offset, width, height, u, v):
 @njit(cache=True)
 def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     """The finer of the two levels trilinear blends, (offset, width, height) with the offset
-    counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square root), with ρ the
+    counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as
+    ½·log2 ρ² (one logarithm, no square root), with ρ the
     larger footprint in level-0 texels of a pixel step in x and in y. Level 0 alone (weight 0)
     for λ ≤ 0 and NaN derivatives, the last level alone from λ ≥ levels - 1 on."""
     sx = du_dx * width
@@ -172,14 +173,18 @@ def sample_shared(texels, maps, constants, material, kind, u, v, filter_mode,
     width = maps[material, kind, MAP_WIDTH]
     height = maps[material, kind, MAP_HEIGHT]
     levels = maps[material, kind, MAP_LEVELS]
-    r, g, b = constants[material, kind, 0], constants[material, kind, 1], constants[material, kind, 2]
+    r = constants[material, kind, 0]
+    g = constants[material, kind, 1]
+    b = constants[material, kind, 2]
     at = shared
     if width != 0:
         if width != at[0] or height != at[1] or levels != at[2]:
             at = footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         if filter_mode == FILTER_NEAREST:
             t = offset + at[3]
-            r, g, b = _UNIT_OF_BYTE[texels[t, 0]], _UNIT_OF_BYTE[texels[t, 1]], _UNIT_OF_BYTE[texels[t, 2]]
+            r = _UNIT_OF_BYTE[texels[t, 0]]
+            g = _UNIT_OF_BYTE[texels[t, 1]]
+            b = _UNIT_OF_BYTE[texels[t, 2]]
         else:
             r, g, b = _gather(texels, offset + at[3], offset + at[4], offset + at[5],
                               offset + at[6], at[7], at[8], at[9], at[10])
