@@ -280,11 +280,12 @@ SHADER_VARIANT = ("mode", "normal_map", "filter_mode", "multisampled")
 # The one-sample shader's `deferred` array (DEFERRED_ROWS, DEFERRED_RUN): a column per covered
 # pixel of a run of the row, what its second pass needs. Its rows: the pixel's column, the
 # colour before the specular term, the specular colour k, OA, pow's base and exponent, and
-# whether the pixel has a specular term (1.0 or 0.0). A run of 256 pixels keeps the array
-# (22 KB) in the first-level cache.
-(D_X, D_RED, D_GREEN, D_BLUE, D_KR, D_KG, D_KB, D_OA, D_COSINE, D_EXPONENT,
- D_SPECULAR) = range(11)
-DEFERRED_ROWS = 11
+# whether the pixel has a specular term (1.0 or 0.0); with multisampling a column per shading,
+# and the count of samples it covers. A run of 256 keeps the array (24 KB) in the first-level
+# cache.
+(D_X, D_RED, D_GREEN, D_BLUE, D_KR, D_KG, D_KB, D_OA, D_COSINE, D_EXPONENT, D_SPECULAR,
+ D_COUNT) = range(12)
+DEFERRED_ROWS = 12
 DEFERRED_RUN = 256
 
 
@@ -312,7 +313,8 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constant
 def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
                 background, transparent, image, accumulator, deferred, mode, normal_map,
                 filter_mode, multisampled):
-    """_shade_pixels with the variant as constants (the overload below); compiled code only."""
+    """The pixel loop of the variant, with its values as constants (the overload below);
+    compiled code only."""
     raise NotImplementedError("only called from compiled code")
 
 
@@ -320,7 +322,7 @@ def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constan
 def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
                          lighting, background, transparent, image, accumulator, deferred, mode,
                          normal_map, filter_mode, multisampled):
-    """At compile time: _shade_pixels with the literal variant's values as constants (free
+    """At compile time: the pixel loop with the literal variant's values as constants (free
     variables of the function returned). numba prunes a branch on constants before it compiles
     it; on a literal argument it does not, and it keeps the references counted."""
     variant = (mode, normal_map, filter_mode, multisampled)
@@ -372,27 +374,12 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
                 _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background,
                            transparent)
                 continue
-            r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
+            _defer(deferred, covered, x, _pixel_terms(
                 s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                normal_map)
-            deferred[D_X, covered] = x
-            deferred[D_RED, covered] = r
-            deferred[D_GREEN, covered] = g
-            deferred[D_BLUE, covered] = b
-            deferred[D_KR, covered] = kr
-            deferred[D_KG, covered] = kg
-            deferred[D_KB, covered] = kb
-            deferred[D_OA, covered] = oa
-            deferred[D_COSINE, covered] = cosine
-            deferred[D_EXPONENT, covered] = exponent
-            deferred[D_SPECULAR, covered] = specular
+                normal_map))
             covered += 1
         for i in range(covered):
-            phong = _phong(deferred[D_COSINE, i], deferred[D_EXPONENT, i])
-            r, g, b = _pixel_finish(deferred[D_RED, i], deferred[D_GREEN, i],
-                                    deferred[D_BLUE, i], deferred[D_KR, i], deferred[D_KG, i],
-                                    deferred[D_KB, i], deferred[D_OA, i], phong,
-                                    deferred[D_SPECULAR, i] != 0.0, lighting, mode)
+            r, g, b = _finish_deferred(deferred, i, lighting, mode)
             _store(image, accumulator, y, np.int64(deferred[D_X, i]), min(max(r, 0.0), 1.0),
                    min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent)
 
@@ -401,30 +388,76 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
 def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
                          lighting, background, transparent, image, accumulator, deferred, mode,
                          normal_map, filter_mode):
-    """_shade_row's pixels with K > 1 samples each, for a variant given as constants (one
-    pass: `deferred` is not used)."""
+    """_shade_row's pixels with K > 1 samples each, for a variant given as constants; in two
+    passes, as _one_sample_pixels, over runs of DEFERRED_RUN // K pixels (up to K shadings
+    each). The second pass adds up each pixel's shadings in the order of the first."""
     samples = triangle_ids.shape[2]
-    for x in range(span0, span1):
-        # Multisampling (render spec, "Quality settings beyond the handout"): each triangle
-        # covering any of the pixel's samples is shaded once, at the pixel centre, and its
-        # colour counts for the samples it covers.
+    run = max(1, DEFERRED_RUN // samples)
+    for run0 in range(span0, span1, run):
+        run1 = min(run0 + run, span1)
+        shaded = 0
+        for x in range(run0, run1):
+            # Multisampling (render spec, "Quality settings beyond the handout"): each
+            # triangle covering any of the pixel's samples is shaded once, at the pixel
+            # centre, and its colour counts for the samples it covers.
+            first = shaded
+            for j in range(samples):
+                s = triangle_ids[y, x, j]
+                if s < 0 or _seen_before(triangle_ids, y, x, j, s):
+                    continue
+                count = 1
+                for i in range(j + 1, samples):
+                    count += triangle_ids[y, x, i] == s
+                _defer(deferred, shaded, x, _pixel_terms(
+                    s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
+                    normal_map))
+                deferred[D_COUNT, shaded] = count
+                shaded += 1
+            if shaded == first:  # no triangle: the background
+                _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, samples, background,
+                           transparent)
         red = green = blue = 0.0
         covered = 0
-        for j in range(samples):
-            s = triangle_ids[y, x, j]
-            if s < 0 or _seen_before(triangle_ids, y, x, j, s):
-                continue
-            count = 1
-            for i in range(j + 1, samples):
-                count += triangle_ids[y, x, i] == s
-            r, g, b = _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting,
-                                   filter_mode, mode, normal_map)
+        for i in range(shaded):
+            r, g, b = _finish_deferred(deferred, i, lighting, mode)
+            count = deferred[D_COUNT, i]
             red += count * min(max(r, 0.0), 1.0)
             green += count * min(max(g, 0.0), 1.0)
             blue += count * min(max(b, 0.0), 1.0)
-            covered += count
-        _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, background,
-                   transparent)
+            covered += np.int64(count)
+            x = np.int64(deferred[D_X, i])
+            if i + 1 == shaded or deferred[D_X, i + 1] != x:  # the pixel's last shading
+                _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
+                           background, transparent)
+                red = green = blue = 0.0
+                covered = 0
+
+
+@njit(inline="always")
+def _defer(deferred, i, x, terms):
+    """Column i of deferred: pixel column x and _pixel_terms' result, for the second pass."""
+    r, g, b, kr, kg, kb, oa, cosine, exponent, specular = terms
+    deferred[D_X, i] = x
+    deferred[D_RED, i] = r
+    deferred[D_GREEN, i] = g
+    deferred[D_BLUE, i] = b
+    deferred[D_KR, i] = kr
+    deferred[D_KG, i] = kg
+    deferred[D_KB, i] = kb
+    deferred[D_OA, i] = oa
+    deferred[D_COSINE, i] = cosine
+    deferred[D_EXPONENT, i] = exponent
+    deferred[D_SPECULAR, i] = specular
+
+
+@njit(inline="always")
+def _finish_deferred(deferred, i, lighting, mode):
+    """The colour after MaxToOne of the shading in column i of deferred: pow, then the rest."""
+    phong = _phong(deferred[D_COSINE, i], deferred[D_EXPONENT, i])
+    return _pixel_finish(deferred[D_RED, i], deferred[D_GREEN, i], deferred[D_BLUE, i],
+                         deferred[D_KR, i], deferred[D_KG, i], deferred[D_KB, i],
+                         deferred[D_OA, i], phong, deferred[D_SPECULAR, i] != 0.0, lighting,
+                         mode)
 
 
 @njit(inline="always")
@@ -463,17 +496,6 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
     _store(image, accumulator, y, x, r, g, b, transparent)
     if transparent and covered < samples:
         image[y, x, 3] = _to_byte(covered / samples)
-
-
-@njit(inline="always")
-def _shade_pixel(s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                 normal_map):
-    """PixelShading of screen triangle s at the centre of pixel (x, y), before clamping: the
-    colour after MaxToOne."""
-    r, g, b, kr, kg, kb, oa, cosine, exponent, specular = _pixel_terms(
-        s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode, normal_map)
-    return _pixel_finish(r, g, b, kr, kg, kb, oa, _phong(cosine, exponent), specular, lighting,
-                         mode)
 
 
 @njit(inline="always")
