@@ -519,6 +519,7 @@ def _pixel_finish(r, g, b, kr, kg, kb, observed_area, phong, specular, lighting,
         r += lighting.ambient[0]
         g += lighting.ambient[1]
         b += lighting.ambient[2]
+    # MaxToOne: if the largest channel exceeds 1, divide all three by it.
     top = max(r, max(g, b))
     if top > 1.0:
         r, g, b = r / top, g / top, b / top
