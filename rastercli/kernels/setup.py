@@ -229,7 +229,7 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
         if outcodes[a] & outcodes[b] & outcodes[d]:
             continue  # wholly outside one plane
         planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
-        n = 3
+        n = np.int64(3)  # not the literal 3: _clip_polygon would compile for it too (0.3 s)
         for k in range(3):
             for q in range(4):
                 polygon[k, q] = clip[triangles[f, k], q]

@@ -266,8 +266,9 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
         span0 = min(band_spans[band_order[k], 0], width)
         span1 = max(band_spans[band_order[k], 1] + 1, span0)  # pixels span0…span1 - 1
         deferred = np.empty((DEFERRED_ROWS, DEFERRED_RUN))  # pixels waiting for pass two
+        column0 = np.int64(0)  # not the literal 0, for which _store_background compiles again
         for y in range(row0, row1):
-            _store_background(image, accumulator, y, 0, span0, background, transparent)
+            _store_background(image, accumulator, y, column0, span0, background, transparent)
             _store_background(image, accumulator, y, span1, width, background, transparent)
             _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
                        lighting, mode, normal_map, filter_mode, multisampled, background,
