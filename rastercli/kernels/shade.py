@@ -251,9 +251,9 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
     The shader variant, compile-time constants (SHADER_VARIANT; call through
     kernels.specialized): mode, a MODE_* tag (not depth); normal_map, shading.normal_map;
     filter_mode, a FILTER_* tag; multisampled, K > 1 (render spec, "Quality settings beyond the
-    handout"). numba
-    compiles one shader per variant a render asks for, without the other variants' code: one
-    shader for all of them, branching per pixel, took twice as long per pixel.
+    handout"). numba compiles one shader per variant a render asks for, without the other
+    variants' code: one shader for all of them, branching per pixel, took twice as long per
+    pixel.
     """
     numba.literally(mode)
     numba.literally(normal_map)
@@ -336,11 +336,11 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
             numba.literally(filter_mode)
             numba.literally(multisampled)
         return ask_for_literals
-    mode_value, normal_map_value, filter_value, multisampled = (
+    mode_value, normal_map_value, filter_value, multisampled_value = (
         value.literal_value for value in variant)
     # One of the two loops, chosen here: the inliner works through every call in a function,
     # pruned branch or not, and one loop with both took twice as long to compile.
-    loop = _multisampled_pixels if multisampled else _one_sample_pixels
+    loop = _multisampled_pixels if multisampled_value else _one_sample_pixels
 
     def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
                background, transparent, image, accumulator, deferred, mode, normal_map,
