@@ -26,7 +26,7 @@ from rastercli.kernels.shade import SHADER_VARIANT, Attributes, Lighting, WorldM
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import Material
 from rastercli.mesh import Mesh, compute_tangents
-from rastercli.scene import Scene
+from rastercli.scene import MAX_IMAGE_SIDE, RenderSettings, Scene
 from rastercli.texture_pool import build_texture_pool
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
@@ -50,6 +50,30 @@ _MAPS_BY_MODE = {
 # Buffer bytes per pixel: depth (8), triangle id (4), the image (3), the caller's copy (3), and
 # room for PNG encoding.
 _BYTES_PER_PIXEL = 24
+_BYTES_PER_SAMPLE = 12  # depth and triangle id
+# Supersampling on the regular grid renders the grid itself, m·W × m·H samples, in one pass
+# (sample_grid_side) when its depth and id buffers take at most this; else one pass per sample.
+SAMPLE_GRID_BYTES = 512 * 2**20
+
+
+def sample_grid_side(render: RenderSettings) -> int:
+    """m when the render's k = m² samples are rendered as one screen of m × m samples per pixel,
+    else 1 (one pass per sample position).
+
+    The regular grid's sample (i, j) of pixel (x, y) is the centre of sample (m·x + i, m·y + j)
+    of that screen, and a corner snapped on the pixels' sub-pixel grid and scaled by m lies on
+    the samples' grid (kernels.setup._snap): the same coverage, depth and shading as a pass per
+    sample, up to the rounding of the attribute planes' origin, at one vertex, setup and raster
+    pass instead of k. Not for the rotated grid (no lattice), nor trilinear (its level of detail
+    is per pixel, the planes' derivatives per sample), nor beyond the largest screen
+    (fixedpoint) or SAMPLE_GRID_BYTES."""
+    m = int(round(render.samples ** 0.5))
+    if (render.samples == 1 or render.sample_grid != "regular" or render.filter == "trilinear"
+            or max(render.width, render.height) * m > MAX_IMAGE_SIDE
+            or render.width * render.height * render.samples * _BYTES_PER_SAMPLE
+            > SAMPLE_GRID_BYTES):
+        return 1
+    return m
 
 
 def read_only(array: np.ndarray) -> np.ndarray:
@@ -158,8 +182,13 @@ class Renderer:
         self.width = scene.render.width
         self.height = scene.render.height
         msaa = scene.render.msaa
+        # The screen the raster stage covers: the image, or its grid of samples.
+        self._grid = sample_grid_side(scene.render)
+        self._screen_width = self.width * self._grid
+        self._screen_height = self.height * self._grid
         check_buffer_memory(self.width, self.height,
-                            images=1 + 8 * (scene.render.samples > 1) + (msaa - 1))
+                            images=1 + 8 * (scene.render.samples > 1) + (msaa - 1)
+                            + (self._grid ** 2 - 1) // 2)
         self.mode = MODE_TAGS[scene.shading.mode]
         self.maps = maps_needed(scene)
         if mesh is None or materials is None:
@@ -182,16 +211,17 @@ class Renderer:
             self._world_normals = np.empty((n, 3))
             self._world_tangents = np.empty((n if self._tangents is not None else 0, 3))
             self._outcodes = np.empty(n, np.int32)
-            self._depth = np.empty((self.height, self.width, msaa))
-            self._triangle_ids = np.empty((self.height, self.width, msaa), np.int32)
+            self._depth = np.empty((self._screen_height, self._screen_width, msaa))
+            self._triangle_ids = np.empty((self._screen_height, self._screen_width, msaa),
+                                          np.int32)
         except MemoryError:
             raise RenderError(f"not enough memory for a {self.width}×{self.height} render") from None
 
         camera = scene.camera
         self._view_projection = view_from_world(camera) @ clip_from_view(
             camera, self.width / self.height)
-        self._guard_x = guard_band_ndc(self.width)
-        self._guard_y = guard_band_ndc(self.height)
+        self._guard_x = guard_band_ndc(self._screen_width)
+        self._guard_y = guard_band_ndc(self._screen_height)
         self._lighting = Lighting(
             direction=read_only(np.asarray(scene.light.unit_direction, dtype=np.float64)),
             intensity=float(scene.light.intensity), shininess=float(scene.shading.shininess),
@@ -203,13 +233,17 @@ class Renderer:
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
         self._transparent = scene.render.transparent
-        self._sample_offsets = scene.render.sample_offsets()
+        self._sample_offsets = (scene.render.sample_offsets() if self._grid == 1
+                                else [(0.0, 0.0)])
         self._msaa_offsets = read_only(np.array(MSAA_POSITIONS_16TH[msaa], np.int64)
                                        * MSAA_POSITION_UNIT)
         self._sample_reach = int(np.abs(self._msaa_offsets).max())
-        self._bands = (self.height + BAND_ROWS - 1) // BAND_ROWS
+        # A band's rows are whole pixels of a sample grid (BAND_ROWS is a multiple of m), so
+        # one thread adds up each pixel's samples, in the order a pass per sample would.
+        self._bands = (self._screen_height + BAND_ROWS - 1) // BAND_ROWS
         # The columns each band drew last (kernels.raster): all of them before the first frame.
-        self._band_spans = np.tile(np.array([0, self.width - 1], np.int64), (self._bands, 1))
+        self._band_spans = np.tile(np.array([0, self._screen_width - 1], np.int64),
+                                   (self._bands, 1))
         self._normal_map = "normal" in self.maps
         self._needs_uv = bool(self.maps)
         self._needs_world = scene.shading.mode in ("specular", "combined")
@@ -232,9 +266,14 @@ class Renderer:
         """The frame at time t with copies of its depth and visibility buffers (those of the
         last sample when supersampling)."""
         image, info, coverage = self._run(t, count_coverage)
-        # (H, W) with one multisample, (H, W, K) with K.
-        ids = self._triangle_ids if self.scene.render.msaa > 1 else self._triangle_ids[..., 0]
-        depth = self._depth if self.scene.render.msaa > 1 else self._depth[..., 0]
+        # (H, W) with one multisample, (H, W, K) with K; of a sample grid, its last samples.
+        last = slice(self._grid - 1, None, self._grid)
+        ids = self._triangle_ids[last, last]
+        depth = self._depth[last, last]
+        if self.scene.render.msaa == 1:
+            ids, depth = ids[..., 0], depth[..., 0]
+        if count_coverage:
+            coverage = coverage[last, last]
         mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
         return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
                      coverage=coverage if count_coverage else None)
@@ -268,21 +307,23 @@ class Renderer:
         channels = 4 if self._transparent else 3
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
-        accumulator = np.zeros((self.height, self.width, channels) if len(offsets) > 1
+        samples = self.scene.render.samples
+        accumulator = np.zeros((self.height, self.width, channels) if samples > 1
                                else (0, 0, channels))
         coverage = _NO_COVERAGE
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
         for offset_x, offset_y in offsets:
             before = clock()
             *triangles, band_start, band_triangles = setup_triangles(
-                mesh.triangles, self._clip, self._outcodes, self.width, self.height,
-                offset_x, offset_y, self._sample_reach, self._guard_x, self._guard_y,
+                mesh.triangles, self._clip, self._outcodes, self._screen_width,
+                self._screen_height, offset_x, offset_y, self._grid, self._sample_reach,
+                self._guard_x, self._guard_y,
                 self._cull, BAND_ROWS,
                 SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
             screen = ScreenTriangles(*triangles)
             after_setup = clock()
-            coverage = (np.zeros((self.height, self.width), np.int32) if count_coverage
-                        else _NO_COVERAGE)
+            coverage = (np.zeros((self._screen_height, self._screen_width), np.int32)
+                        if count_coverage else _NO_COVERAGE)
             visible = np.zeros(len(screen.areas), np.uint8)
             rasterize(order, band_start, band_triangles, screen.edges, screen.areas, screen.info,
                       screen.zw, BAND_ROWS, self._msaa_offsets, self._depth, self._triangle_ids,
@@ -292,14 +333,14 @@ class Renderer:
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
-        if len(offsets) > 1:
+        if samples > 1:
             before = clock()
             if self.mode == kernels.MODE_DEPTH:
                 z_min, z_max = z_range if z_range[0] <= z_range[1] else (0.0, 0.0)
-                resolve_depth(accumulator, len(offsets), z_min, z_max, self._background,
+                resolve_depth(accumulator, samples, z_min, z_max, self._background,
                               self._transparent, image)
             else:
-                resolve(accumulator, len(offsets), self._transparent, image)
+                resolve(accumulator, samples, self._transparent, image)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
         return image, screen.info, coverage

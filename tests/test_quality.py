@@ -51,6 +51,57 @@ def test_sample_positions():
     assert RenderSettings().sample_offsets() == [(0.0, 0.0)]
 
 
+def _one_pass_per_sample(monkeypatch, scene):
+    """A Renderer that supersamples in a pass per sample position, as the rotated grid does."""
+    from rastercli import pipeline
+
+    with monkeypatch.context() as patch:
+        patch.setattr(pipeline, "SAMPLE_GRID_BYTES", 0)
+        renderer = Renderer(scene)
+    assert renderer._grid == 1
+    return renderer
+
+
+@pytest.mark.parametrize("changes", [
+    {"samples": 4, "filter": "bilinear"},
+    {"samples": 16},
+    {"samples": 4, "mode": "depth"},
+    {"samples": 4, "background": "transparent"},
+    {"samples": 4, "mode": "observed-area", "normal_map": True},
+], ids=["4-bilinear", "16", "4-depth", "4-transparent", "4-observed-area"])
+def test_the_regular_grid_in_one_pass_is_a_pass_per_sample(monkeypatch, default_scene, changes):
+    from rastercli.scene import override
+
+    changes = dict(changes)
+    normal_map = changes.pop("normal_map", None)
+    mode = changes.pop("mode", None)
+    scene = with_render(override(default_scene, size=(320, 240), mode=mode), **changes)
+    if normal_map is not None:
+        scene = dataclasses.replace(
+            scene, shading=dataclasses.replace(scene.shading, normal_map=normal_map))
+    grid = Renderer(scene)
+    assert grid._grid == math.isqrt(scene.render.samples)  # one screen of m × m samples a pixel
+    passes = _one_pass_per_sample(monkeypatch, scene)
+    for t in (0.0, 0.7, 2.9):
+        expected = passes.render_frame(t, count_coverage=True)
+        frame = grid.render_frame(t, count_coverage=True)
+        np.testing.assert_array_equal(frame.image, expected.image)
+        # The buffers of the last sample, as the last pass leaves them.
+        np.testing.assert_array_equal(frame.triangle_ids, expected.triangle_ids)
+        np.testing.assert_array_equal(frame.depth, expected.depth)
+        np.testing.assert_array_equal(frame.coverage, expected.coverage)
+        assert (frame.triangle_ids >= 0).sum() > 5000
+
+
+@pytest.mark.parametrize("changes", [{"sample_grid": "rotated"}, {"filter": "trilinear"},
+                                     {"width": 4096, "height": 4096}])
+def test_the_grid_falls_back_to_a_pass_per_sample(changes):
+    from rastercli.pipeline import sample_grid_side
+
+    assert sample_grid_side(RenderSettings(samples=16)) == 4
+    assert sample_grid_side(RenderSettings(samples=16, **changes)) == 1
+
+
 def test_only_square_sample_counts():
     with pytest.raises(SceneError, match="render.samples: must be 1, 4, 16 or 64, got 2"):
         RenderSettings(samples=2)

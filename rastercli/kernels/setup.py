@@ -80,19 +80,24 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
 
 
 @njit(cache=True)
-def _snap(x, y, z, w, width, height, offset_x, offset_y):
+def _snap(x, y, z, w, width, height, offset_x, offset_y, scale):
     """A clip-space corner on the screen's sub-pixel grid, moved by minus the sample offset (so
-    that the pixel centre samples the offset point): (x, y) in sub-pixel units, z/w and 1/w."""
+    that the pixel centre samples the offset point): (x, y) in sub-pixel units, z/w and 1/w.
+
+    scale > 1: width and height are those of a sample grid of scale × scale samples per pixel
+    (one screen pixel per sample). The corner snaps on the pixels' grid as with one sample, and
+    its sub-pixel coordinates are then multiplied by scale: the same snapped triangle, measured
+    in samples, with every sample of the grid at a centre (256·i + 128)."""
     inv_w = 1.0 / w
-    x_screen = (x * inv_w + 1.0) * 0.5 * width - offset_x
-    y_screen = (1.0 - y * inv_w) * 0.5 * height - offset_y
-    return (np.int64(np.rint(x_screen * SUBPIXEL_ONE)), np.int64(np.rint(y_screen * SUBPIXEL_ONE)),
-            z * inv_w, inv_w)
+    x_screen = (x * inv_w + 1.0) * 0.5 * (width // scale) - offset_x
+    y_screen = (1.0 - y * inv_w) * 0.5 * (height // scale) - offset_y
+    return (np.int64(np.rint(x_screen * SUBPIXEL_ONE)) * scale,
+            np.int64(np.rint(y_screen * SUBPIXEL_ONE)) * scale, z * inv_w, inv_w)
 
 
 @njit(inline="always")
-def _setup_screen_triangle(corners, width, height, offset_x, offset_y, sample_reach, cull_mode, s,
-                           edges, areas, info, zw):
+def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sample_reach,
+                           cull_mode, s, edges, areas, info, zw):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
@@ -103,11 +108,14 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, sample_re
                 and np.isfinite(corners[k, 2]) and np.isfinite(corners[k, 3])):
             return False
     x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[0, 0], corners[0, 1], corners[0, 2],
-                                                 corners[0, 3], width, height, offset_x, offset_y)
+                                                 corners[0, 3], width, height, offset_x, offset_y,
+                                                 scale)
     x1_s, y1_s, zw[s, 0, 1], zw[s, 1, 1] = _snap(corners[1, 0], corners[1, 1], corners[1, 2],
-                                                 corners[1, 3], width, height, offset_x, offset_y)
+                                                 corners[1, 3], width, height, offset_x, offset_y,
+                                                 scale)
     x2_s, y2_s, zw[s, 0, 2], zw[s, 1, 2] = _snap(corners[2, 0], corners[2, 1], corners[2, 2],
-                                                 corners[2, 3], width, height, offset_x, offset_y)
+                                                 corners[2, 3], width, height, offset_x, offset_y,
+                                                 scale)
     sx = (x0_s, x1_s, x2_s)
     sy = (y0_s, y1_s, y2_s)
     # Twice the signed area; positive for clockwise on screen (y down): a front face.
@@ -210,8 +218,8 @@ def _bin(info, slots, used, height, band_rows):
 
 
 @njit(cache=True, nogil=True)
-def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, sample_reach,
-                 guard_x, guard_y, cull_mode, first, last, first_slot, first_clip_slot, edges,
+def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
+                 sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot, first_clip_slot, edges,
                  areas, info, zw, weights):
     """setup_triangles for mesh triangles first…last - 1, into the slots from first_slot on
     (and the clip weights from first_clip_slot on); returns the first slot left unused. A
@@ -250,7 +258,7 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
                 corners[0, q] = polygon[0, q]
                 corners[1, q] = polygon[i, q]
                 corners[2, q] = polygon[i + 1, q]
-            if _setup_screen_triangle(corners, width, height, offset_x, offset_y,
+            if _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale,
                                       sample_reach, cull_mode, count, edges, areas, info,
                                       zw):
                 info[count, 0] = f
@@ -267,17 +275,18 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, sample_reach,
-                    guard_x, guard_y, cull_mode, band_rows, chunks):
+def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
+                    sample_reach, guard_x, guard_y, cull_mode, band_rows, chunks):
     """Clip, cull, snap and bin every mesh triangle.
 
     triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
-    sample position relative to the pixel centre, in pixels (0, 0 for one sample); sample_reach
-    (sub-pixel units) how far the farthest multisample lies from the pixel centre on an axis, so
-    that a triangle's pixel box and bands include every pixel with a sample it may cover. The
-    triangles
-    are set up in `chunks` contiguous index ranges in parallel, each into its own slots, so the
-    slot arrays below have unused slots between chunks; only the band lists index them. Returns:
+    sample position relative to the pixel centre, in pixels (0, 0 for one sample); scale 1, or
+    for supersampling on a regular grid of scale × scale samples per pixel, that grid as the
+    screen (width and height are then the grid's; _snap); sample_reach (sub-pixel units) how far
+    the farthest multisample lies from the pixel centre on an axis, so that a triangle's pixel
+    box and bands include every pixel with a sample it may cover. The triangles are set up in
+    `chunks` contiguous index ranges in parallel, each into its own slots, so the slot arrays
+    below have unused slots between chunks; only the band lists index them. Returns:
       edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
         top-left bias (a sample is inside when E - bias >= 0 for all three edges);
       areas (S,) int64: twice the area, > 0;
@@ -302,7 +311,7 @@ def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y
 
     for c in prange(chunks):
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
-                               sample_reach, guard_x, guard_y, cull_mode, bounds[c],
+                               scale, sample_reach, guard_x, guard_y, cull_mode, bounds[c],
                                bounds[c + 1], slots[c], clip_slots[c], edges, areas, info, zw,
                                weights) - slots[c]
 

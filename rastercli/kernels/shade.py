@@ -92,10 +92,11 @@ def _to_byte(c):
 
 
 @njit(inline="always")
-def _store(image, accumulator, y, x, r, g, b, transparent):
+def _store(image, accumulator, y, x, r, g, b, transparent, shift):
     """Write one covered sample: 8-bit into the image (alpha 255 when transparent), or add it to
     the float accumulator (H, W, 3 or 4: the count of covered samples last) when supersampling
-    (the accumulator is (0, 0, c) otherwise)."""
+    (the accumulator is (0, 0, c) otherwise), at pixel (y >> shift, x >> shift): shift is
+    sample_grid_shift's, 0 unless the screen is a grid of samples."""
     if accumulator.shape[0] == 0:
         image[y, x, 0] = _to_byte(r)
         image[y, x, 1] = _to_byte(g)
@@ -103,15 +104,28 @@ def _store(image, accumulator, y, x, r, g, b, transparent):
         if transparent:
             image[y, x, 3] = 255
     else:
-        accumulator[y, x, 0] += min(max(r, 0.0), 1.0)
-        accumulator[y, x, 1] += min(max(g, 0.0), 1.0)
-        accumulator[y, x, 2] += min(max(b, 0.0), 1.0)
+        row = y >> shift
+        column = x >> shift
+        accumulator[row, column, 0] += min(max(r, 0.0), 1.0)
+        accumulator[row, column, 1] += min(max(g, 0.0), 1.0)
+        accumulator[row, column, 2] += min(max(b, 0.0), 1.0)
         if transparent:
-            accumulator[y, x, 3] += 1.0
+            accumulator[row, column, 3] += 1.0
+
+
+@njit(inline="always")
+def sample_grid_shift(triangle_ids, accumulator):
+    """log2 of the samples per pixel side when triangle_ids (H·m, W·m, 1) is a supersampling
+    grid of m × m samples per pixel of the accumulator (H, W, c), m a power of two; else 0."""
+    shift = 0
+    if accumulator.shape[0] > 0:
+        while accumulator.shape[0] << shift < triangle_ids.shape[0]:
+            shift += 1
+    return shift
 
 
 @njit(cache=True)
-def _store_background(image, accumulator, y, x0, x1, background, transparent):
+def _store_background(image, accumulator, y, x0, x1, background, transparent, shift):
     """The background into pixels x0…x1 - 1 of row y: the colour, or with a transparent
     background (0, 0, 0, 0), which adds nothing to an accumulator. Not inlined: called per
     row, and inlined three times it doubled the shader's compile time."""
@@ -127,7 +141,8 @@ def _store_background(image, accumulator, y, x0, x1, background, transparent):
                 image[y, x, 3] = 0
     elif not transparent:
         for x in range(x0, x1):
-            _store(image, accumulator, y, x, background[0], background[1], background[2], False)
+            _store(image, accumulator, y, x, background[0], background[1], background[2], False,
+                   shift)
 
 
 @njit(inline="always")
@@ -260,6 +275,7 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
     numba.literally(filter_mode)
     numba.literally(multisampled)
     height, width = triangle_ids.shape[:2]
+    shift = sample_grid_shift(triangle_ids, accumulator)
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
@@ -268,8 +284,10 @@ def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, m
         deferred = np.empty((DEFERRED_ROWS, DEFERRED_RUN))  # pixels waiting for pass two
         column0 = np.int64(0)  # not the literal 0, for which _store_background compiles again
         for y in range(row0, row1):
-            _store_background(image, accumulator, y, column0, span0, background, transparent)
-            _store_background(image, accumulator, y, span1, width, background, transparent)
+            _store_background(image, accumulator, y, column0, span0, background, transparent,
+                              shift)
+            _store_background(image, accumulator, y, span1, width, background, transparent,
+                              shift)
             _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
                        lighting, mode, normal_map, filter_mode, multisampled, background,
                        transparent, image, accumulator, deferred)
@@ -366,6 +384,7 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
     textured scene; the frame 5-10 % faster). Every covered pixel goes through both passes,
     so that the code after pow is compiled once: with it also in the first pass, for the
     pixels without pow, the shader took 1.5-3 s longer to compile."""
+    shift = sample_grid_shift(triangle_ids, accumulator)
     for run0 in range(span0, span1, DEFERRED_RUN):
         run1 = min(run0 + DEFERRED_RUN, span1)
         covered = 0
@@ -373,7 +392,7 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
             s = triangle_ids[y, x, 0]
             if s < 0:
                 _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background,
-                           transparent)
+                           transparent, shift)
                 continue
             _defer(deferred, covered, x, _pixel_terms(
                 s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
@@ -382,7 +401,7 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
         for i in range(covered):
             r, g, b = _finish_deferred(deferred, i, lighting, mode)
             _store(image, accumulator, y, np.int64(deferred[D_X, i]), min(max(r, 0.0), 1.0),
-                   min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent)
+                   min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent, shift)
 
 
 @njit(inline="always")
@@ -393,6 +412,7 @@ def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps
     passes, as _one_sample_pixels, over runs of DEFERRED_RUN // K pixels (up to K shadings
     each). The second pass adds up each pixel's shadings in the order of the first."""
     samples = triangle_ids.shape[2]
+    shift = sample_grid_shift(triangle_ids, accumulator)
     run = max(1, DEFERRED_RUN // samples)
     for run0 in range(span0, span1, run):
         run1 = min(run0 + run, span1)
@@ -416,7 +436,7 @@ def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps
                 shaded += 1
             if shaded == first:  # no triangle: the background
                 _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, samples, background,
-                           transparent)
+                           transparent, shift)
         red = green = blue = 0.0
         covered = 0
         for i in range(shaded):
@@ -429,7 +449,7 @@ def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps
             x = np.int64(deferred[D_X, i])
             if i + 1 == shaded or deferred[D_X, i + 1] != x:  # the pixel's last shading
                 _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
-                           background, transparent)
+                           background, transparent, shift)
                 red = green = blue = 0.0
                 covered = 0
 
@@ -472,7 +492,7 @@ def _seen_before(triangle_ids, y, x, j, s):
 
 @njit(inline="always")
 def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, background,
-               transparent):
+               transparent, shift):
     """A pixel from the sum of its covered samples' colours (each in [0, 1]): the mean of all
     its samples, the uncovered ones the background (transparent: the mean of the covered ones,
     alpha their share)."""
@@ -483,7 +503,8 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
             if transparent:
                 image[y, x, 3] = 0
         elif not transparent:
-            _store(image, accumulator, y, x, background[0], background[1], background[2], False)
+            _store(image, accumulator, y, x, background[0], background[1], background[2], False,
+                   shift)
         return
     if transparent:
         inv = 1.0 / covered
@@ -494,7 +515,7 @@ def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, bac
         r = (red + rest * background[0]) * inv
         g = (green + rest * background[1]) * inv
         b = (blue + rest * background[2]) * inv
-    _store(image, accumulator, y, x, r, g, b, transparent)
+    _store(image, accumulator, y, x, r, g, b, transparent, shift)
     if transparent and covered < samples:
         image[y, x, 3] = _to_byte(covered / samples)
 
@@ -649,7 +670,7 @@ def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, backgr
                         gray += min(max((depth[y, x, j] - z_min) * inv_span, 0.0), 1.0)
                         covered += 1
                 _store_mix(image, no_accumulator, y, x, gray, gray, gray, covered, samples,
-                           background, transparent)
+                           background, transparent, 0)
 
 
 @njit(parallel=True, cache=True, nogil=True)
@@ -676,14 +697,15 @@ def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
     The gray of a sample is affine in z, so resolve_depth can map the sums with the frame's one
     z range once every pass is in."""
     height, width = triangle_ids.shape[:2]
+    shift = sample_grid_shift(triangle_ids, accumulator)
     for k in prange(band_order.shape[0]):
         row0 = band_order[k] * band_rows
         row1 = min(height, row0 + band_rows)
         for y in range(row0, row1):
             for x in range(width):
                 if triangle_ids[y, x, 0] >= 0:
-                    accumulator[y, x, 0] += depth[y, x, 0]
-                    accumulator[y, x, 1] += 1.0
+                    accumulator[y >> shift, x >> shift, 0] += depth[y, x, 0]
+                    accumulator[y >> shift, x >> shift, 1] += 1.0
 
 
 @njit(parallel=True, cache=True, nogil=True)
