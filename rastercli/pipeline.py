@@ -64,11 +64,11 @@ def sample_grid_side(render: RenderSettings) -> int:
     of that screen, and a corner snapped on the pixels' sub-pixel grid and scaled by m lies on
     the samples' grid (kernels.setup._snap): the same coverage, depth and shading as a pass per
     sample, up to the rounding of the attribute planes' origin, at one vertex, setup and raster
-    pass instead of k. Not for the rotated grid (no lattice), nor trilinear (its level of detail
-    is per pixel, the planes' derivatives per sample), nor beyond the largest screen
-    (fixedpoint) or SAMPLE_GRID_BYTES."""
+    pass instead of k (trilinear scales the planes' derivatives by m: its level of detail is the
+    pixel's). Not for the rotated grid (no lattice), nor beyond the largest screen (fixedpoint)
+    or SAMPLE_GRID_BYTES."""
     m = int(round(render.samples ** 0.5))
-    if (render.samples == 1 or render.sample_grid != "regular" or render.filter == "trilinear"
+    if (render.samples == 1 or render.sample_grid != "regular"
             or max(render.width, render.height) * m > MAX_IMAGE_SIDE
             or render.width * render.height * render.samples * _BYTES_PER_SAMPLE
             > SAMPLE_GRID_BYTES):

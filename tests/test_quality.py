@@ -64,11 +64,12 @@ def _one_pass_per_sample(monkeypatch, scene):
 
 @pytest.mark.parametrize("changes", [
     {"samples": 4, "filter": "bilinear"},
+    {"samples": 4, "filter": "trilinear"},
     {"samples": 16},
     {"samples": 4, "mode": "depth"},
     {"samples": 4, "background": "transparent"},
     {"samples": 4, "mode": "observed-area", "normal_map": True},
-], ids=["4-bilinear", "16", "4-depth", "4-transparent", "4-observed-area"])
+], ids=["4-bilinear", "4-trilinear", "16", "4-depth", "4-transparent", "4-observed-area"])
 def test_the_regular_grid_in_one_pass_is_a_pass_per_sample(monkeypatch, default_scene, changes):
     from rastercli.scene import override
 
@@ -93,8 +94,8 @@ def test_the_regular_grid_in_one_pass_is_a_pass_per_sample(monkeypatch, default_
         assert (frame.triangle_ids >= 0).sum() > 5000
 
 
-@pytest.mark.parametrize("changes", [{"sample_grid": "rotated"}, {"filter": "trilinear"},
-                                     {"width": 4096, "height": 4096}])
+@pytest.mark.parametrize("changes", [{"sample_grid": "rotated"}, {"width": 4096, "height": 4096},
+                                     {"width": 8192, "height": 16}])
 def test_the_grid_falls_back_to_a_pass_per_sample(changes):
     from rastercli.pipeline import sample_grid_side
 

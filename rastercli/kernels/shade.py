@@ -396,7 +396,7 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
                 continue
             _defer(deferred, covered, x, _pixel_terms(
                 s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                normal_map))
+                normal_map, shift))
             covered += 1
         for i in range(covered):
             r, g, b = _finish_deferred(deferred, i, lighting, mode)
@@ -431,7 +431,7 @@ def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps
                     count += triangle_ids[y, x, i] == s
                 _defer(deferred, shaded, x, _pixel_terms(
                     s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                    normal_map))
+                    normal_map, shift))
                 deferred[D_COUNT, shaded] = count
                 shaded += 1
             if shaded == first:  # no triangle: the background
@@ -550,10 +550,11 @@ def _pixel_finish(r, g, b, kr, kg, kb, observed_area, phong, specular, lighting,
 
 @njit(inline="always")
 def _pixel_terms(s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                 normal_map):
+                 normal_map, shift):
     """PixelShading of screen triangle s at the centre of pixel (x, y) up to Phong's pow:
     (r, g, b) before the specular term, (kr, kg, kb) and OA of that term, pow's base and
-    exponent, and whether the pixel has the term at all; _pixel_finish does the rest. The
+    exponent, and whether the pixel has the term at all; _pixel_finish does the rest (shift:
+    sample_grid_shift's). The
     tuples are unpacked here, per pixel: without reference counting that costs nothing, and the
     compiler keeps what does not change in registers."""
     one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
@@ -579,11 +580,14 @@ def _pixel_terms(s, x, y, attributes, texels, maps, constants, lighting, filter_
         v = _at(uv, s, 1, dx, dy, inv_w)
         if filter_mode == FILTER_TRILINEAR:
             # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w and
-            # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel.
-            du_dx = (uv[s, 0, 0] - (u - uv[s, 0, 3]) * one_over_w[s, 0]) * inv_w
-            du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w
-            dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w
-            dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w
+            # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel. On a grid of
+            # samples the planes step per sample: times the samples per pixel side (exact,
+            # a power of two; 1 otherwise), the level of detail is the pixel's.
+            side = np.float64(1 << shift)
+            du_dx = (uv[s, 0, 0] - (u - uv[s, 0, 3]) * one_over_w[s, 0]) * inv_w * side
+            du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w * side
+            dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w * side
+            dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w * side
     # Every map the pixel reads, first, so that the fetches do not wait for one another; the
     # maps of one size are read at one footprint, found by the first of them. (Texel cache
     # misses do not limit the stage: reading every map's first row instead, always cached,
