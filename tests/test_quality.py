@@ -8,7 +8,7 @@ import pytest
 
 from rastercli import Renderer, SceneError
 from rastercli.scene import Light, RenderSettings, Textures
-from tests.conftest import screen_to_view, tiny_scene, write_obj, write_png
+from tests.conftest import REPO, screen_to_view, tiny_scene, write_obj, write_png
 
 
 def half_plane(tmp_path, edge_x):
@@ -92,6 +92,24 @@ def test_the_regular_grid_in_one_pass_is_a_pass_per_sample(monkeypatch, default_
         np.testing.assert_array_equal(frame.depth, expected.depth)
         np.testing.assert_array_equal(frame.coverage, expected.coverage)
         assert (frame.triangle_ids >= 0).sum() > 5000
+
+
+HARD_SCENES = sorted((REPO / "scenes" / "hard").glob("*/*.toml"))
+
+
+@pytest.mark.parametrize("path", HARD_SCENES, ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_the_grid_is_a_pass_per_sample_on_every_hard_case(monkeypatch, path):
+    # Near-plane and guard-band clipping (the grid's guard band is m times narrower in pixels),
+    # slivers, ties, extreme scales: the same pixels.
+    from rastercli import load_scene
+
+    scene = load_scene(path)
+    scene = with_render(scene, samples=4)
+    grid = Renderer(scene)
+    assert grid._grid == 2
+    passes = _one_pass_per_sample(monkeypatch, scene)
+    for t in (0.0, 0.9):
+        np.testing.assert_array_equal(grid.render(t), passes.render(t))
 
 
 @pytest.mark.parametrize("changes", [{"sample_grid": "rotated"}, {"width": 4096, "height": 4096},
