@@ -99,8 +99,9 @@ def scene_options(allow_all: bool) -> Callable:
                          help="Turn the vehicle's rotation on or off (the handout's F5)."),
             click.option("--size", metavar="WxH", callback=parse_size,
                          help="Image size in pixels, e.g. 1920x1080. Default: the scene's."),
-            click.option("--samples", type=click.Choice(["1", "4", "16"]),
-                         help="Samples per pixel (anti-aliasing). Default: the scene's."),
+            click.option("--samples", type=click.Choice(["1", "4", "16", "64"]),
+                         help="Samples per pixel (supersampling: the whole pipeline at each, "
+                              "box-filtered). Default: the scene's."),
             click.option("--filter", "texture_filter",
                          type=click.Choice(["nearest", "bilinear", "trilinear"]),
                          help="Texture filtering. Default: the scene's."),

@@ -301,6 +301,24 @@ def test_msaa_on_the_command_line(tmp_path, default_scene):
     assert result.exit_code == 1 and "cannot be combined with render.samples" in result.output
 
 
+def test_every_sample_count_on_the_command_line(tmp_path, default_scene):
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from rastercli.cli import main
+    from rastercli.scene import override
+
+    out = tmp_path / "s.png"
+    for samples in (4, 64):  # the README's 1|4|16|64, the scene file's values
+        result = CliRunner().invoke(main, ["render", "--samples", str(samples), "--size", "48x32",
+                                           "-o", str(out)])
+        assert result.exit_code == 0, result.output
+        expected = Renderer(override(default_scene, size=(48, 32), samples=samples)).render()
+        np.testing.assert_array_equal(np.asarray(Image.open(out)), expected)
+    result = CliRunner().invoke(main, ["render", "--samples", "8", "-o", str(out)])
+    assert result.exit_code == 2 and "'8' is not one of '1', '4', '16', '64'" in result.output
+
+
 # --- Trilinear ------------------------------------------------------------------------------
 
 
