@@ -53,6 +53,18 @@ def long_run(scenes, tmp_path_factory):
 
 
 
+def _scheduler_address(info, deadline: float) -> str:
+    """The scheduler's address from its scheduler file, once the file is whole: the scheduler
+    creates the file before it writes it, and a read in between found it empty."""
+    while True:
+        try:
+            return json.loads(info.read_text())["address"]
+        except (OSError, ValueError, KeyError):
+            if time.monotonic() > deadline:
+                raise
+        time.sleep(0.05)
+
+
 @pytest.fixture(scope="session")
 def cluster(scenes, tmp_path_factory):
     """A scheduler and two single-threaded `dask worker` processes on 127.0.0.1."""
@@ -73,10 +85,7 @@ def cluster(scenes, tmp_path_factory):
              "--host", "127.0.0.1", "--no-dashboard", "--local-directory", folder], **common)
         processes.append(workers[name])
     try:
-        deadline = time.monotonic() + 60
-        while not info.exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        address = json.loads(info.read_text())["address"]
+        address = _scheduler_address(info, deadline=time.monotonic() + 60)
         with distributed.Client(address, timeout="30s") as client:
             client.wait_for_workers(2, timeout=60)
         yield address, workers
