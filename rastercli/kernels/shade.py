@@ -357,24 +357,17 @@ def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps
     mode_value, normal_map_value, filter_value, multisampled_value = (
         value.literal_value for value in variant)
     # One of the two loops, chosen here: the inliner works through every call in a function,
-    # pruned branch or not, and one loop with both took twice as long to compile.
+    # pruned branch or not, and one loop with both took twice as long to compile. The loop is
+    # the function returned, not a call in it: inlining the loop's whole body into a wrapper
+    # (numba copies the callee's IR twice) took 2.2 s of the cold compile.
     loop = _multisampled_pixels if multisampled_value else _one_sample_pixels
-
-    def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               background, transparent, image, accumulator, deferred, mode, normal_map,
-               filter_mode, multisampled):
-        loop(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-             background, transparent, image, accumulator, deferred, mode_value, normal_map_value,
-             filter_value)
-    return pixels
+    return loop(mode_value, normal_map_value, filter_value)
 
 
-@njit(inline="always")
-def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                       lighting, background, transparent, image, accumulator, deferred, mode,
-                       normal_map, filter_mode):
-    """_shade_row's pixels with one sample each, for a variant given as constants: a pixel is
-    the colour of its triangle, or the background.
+def _one_sample_pixels(mode_value, normal_map_value, filter_value):
+    """The pixel loop of _row_pixels for one sample a pixel, with the variant as constants
+    (free variables of the function returned): a pixel is the colour of its triangle, or the
+    background.
 
     Two passes over each run of up to DEFERRED_RUN pixels: the first takes every covered pixel
     up to Phong's pow and keeps what the rest needs in `deferred`; the second takes pow and
@@ -384,74 +377,80 @@ def _one_sample_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, 
     textured scene; the frame 5-10 % faster). Every covered pixel goes through both passes,
     so that the code after pow is compiled once: with it also in the first pass, for the
     pixels without pow, the shader took 1.5-3 s longer to compile."""
-    shift = sample_grid_shift(triangle_ids, accumulator)
-    for run0 in range(span0, span1, DEFERRED_RUN):
-        run1 = min(run0 + DEFERRED_RUN, span1)
-        covered = 0
-        for x in range(run0, run1):
-            s = triangle_ids[y, x, 0]
-            if s < 0:
-                _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background,
-                           transparent, shift)
-                continue
-            _defer(deferred, covered, x, _pixel_terms(
-                s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                normal_map, shift))
-            covered += 1
-        for i in range(covered):
-            r, g, b = _finish_deferred(deferred, i, lighting, mode)
-            _store(image, accumulator, y, np.int64(deferred[D_X, i]), min(max(r, 0.0), 1.0),
-                   min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0), transparent, shift)
-
-
-@njit(inline="always")
-def _multisampled_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                         lighting, background, transparent, image, accumulator, deferred, mode,
-                         normal_map, filter_mode):
-    """_shade_row's pixels with K > 1 samples each, for a variant given as constants; in two
-    passes, as _one_sample_pixels, over runs of DEFERRED_RUN // K pixels (up to K shadings
-    each). The second pass adds up each pixel's shadings in the order of the first."""
-    samples = triangle_ids.shape[2]
-    shift = sample_grid_shift(triangle_ids, accumulator)
-    run = max(1, DEFERRED_RUN // samples)
-    for run0 in range(span0, span1, run):
-        run1 = min(run0 + run, span1)
-        shaded = 0
-        for x in range(run0, run1):
-            # Multisampling (render spec, "Quality settings beyond the handout"): each
-            # triangle covering any of the pixel's samples is shaded once, at the pixel
-            # centre, and its colour counts for the samples it covers.
-            first = shaded
-            for j in range(samples):
-                s = triangle_ids[y, x, j]
-                if s < 0 or _seen_before(triangle_ids, y, x, j, s):
+    def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+               background, transparent, image, accumulator, deferred, mode, normal_map,
+               filter_mode, multisampled):
+        shift = sample_grid_shift(triangle_ids, accumulator)
+        for run0 in range(span0, span1, DEFERRED_RUN):
+            run1 = min(run0 + DEFERRED_RUN, span1)
+            covered = 0
+            for x in range(run0, run1):
+                s = triangle_ids[y, x, 0]
+                if s < 0:
+                    _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background,
+                               transparent, shift)
                     continue
-                count = 1
-                for i in range(j + 1, samples):
-                    count += triangle_ids[y, x, i] == s
-                _defer(deferred, shaded, x, _pixel_terms(
-                    s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                    normal_map, shift))
-                deferred[D_COUNT, shaded] = count
-                shaded += 1
-            if shaded == first:  # no triangle: the background
-                _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, samples, background,
-                           transparent, shift)
-        red = green = blue = 0.0
-        covered = 0
-        for i in range(shaded):
-            r, g, b = _finish_deferred(deferred, i, lighting, mode)
-            count = deferred[D_COUNT, i]
-            red += count * min(max(r, 0.0), 1.0)
-            green += count * min(max(g, 0.0), 1.0)
-            blue += count * min(max(b, 0.0), 1.0)
-            covered += np.int64(count)
-            x = np.int64(deferred[D_X, i])
-            if i + 1 == shaded or deferred[D_X, i + 1] != x:  # the pixel's last shading
-                _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
-                           background, transparent, shift)
-                red = green = blue = 0.0
-                covered = 0
+                _defer(deferred, covered, x, _pixel_terms(
+                    s, x, y, attributes, texels, maps, constants, lighting, filter_value,
+                    mode_value, normal_map_value, shift))
+                covered += 1
+            for i in range(covered):
+                r, g, b = _finish_deferred(deferred, i, lighting, mode_value)
+                _store(image, accumulator, y, np.int64(deferred[D_X, i]),
+                       min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0),
+                       transparent, shift)
+    return pixels
+
+
+def _multisampled_pixels(mode_value, normal_map_value, filter_value):
+    """The pixel loop of _row_pixels for K > 1 samples a pixel, with the variant as constants;
+    in two passes, as _one_sample_pixels, over runs of DEFERRED_RUN // K pixels (up to K
+    shadings each). The second pass adds up each pixel's shadings in the order of the first."""
+    def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
+               background, transparent, image, accumulator, deferred, mode, normal_map,
+               filter_mode, multisampled):
+        samples = triangle_ids.shape[2]
+        shift = sample_grid_shift(triangle_ids, accumulator)
+        run = max(1, DEFERRED_RUN // samples)
+        for run0 in range(span0, span1, run):
+            run1 = min(run0 + run, span1)
+            shaded = 0
+            for x in range(run0, run1):
+                # Multisampling (render spec, "Quality settings beyond the handout"): each
+                # triangle covering any of the pixel's samples is shaded once, at the pixel
+                # centre, and its colour counts for the samples it covers.
+                first = shaded
+                for j in range(samples):
+                    s = triangle_ids[y, x, j]
+                    if s < 0 or _seen_before(triangle_ids, y, x, j, s):
+                        continue
+                    count = 1
+                    for i in range(j + 1, samples):
+                        count += triangle_ids[y, x, i] == s
+                    _defer(deferred, shaded, x, _pixel_terms(
+                        s, x, y, attributes, texels, maps, constants, lighting, filter_value,
+                        mode_value, normal_map_value, shift))
+                    deferred[D_COUNT, shaded] = count
+                    shaded += 1
+                if shaded == first:  # no triangle: the background
+                    _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, samples, background,
+                               transparent, shift)
+            red = green = blue = 0.0
+            covered = 0
+            for i in range(shaded):
+                r, g, b = _finish_deferred(deferred, i, lighting, mode_value)
+                count = deferred[D_COUNT, i]
+                red += count * min(max(r, 0.0), 1.0)
+                green += count * min(max(g, 0.0), 1.0)
+                blue += count * min(max(b, 0.0), 1.0)
+                covered += np.int64(count)
+                x = np.int64(deferred[D_X, i])
+                if i + 1 == shaded or deferred[D_X, i + 1] != x:  # the pixel's last shading
+                    _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
+                               background, transparent, shift)
+                    red = green = blue = 0.0
+                    covered = 0
+    return pixels
 
 
 @njit(inline="always")
