@@ -55,8 +55,8 @@ WorldMesh = namedtuple("WorldMesh", [
     "world",  # (N, 3) float64
     "normal",  # (N, 3) float64
     "tangent",  # (N, 3) float64, or (0, 3) without the normal map
-    "handedness",  # (N, 1) float32, or (0, 1)
-    "uv",  # (N, 2) float32
+    "handedness",  # (N, 1) float64, or (0, 1)
+    "uv",  # (N, 2) float64
 ])
 
 
