@@ -8,6 +8,7 @@ allocates its buffers once; every `render(t)` after that only runs the kernels.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 
@@ -67,7 +68,7 @@ def sample_grid_side(render: RenderSettings) -> int:
     pass instead of k (trilinear scales the planes' derivatives by m: its level of detail is the
     pixel's). Not for the rotated grid (no lattice), nor beyond the largest screen (fixedpoint)
     or SAMPLE_GRID_BYTES."""
-    m = int(round(render.samples ** 0.5))
+    m = math.isqrt(render.samples)
     if (render.samples == 1 or render.sample_grid != "regular"
             or max(render.width, render.height) * m > MAX_IMAGE_SIDE
             or render.width * render.height * render.samples * _BYTES_PER_SAMPLE
@@ -320,8 +321,7 @@ class Renderer:
             *triangles, band_start, band_triangles = setup_triangles(
                 mesh.triangles, self._clip, self._outcodes, self._screen_width,
                 self._screen_height, offset_x, offset_y, self._grid, self._sample_reach,
-                self._guard_x, self._guard_y,
-                self._cull, BAND_ROWS,
+                self._guard_x, self._guard_y, self._cull, BAND_ROWS,
                 SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
             screen = ScreenTriangles(*triangles)
             after_setup = clock()

@@ -219,8 +219,8 @@ def _bin(info, slots, used, height, band_rows):
 
 @njit(cache=True, nogil=True)
 def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
-                 sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot, first_clip_slot, edges,
-                 areas, info, zw, weights):
+                 sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot,
+                 first_clip_slot, edges, areas, info, zw, weights):
     """setup_triangles for mesh triangles first…last - 1, into the slots from first_slot on
     (and the clip weights from first_clip_slot on); returns the first slot left unused. A
     function of its own, called per chunk: compiled inside the parallel loop, setup_triangles

@@ -553,9 +553,8 @@ def _pixel_terms(s, x, y, attributes, texels, maps, constants, lighting, filter_
     """PixelShading of screen triangle s at the centre of pixel (x, y) up to Phong's pow:
     (r, g, b) before the specular term, (kr, kg, kb) and OA of that term, pow's base and
     exponent, and whether the pixel has the term at all; _pixel_finish does the rest (shift:
-    sample_grid_shift's). The
-    tuples are unpacked here, per pixel: without reference counting that costs nothing, and the
-    compiler keeps what does not change in registers."""
+    sample_grid_shift's). The tuples are unpacked here, per pixel: without reference counting
+    that costs nothing, and the compiler keeps what does not change in registers."""
     one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
         attributes
     lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]

@@ -94,9 +94,9 @@ def _bilinear_taps(offset, width, height, u, v):
 def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     """The finer of the two levels trilinear blends, (offset, width, height) with the offset
     counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as
-    ½·log2 ρ² (one logarithm, no square root), with ρ the
-    larger footprint in level-0 texels of a pixel step in x and in y. Level 0 alone (weight 0)
-    for λ ≤ 0 and NaN derivatives, the last level alone from λ ≥ levels - 1 on."""
+    ½·log2 ρ² (one logarithm, no square root), with ρ the larger footprint in level-0 texels of
+    a pixel step in x and in y. Level 0 alone (weight 0) for λ ≤ 0 and NaN derivatives, the
+    last level alone from λ ≥ levels - 1 on."""
     sx = du_dx * width
     tx = dv_dx * height
     sy = du_dy * width
