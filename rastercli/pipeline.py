@@ -22,10 +22,11 @@ from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_1
     guard_band_ndc
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import ScreenTriangles, setup_triangles
-from rastercli.kernels.shade import SHADER_VARIANT, Attributes, Lighting, WorldMesh, \
+from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
     accumulate_depth, resolve, resolve_depth, setup_attributes, shade, shade_depth
+from rastercli.kernels.texture import Textures
 from rastercli.kernels.vertex import transform_vertices
-from rastercli.materials import Material
+from rastercli.materials import MAP_KINDS, Material
 from rastercli.mesh import Mesh, compute_tangents
 from rastercli.scene import MAX_IMAGE_SIDE, RenderSettings, Scene
 from rastercli.texture_pool import build_texture_pool
@@ -203,7 +204,6 @@ class Renderer:
         if "normal" in self.maps:
             self._tangents, self._handedness = _tangents_of(self.mesh)
         self.timings_ms: dict[str, float] = {}
-        self._shader = None  # the shade kernel of this mode (kernels.specialized)
 
         n = self.mesh.vertex_count
         try:
@@ -230,7 +230,7 @@ class Renderer:
             camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
         self._filter = FILTER_TAGS[scene.render.filter]
         pool = build_texture_pool(materials, self.maps, mipmaps=scene.render.filter == "trilinear")
-        self._texels, self._maps, self._constants = pool.texels, pool.maps, pool.constants
+        self._textures = Textures(texels=pool.texels, maps=pool.maps, constants=pool.constants)
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
         self._transparent = scene.render.transparent
@@ -248,6 +248,12 @@ class Renderer:
         self._normal_map = "normal" in self.maps
         self._needs_uv = bool(self.maps)
         self._needs_world = scene.shading.mode in ("specular", "combined")
+        self._options = ShadeOptions(
+            mode=self.mode, normal_map=self._normal_map, filter_mode=self._filter,
+            reads=read_only(np.array([kind in self.maps for kind in MAP_KINDS])),
+            needs_uv=self._needs_uv, needs_world=self._needs_world,
+            accumulate=scene.render.samples > 1, grid_shift=self._grid.bit_length() - 1,
+            transparent=self._transparent, background=self._background)
         materials = getattr(self.mesh, "triangle_materials", None)
         if materials is None:
             materials = np.zeros(self.mesh.triangles.shape[0], np.int32)
@@ -361,28 +367,24 @@ class Renderer:
             origin=np.empty((count, 2)))
 
     def _shade(self, order, screen, visible, image, accumulator, z_range) -> None:
+        bands = Bands(order=order, rows=BAND_ROWS, spans=self._band_spans)
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             if covered.any():
                 z_range[0] = min(z_range[0], float(self._depth[covered].min()))
                 z_range[1] = max(z_range[1], float(self._depth[covered].max()))
-            if accumulator.shape[0]:
-                accumulate_depth(order, BAND_ROWS, self._triangle_ids, self._depth, accumulator)
+            if self._options.accumulate:
+                accumulate_depth(bands, self._triangle_ids, self._depth,
+                                 self._options.grid_shift, accumulator)
             else:
                 z_min, z_max = z_range if covered.any() else (0.0, 0.0)
-                shade_depth(order, BAND_ROWS, self._triangle_ids, self._depth, z_min, z_max,
-                            self._background, self._transparent, image)
+                shade_depth(bands, self._triangle_ids, self._depth, z_min, z_max,
+                            self._options, image)
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
-        args = (order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes,
-                self._texels, self._maps, self._constants, self._lighting, self.mode,
-                self._normal_map, self._filter, self.scene.render.msaa > 1, self._background,
-                self._transparent, image, accumulator)
-        if self._shader is None:  # this variant's shader, for these arguments' types
-            self._shader = kernels.specialized(shade, args, literal=SHADER_VARIANT)
-        self._shader(*args)
-
+        shade(bands, self._triangle_ids, attributes, self._textures, self._lighting,
+              self._options, image, accumulator)
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:
     """Render one frame of a scene (builds a Renderer; use Renderer for many frames)."""

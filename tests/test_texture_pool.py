@@ -8,7 +8,7 @@ from numba import njit
 
 from rastercli.kernels import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, KIND_DIFFUSE,
                                KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
-from rastercli.kernels.texture import NO_FOOTPRINT, sample_map, sample_shared
+from rastercli.kernels.texture import sample_map
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
 from rastercli.texture_pool import build_texture_pool
@@ -32,24 +32,6 @@ def sample_all(pool_texels, maps, constants, material, kind, u, v, filter_mode, 
             pool_texels, maps, constants, material, kind, u[i], v[i], filter_mode,
             derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3])
     return out
-
-
-@njit
-def sample_in_turn(pool_texels, maps, constants, material, kinds, u, v, filter_mode, derivatives):
-    """sample_shared of every kind in turn at each (u[i], v[i]), each handed the footprint the
-    one before used, as the shader does; also how often the footprint was the one handed in."""
-    out = np.empty((u.shape[0], len(kinds), 3))
-    kept = 0
-    for i in range(u.shape[0]):
-        at = NO_FOOTPRINT
-        for j in range(len(kinds)):
-            r, g, b, used = sample_shared(
-                pool_texels, maps, constants, material, kinds[j], u[i], v[i], filter_mode,
-                derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3], at)
-            kept += used == at
-            at = used
-            out[i, j, 0], out[i, j, 1], out[i, j, 2] = r, g, b
-    return out, kept
 
 
 def sample(pool, material, kind, u, v, filter_mode, derivatives=(0.0, 0.0, 0.0, 0.0)):
@@ -339,27 +321,3 @@ def test_trilinear_without_mipmaps_is_bilinear():
     u, v = RNG.uniform(0.0, 1.0, (2, 200))
     assert_same_bits(sample(pool, 0, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, (4.0, 0.0, 0.0, 4.0)),
                      reference_texel(image, u, v, bilinear=True))
-
-
-# --- Maps of one size share their texel addresses -----------------------------------------------
-
-@pytest.mark.parametrize("filter_mode", FILTERS)
-def test_maps_read_at_a_shared_footprint_give_each_maps_own_values(filter_mode):
-    """The shader reads a material's maps in turn, each at the footprint the one before found
-    when their sizes agree: every value is the one sample_map gives for that map alone, bit for
-    bit, and the footprint is found again only where the size changes."""
-    size_a, size_b = random_image(16, 32), random_image(9, 32)  # one width, two heights
-    kinds = (KIND_NORMAL, KIND_DIFFUSE, KIND_SPECULAR, KIND_GLOSS)
-    material = Material(normal=size_a, diffuse=random_image(16, 32), specular=size_b,
-                        gloss=random_image(16, 32))
-    pool = build_texture_pool([material], MAP_KINDS, mipmaps=True)
-    count = 400
-    u = RNG.uniform(-3.0, 3.0, count)
-    v = RNG.uniform(-3.0, 3.0, count)
-    derivatives = RNG.uniform(-0.2, 0.2, (count, 4))
-    shared, kept = sample_in_turn(pool.texels, pool.maps, pool.constants, 0, kinds, u, v,
-                                  filter_mode, derivatives)
-    for j, kind in enumerate(kinds):
-        assert_same_bits(shared[:, j], sample(pool, 0, kind, u, v, filter_mode, derivatives))
-    # normal → diffuse keeps the footprint; specular (another size) and gloss find their own.
-    assert kept == count

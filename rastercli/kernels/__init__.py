@@ -37,22 +37,3 @@ FILTER_NEAREST = 0
 FILTER_BILINEAR = 1
 FILTER_TRILINEAR = 2
 
-
-def specialized(kernel, args, literal):
-    """The compiled code of `kernel` for `args`, with the arguments named in `literal` as
-    compile-time constants (the kernel asks for them with numba.literally), as a
-    plain callable for arguments of the same types.
-
-    Calling the dispatcher itself would give the same result, but a dispatcher looks literal
-    signatures up through numba's Python compile path, which took 12 ms per call; the compiled
-    code is found once (or compiled, or loaded from numba's cache) and called directly.
-    """
-    import inspect
-
-    import numba
-    from numba.core import types
-
-    names = list(inspect.signature(kernel.py_func).parameters)
-    signature = tuple(types.literal(value) if name in literal else numba.typeof(value)
-                      for name, value in zip(names, args, strict=True))
-    return kernel.compile(signature)

@@ -7,16 +7,13 @@ triangle the raster stage left visible there, and interpolates only what the mod
 import math
 from collections import namedtuple
 
-import numba
 import numpy as np
 from numba import njit, prange
-from numba.core import types
-from numba.extending import overload
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, \
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR
-from rastercli.kernels.texture import NO_FOOTPRINT, sample_shared
+from rastercli.kernels.texture import texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -91,21 +88,20 @@ def _to_byte(c):
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
 
 
-@njit(inline="always")
-def _store(image, accumulator, y, x, r, g, b, transparent, shift):
-    """Write one covered sample: 8-bit into the image (alpha 255 when transparent), or add it to
-    the float accumulator (H, W, 3 or 4: the count of covered samples last) when supersampling
-    (the accumulator is (0, 0, c) otherwise), at pixel (y >> shift, x >> shift): shift is
-    sample_grid_shift's, 0 unless the screen is a grid of samples."""
-    if accumulator.shape[0] == 0:
+@njit(cache=True, _nrt=False)
+def _store(image, accumulator, y, x, r, g, b, options, transparent):
+    """Write one covered sample: 8-bit into the image (alpha 255 when transparent), or, when
+    options.accumulate, add it to the float accumulator (H, W, 3 or 4: the count of covered
+    samples last) at pixel (y >> grid_shift, x >> grid_shift)."""
+    if not options.accumulate:
         image[y, x, 0] = _to_byte(r)
         image[y, x, 1] = _to_byte(g)
         image[y, x, 2] = _to_byte(b)
         if transparent:
             image[y, x, 3] = 255
     else:
-        row = y >> shift
-        column = x >> shift
+        row = y >> options.grid_shift
+        column = x >> options.grid_shift
         accumulator[row, column, 0] += min(max(r, 0.0), 1.0)
         accumulator[row, column, 1] += min(max(g, 0.0), 1.0)
         accumulator[row, column, 2] += min(max(b, 0.0), 1.0)
@@ -113,36 +109,56 @@ def _store(image, accumulator, y, x, r, g, b, transparent, shift):
             accumulator[row, column, 3] += 1.0
 
 
-@njit(inline="always")
-def sample_grid_shift(triangle_ids, accumulator):
-    """log2 of the samples per pixel side when triangle_ids (H·m, W·m, 1) is a supersampling
-    grid of m × m samples per pixel of the accumulator (H, W, c), m a power of two; else 0."""
-    shift = 0
-    if accumulator.shape[0] > 0:
-        while accumulator.shape[0] << shift < triangle_ids.shape[0]:
-            shift += 1
-    return shift
-
-
 @njit(cache=True)
-def _store_background(image, accumulator, y, x0, x1, background, transparent, shift):
+def _store_background(image, accumulator, y, x0, x1, options):
     """The background into pixels x0…x1 - 1 of row y: the colour, or with a transparent
-    background (0, 0, 0, 0), which adds nothing to an accumulator. Not inlined: called per
-    row, and inlined three times it doubled the shader's compile time."""
-    if accumulator.shape[0] == 0:
+    background (0, 0, 0, 0), which adds nothing to an accumulator."""
+    background = options.background
+    if not options.accumulate:
         r, g, b = _to_byte(background[0]), _to_byte(background[1]), _to_byte(background[2])
-        if transparent:
+        if options.transparent:
             r = g = b = 0
         for x in range(x0, x1):
             image[y, x, 0] = r
             image[y, x, 1] = g
             image[y, x, 2] = b
+            if options.transparent:
+                image[y, x, 3] = 0
+    elif not options.transparent:
+        for x in range(x0, x1):
+            _store(image, accumulator, y, x, background[0], background[1], background[2],
+                   options, False)
+
+
+@njit(cache=True, _nrt=False)
+def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, options):
+    """A pixel from the sum of its covered samples' colours (each in [0, 1]): the mean of all
+    its samples, the uncovered ones the background (transparent: the mean of the covered ones,
+    alpha their share)."""
+    background = options.background
+    transparent = options.transparent
+    if covered == 0:
+        if not options.accumulate:
+            for c in range(3):
+                image[y, x, c] = 0 if transparent else _to_byte(background[c])
             if transparent:
                 image[y, x, 3] = 0
-    elif not transparent:
-        for x in range(x0, x1):
-            _store(image, accumulator, y, x, background[0], background[1], background[2], False,
-                   shift)
+        elif not transparent:
+            _store(image, accumulator, y, x, background[0], background[1], background[2],
+                   options, False)
+        return
+    if transparent:
+        inv = 1.0 / covered
+        r, g, b = red * inv, green * inv, blue * inv
+    else:  # all covered: rest is 0 and the sums are divided as they are
+        rest = samples - covered
+        inv = 1.0 / samples
+        r = (red + rest * background[0]) * inv
+        g = (green + rest * background[1]) * inv
+        b = (blue + rest * background[2]) * inv
+    _store(image, accumulator, y, x, r, g, b, options, transparent)
+    if transparent and covered < samples:
+        image[y, x, 3] = _to_byte(covered / samples)
 
 
 @njit(inline="always")
@@ -177,13 +193,13 @@ def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
                    _corner(values, i0, i1, i2, weights, row, 2, c), q)
 
 
-@njit(inline="always")
+@njit(cache=True, _nrt=False)
 def _at(plane, s, c, dx, dy, inv_w):
     """Component c of a perspective-correct attribute at (dx, dy) from the planes' origin."""
     return plane[s, c, 3] + (plane[s, c, 0] * dx + plane[s, c, 1] * dy + plane[s, c, 2]) * inv_w
 
 
-@njit(inline="always")
+@njit(cache=True, _nrt=False)
 def _at3(plane, s, dx, dy, inv_w):
     """Components 0, 1 and 2 of _at (one inlined call instead of three: numba's inliner costs
     compile time per call)."""
@@ -250,237 +266,144 @@ def setup_attributes(visible, screen, mesh, attributes):
             _set_planes(world_plane, world, i0, i1, i2, weights, row, s, q)
 
 
+# What the shader is asked to do, chosen once per render: flags and tags read per run of
+# fragments, never per pixel, so that one compiled shader serves every mode and setting.
+ShadeOptions = namedtuple("ShadeOptions", [
+    "mode",  # a MODE_* tag (not depth)
+    "normal_map",  # bool: the normal map is on and some material has one
+    "filter_mode",  # a FILTER_* tag
+    "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
+    "needs_uv",  # bool: the mode reads a map
+    "needs_world",  # bool: the mode has a specular term, which needs the view vector
+    "accumulate",  # bool: add each sample to the float accumulator (supersampling)
+    "grid_shift",  # int: log2 of the samples per pixel side on a grid of samples, else 0
+    "transparent",  # bool: RGBA output; the accumulator counts covered samples last
+    "background",  # (3,) float64
+])
+
+# The bands of rows the threads shade, as the raster stage left them.
+Bands = namedtuple("Bands", [
+    "order",  # (B,) int64: the bands in the order the threads take them (pipeline.band_order)
+    "rows",  # int: rows per band
+    "spans",  # (B, 2) int64: the first and last column where a band can have a triangle
+])
+
+# The fragments of one run of a row: a covered (pixel, screen triangle) pair each, up to RUN,
+# as structure-of-arrays, so that every pass over them is one simple loop. Written pass by
+# pass: gather (x, triangle, count), interpolate (material … world), sample (texel), normal
+# map (normal), light (color … exponent), finish.
+Fragments = namedtuple("Fragments", [
+    "x",  # (RUN,) int64: the column
+    "triangle",  # (RUN,) int64: the screen triangle
+    "count",  # (RUN,) float64: how many of the pixel's samples it covers
+    "material",  # (RUN,) int64
+    "dx",  # (RUN,) float64: the pixel's offset from the triangle's planes' origin
+    "dy",
+    "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
+    "normal",  # (3, RUN) float64, unit, world space
+    "uv",  # (2, RUN) float64
+    "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (trilinear)
+    "tangent",  # (3, RUN) float64, unit
+    "handedness",  # (RUN,) float64: ±1
+    "world",  # (3, RUN) float64: the world position
+    "texel",  # (4, 3, RUN) float64: each map kind's value (KIND_*)
+    "color",  # (3, RUN) float64: the colour before the specular term
+    "observed_area",  # (RUN,) float64
+    "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
+    "exponent",  # (RUN,) float64: gloss · shininess
+    "specular",  # (RUN,) bool: whether the fragment has a specular term at all
+])
+# Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
+RUN = 256
+
+
+@njit(cache=True)
+def new_fragments():
+    """Room for one run's Fragments."""
+    return Fragments(
+        x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
+        material=np.empty(RUN, np.int64), dx=np.empty(RUN), dy=np.empty(RUN),
+        inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
+        uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
+        handedness=np.empty(RUN), world=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)),
+        color=np.empty((3, RUN)), observed_area=np.empty(RUN), cosine=np.empty(RUN),
+        exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_))
+
+
 @njit(parallel=True, cache=True, nogil=True)
-def shade(band_order, band_rows, band_spans, triangle_ids, attributes, texels, maps, constants,
-          lighting, mode, normal_map, filter_mode, multisampled, background, transparent, image,
-          accumulator):
-    """Write image (H, W, 3) uint8, or add to accumulator (H, W, 3) float64, from the visible
-    screen triangle per sample (triangle_ids (H, W, K) int32, -1 for none, K the multisamples;
-    band_spans (B, 2) int64 the columns where a band can have any, as the raster stage left them).
+def shade(bands, triangle_ids, attributes, textures, lighting, options, image, accumulator):
+    """Write image (H, W, 3 or 4) uint8, or add to accumulator (H, W, 3 or 4) float64 when
+    options.accumulate, from the visible screen triangle per sample (triangle_ids (H, W, K)
+    int32, -1 for none, K the multisamples).
 
-    attributes: Attributes set up for the visible triangles; texels, maps, constants: the
-    materials' maps as sample_map reads them; lighting: Lighting; background (3,) float64;
-    transparent: bool, the image is (H, W, 4) RGBA (straight alpha) and the accumulator has the
-    covered-sample count as its fourth channel.
-
-    The shader variant, compile-time constants (SHADER_VARIANT; call through
-    kernels.specialized): mode, a MODE_* tag (not depth); normal_map, shading.normal_map;
-    filter_mode, a FILTER_* tag; multisampled, K > 1 (render spec, "Quality settings beyond the
-    handout"). numba compiles one shader per variant a render asks for, without the other
-    variants' code: one shader for all of them, branching per pixel, took twice as long per
-    pixel.
+    bands: Bands; attributes: Attributes set up for the visible triangles; textures: the
+    TexturePool (texels, maps, constants); lighting: Lighting; options: ShadeOptions.
     """
-    numba.literally(mode)
-    numba.literally(normal_map)
-    numba.literally(filter_mode)
-    numba.literally(multisampled)
     height, width = triangle_ids.shape[:2]
-    shift = sample_grid_shift(triangle_ids, accumulator)
-    for k in prange(band_order.shape[0]):
-        row0 = band_order[k] * band_rows
-        row1 = min(height, row0 + band_rows)
-        span0 = min(band_spans[band_order[k], 0], width)
-        span1 = max(band_spans[band_order[k], 1] + 1, span0)  # pixels span0…span1 - 1
-        deferred = np.empty((DEFERRED_ROWS, DEFERRED_RUN))  # pixels waiting for pass two
-        column0 = np.int64(0)  # not the literal 0, for which _store_background compiles again
+    for k in prange(bands.order.shape[0]):
+        band = bands.order[k]
+        row0 = band * bands.rows
+        row1 = min(height, row0 + bands.rows)
+        span0 = min(bands.spans[band, 0], width)
+        span1 = max(bands.spans[band, 1] + 1, span0)  # pixels span0…span1 - 1
+        fragments = new_fragments()
+        column0 = np.int64(0)  # a variable: a literal 0 would compile the callee again
         for y in range(row0, row1):
-            _store_background(image, accumulator, y, column0, span0, background, transparent,
-                              shift)
-            _store_background(image, accumulator, y, span1, width, background, transparent,
-                              shift)
-            _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                       lighting, mode, normal_map, filter_mode, multisampled, background,
-                       transparent, image, accumulator, deferred)
-
-
-# The names of shade's compile-time arguments, for kernels.specialized.
-SHADER_VARIANT = ("mode", "normal_map", "filter_mode", "multisampled")
-
-# The one-sample shader's `deferred` array (DEFERRED_ROWS, DEFERRED_RUN): a column per covered
-# pixel of a run of the row, what its second pass needs. Its rows: the pixel's column, the
-# colour before the specular term, the specular colour k, OA, pow's base and exponent, and
-# whether the pixel has a specular term (1.0 or 0.0); with multisampling a column per shading,
-# and the count of samples it covers. A run of 256 keeps the array (24 KB) in the first-level
-# cache.
-(D_X, D_RED, D_GREEN, D_BLUE, D_KR, D_KG, D_KB, D_OA, D_COSINE, D_EXPONENT, D_SPECULAR,
- D_COUNT) = range(12)
-DEFERRED_ROWS = 12
-DEFERRED_RUN = 256
+            _store_background(image, accumulator, y, column0, span0, options)
+            _store_background(image, accumulator, y, span1, width, options)
+            _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, options,
+                       image, accumulator, fragments)
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def _shade_row(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               mode, normal_map, filter_mode, multisampled, background, transparent, image,
-               accumulator, deferred):
-    """Pixels span0…span1 - 1 of row y (shade's arguments; deferred, the band's scratch
-    array, DEFERRED_ROWS). A function of its own, called per row: the per-pixel code compiled
-    inside the parallel loop took twice as long to compile.
-
-    The variant stays literal here, and _row_pixels turns it into constants. Compiled without
-    reference counting (_nrt=False: it allocates nothing): numba counted references to the
-    arrays handed to the inlined per-pixel functions on every pixel, two atomic operations per
-    array, which took more time than the shading."""
-    numba.literally(mode)
-    numba.literally(normal_map)
-    numba.literally(filter_mode)
-    numba.literally(multisampled)
-    _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-                background, transparent, image, accumulator, deferred, mode, normal_map,
-                filter_mode, multisampled)
-
-
-def _row_pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-                background, transparent, image, accumulator, deferred, mode, normal_map,
-                filter_mode, multisampled):
-    """The pixel loop of the variant, with its values as constants (the overload below);
-    compiled code only."""
-    raise NotImplementedError("only called from compiled code")
+def _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, options, image,
+               accumulator, fragments):
+    """Pixels span0…span1 - 1 of row y, a run at a time, each pass over the whole run. Compiled
+    without reference counting (it allocates nothing): no atomic operations per call."""
+    samples = triangle_ids.shape[2]
+    run = max(1, RUN // samples)  # pixels per run: up to RUN fragments
+    for run0 in range(span0, span1, run):
+        count = _gather_fragments(y, run0, min(run0 + run, span1), triangle_ids, options,
+                                  image, accumulator, fragments)
+        if count == 0:
+            continue
+        _interpolate(y, attributes, options, fragments, count)
+        _sample_maps(attributes, textures, options, fragments, count)
+        if options.normal_map:
+            _apply_normal_map(textures, fragments, count)
+        _light(attributes, lighting, options, fragments, count)
+        _finish(y, samples, lighting, options, image, accumulator, fragments, count)
 
 
-@overload(_row_pixels, jit_options={"_nrt": False})
-def _row_pixels_overload(y, span0, span1, triangle_ids, attributes, texels, maps, constants,
-                         lighting, background, transparent, image, accumulator, deferred, mode,
-                         normal_map, filter_mode, multisampled):
-    """At compile time: the pixel loop with the literal variant's values as constants (free
-    variables of the function returned). numba prunes a branch on constants before it compiles
-    it; on a literal argument it does not, and it keeps the references counted."""
-    variant = (mode, normal_map, filter_mode, multisampled)
-    if not all(isinstance(value, types.Literal) for value in variant):
-        def ask_for_literals(y, span0, span1, triangle_ids, attributes, texels, maps,
-                             constants, lighting, background, transparent, image, accumulator,
-                             deferred, mode, normal_map, filter_mode, multisampled):
-            numba.literally(mode)
-            numba.literally(normal_map)
-            numba.literally(filter_mode)
-            numba.literally(multisampled)
-        return ask_for_literals
-    mode_value, normal_map_value, filter_value, multisampled_value = (
-        value.literal_value for value in variant)
-    # One of the two loops, chosen here: the inliner works through every call in a function,
-    # pruned branch or not, and one loop with both took twice as long to compile. The loop is
-    # the function returned, not a call in it: inlining the loop's whole body into a wrapper
-    # (numba copies the callee's IR twice) took 2.2 s of the cold compile.
-    loop = _multisampled_pixels if multisampled_value else _one_sample_pixels
-    return loop(mode_value, normal_map_value, filter_value)
+@njit(cache=True, nogil=True, _nrt=False)
+def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, fragments):
+    """The fragments of pixels x0…x1 - 1 of row y, in pixel order; a pixel no triangle covers
+    gets the background at once. Multisampling (render spec, "Quality settings beyond the
+    handout"): each triangle covering any of the pixel's samples is one fragment, shaded at the
+    pixel centre, counting for the samples it covers."""
+    samples = triangle_ids.shape[2]
+    count = 0
+    none = 0.0  # variables, not literals, for the one compiled _store_mix
+    uncovered = 0
+    for x in range(x0, x1):
+        first = count
+        for j in range(samples):
+            s = triangle_ids[y, x, j]
+            if s < 0 or _seen_before(triangle_ids, y, x, j, s):
+                continue
+            covers = 1
+            for i in range(j + 1, samples):
+                covers += triangle_ids[y, x, i] == s
+            fragments.x[count] = x
+            fragments.triangle[count] = s
+            fragments.count[count] = covers
+            count += 1
+        if count == first:
+            _store_mix(image, accumulator, y, x, none, none, none, uncovered, samples, options)
+    return count
 
 
-def _one_sample_pixels(mode_value, normal_map_value, filter_value):
-    """The pixel loop of _row_pixels for one sample a pixel, with the variant as constants
-    (free variables of the function returned): a pixel is the colour of its triangle, or the
-    background.
-
-    Two passes over each run of up to DEFERRED_RUN pixels: the first takes every covered pixel
-    up to Phong's pow and keeps what the rest needs in `deferred`; the second takes pow and
-    finishes them. The same operations on the same values as one pass, so the same bits; but
-    pow is a library call, and in a one-pass loop each call spilled the pixel's live
-    registers and held up its neighbours: 25 ns a call there, 12 in a loop of calls (1080p
-    textured scene; the frame 5-10 % faster). Every covered pixel goes through both passes,
-    so that the code after pow is compiled once: with it also in the first pass, for the
-    pixels without pow, the shader took 1.5-3 s longer to compile."""
-    def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               background, transparent, image, accumulator, deferred, mode, normal_map,
-               filter_mode, multisampled):
-        shift = sample_grid_shift(triangle_ids, accumulator)
-        for run0 in range(span0, span1, DEFERRED_RUN):
-            run1 = min(run0 + DEFERRED_RUN, span1)
-            covered = 0
-            for x in range(run0, run1):
-                s = triangle_ids[y, x, 0]
-                if s < 0:
-                    _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, 1, background,
-                               transparent, shift)
-                    continue
-                _defer(deferred, covered, x, _pixel_terms(
-                    s, x, y, attributes, texels, maps, constants, lighting, filter_value,
-                    mode_value, normal_map_value, shift))
-                covered += 1
-            for i in range(covered):
-                r, g, b = _finish_deferred(deferred, i, lighting, mode_value)
-                _store(image, accumulator, y, np.int64(deferred[D_X, i]),
-                       min(max(r, 0.0), 1.0), min(max(g, 0.0), 1.0), min(max(b, 0.0), 1.0),
-                       transparent, shift)
-    return pixels
-
-
-def _multisampled_pixels(mode_value, normal_map_value, filter_value):
-    """The pixel loop of _row_pixels for K > 1 samples a pixel, with the variant as constants;
-    in two passes, as _one_sample_pixels, over runs of DEFERRED_RUN // K pixels (up to K
-    shadings each). The second pass adds up each pixel's shadings in the order of the first."""
-    def pixels(y, span0, span1, triangle_ids, attributes, texels, maps, constants, lighting,
-               background, transparent, image, accumulator, deferred, mode, normal_map,
-               filter_mode, multisampled):
-        samples = triangle_ids.shape[2]
-        shift = sample_grid_shift(triangle_ids, accumulator)
-        run = max(1, DEFERRED_RUN // samples)
-        for run0 in range(span0, span1, run):
-            run1 = min(run0 + run, span1)
-            shaded = 0
-            for x in range(run0, run1):
-                # Multisampling (render spec, "Quality settings beyond the handout"): each
-                # triangle covering any of the pixel's samples is shaded once, at the pixel
-                # centre, and its colour counts for the samples it covers.
-                first = shaded
-                for j in range(samples):
-                    s = triangle_ids[y, x, j]
-                    if s < 0 or _seen_before(triangle_ids, y, x, j, s):
-                        continue
-                    count = 1
-                    for i in range(j + 1, samples):
-                        count += triangle_ids[y, x, i] == s
-                    _defer(deferred, shaded, x, _pixel_terms(
-                        s, x, y, attributes, texels, maps, constants, lighting, filter_value,
-                        mode_value, normal_map_value, shift))
-                    deferred[D_COUNT, shaded] = count
-                    shaded += 1
-                if shaded == first:  # no triangle: the background
-                    _store_mix(image, accumulator, y, x, 0.0, 0.0, 0.0, 0, samples, background,
-                               transparent, shift)
-            red = green = blue = 0.0
-            covered = 0
-            for i in range(shaded):
-                r, g, b = _finish_deferred(deferred, i, lighting, mode_value)
-                count = deferred[D_COUNT, i]
-                red += count * min(max(r, 0.0), 1.0)
-                green += count * min(max(g, 0.0), 1.0)
-                blue += count * min(max(b, 0.0), 1.0)
-                covered += np.int64(count)
-                x = np.int64(deferred[D_X, i])
-                if i + 1 == shaded or deferred[D_X, i + 1] != x:  # the pixel's last shading
-                    _store_mix(image, accumulator, y, x, red, green, blue, covered, samples,
-                               background, transparent, shift)
-                    red = green = blue = 0.0
-                    covered = 0
-    return pixels
-
-
-@njit(inline="always")
-def _defer(deferred, i, x, terms):
-    """Column i of deferred: pixel column x and _pixel_terms' result, for the second pass."""
-    r, g, b, kr, kg, kb, oa, cosine, exponent, specular = terms
-    deferred[D_X, i] = x
-    deferred[D_RED, i] = r
-    deferred[D_GREEN, i] = g
-    deferred[D_BLUE, i] = b
-    deferred[D_KR, i] = kr
-    deferred[D_KG, i] = kg
-    deferred[D_KB, i] = kb
-    deferred[D_OA, i] = oa
-    deferred[D_COSINE, i] = cosine
-    deferred[D_EXPONENT, i] = exponent
-    deferred[D_SPECULAR, i] = specular
-
-
-@njit(inline="always")
-def _finish_deferred(deferred, i, lighting, mode):
-    """The colour after MaxToOne of the shading in column i of deferred: pow, then the rest."""
-    phong = _phong(deferred[D_COSINE, i], deferred[D_EXPONENT, i])
-    return _pixel_finish(deferred[D_RED, i], deferred[D_GREEN, i], deferred[D_BLUE, i],
-                         deferred[D_KR, i], deferred[D_KG, i], deferred[D_KB, i],
-                         deferred[D_OA, i], phong, deferred[D_SPECULAR, i] != 0.0, lighting,
-                         mode)
-
-
-@njit(inline="always")
+@njit(cache=True, _nrt=False)
 def _seen_before(triangle_ids, y, x, j, s):
     """Whether an earlier sample of the pixel has triangle s (it was shaded then)."""
     for i in range(j):
@@ -489,37 +412,217 @@ def _seen_before(triangle_ids, y, x, j, s):
     return False
 
 
-@njit(inline="always")
-def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, background,
-               transparent, shift):
-    """A pixel from the sum of its covered samples' colours (each in [0, 1]): the mean of all
-    its samples, the uncovered ones the background (transparent: the mean of the covered ones,
-    alpha their share)."""
-    if covered == 0:  # the background, inline (a call per pixel cost depth mode 5x)
-        if accumulator.shape[0] == 0:
-            for c in range(3):
-                image[y, x, c] = 0 if transparent else _to_byte(background[c])
-            if transparent:
-                image[y, x, 3] = 0
-        elif not transparent:
-            _store(image, accumulator, y, x, background[0], background[1], background[2], False,
-                   shift)
-        return
-    if transparent:
-        inv = 1.0 / covered
-        r, g, b = red * inv, green * inv, blue * inv
-    else:  # all covered: rest is 0 and the sums are divided as they are
-        rest = samples - covered
-        inv = 1.0 / samples
-        r = (red + rest * background[0]) * inv
-        g = (green + rest * background[1]) * inv
-        b = (blue + rest * background[2]) * inv
-    _store(image, accumulator, y, x, r, g, b, transparent, shift)
-    if transparent and covered < samples:
-        image[y, x, 3] = _to_byte(covered / samples)
+@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
+def _interpolate(y, attributes, options, fragments, count):
+    """Perspective-correct attributes (render spec, "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w),
+    from the triangle's planes, for what the options need: the unit normal always (the face
+    normal where it has no length), uv and its screen derivatives, the tangent frame, the
+    world position."""
+    one_over_w = attributes.one_over_w
+    origin = attributes.origin
+    normal = attributes.normal
+    face_normal = attributes.face_normal
+    for i in range(count):
+        s = fragments.triangle[i]
+        dx = fragments.x[i] - origin[s, 0]
+        dy = y - origin[s, 1]
+        inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
+        fragments.dx[i] = dx
+        fragments.dy[i] = dy
+        fragments.inv_w[i] = inv_w
+        fragments.material[i] = attributes.material[s]
+        nx, ny, nz = _at3(normal, s, dx, dy, inv_w)
+        nx, ny, nz, ok = _normalize(nx, ny, nz)
+        if not ok:  # a zero-length normal falls back to the face normal
+            nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
+        fragments.normal[0, i] = nx
+        fragments.normal[1, i] = ny
+        fragments.normal[2, i] = nz
+    if options.needs_uv:
+        uv = attributes.uv
+        # On a grid of samples the planes step per sample: the derivatives times the samples per
+        # pixel side (exact, a power of two), so the level of detail is the pixel's.
+        side = np.float64(1 << options.grid_shift)
+        trilinear = options.filter_mode == FILTER_TRILINEAR
+        for i in range(count):
+            s = fragments.triangle[i]
+            dx = fragments.dx[i]
+            dy = fragments.dy[i]
+            inv_w = fragments.inv_w[i]
+            u = _at(uv, s, 0, dx, dy, inv_w)
+            v = _at(uv, s, 1, dx, dy, inv_w)
+            fragments.uv[0, i] = u
+            fragments.uv[1, i] = v
+            if trilinear:
+                # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w
+                # and 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel.
+                fragments.uv_derivatives[0, i] = (
+                    (uv[s, 0, 0] - (u - uv[s, 0, 3]) * one_over_w[s, 0]) * inv_w * side)
+                fragments.uv_derivatives[1, i] = (
+                    (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w * side)
+                fragments.uv_derivatives[2, i] = (
+                    (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w * side)
+                fragments.uv_derivatives[3, i] = (
+                    (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w * side)
+    if options.normal_map:
+        tangent = attributes.tangent
+        for i in range(count):
+            s = fragments.triangle[i]
+            dx = fragments.dx[i]
+            dy = fragments.dy[i]
+            inv_w = fragments.inv_w[i]
+            tx, ty, tz = _at3(tangent, s, dx, dy, inv_w)
+            tx, ty, tz, ok = _normalize(tx, ty, tz)
+            if not ok:
+                tx, ty, tz = _perpendicular(fragments.normal[0, i], fragments.normal[1, i],
+                                            fragments.normal[2, i])
+            fragments.tangent[0, i] = tx
+            fragments.tangent[1, i] = ty
+            fragments.tangent[2, i] = tz
+            h = _at(attributes.handedness, s, 0, dx, dy, inv_w)
+            fragments.handedness[i] = -1.0 if h < 0.0 else 1.0
+    if options.needs_world:
+        for i in range(count):
+            px, py, pz = _at3(attributes.world, fragments.triangle[i], fragments.dx[i],
+                              fragments.dy[i], fragments.inv_w[i])
+            fragments.world[0, i] = px
+            fragments.world[1, i] = py
+            fragments.world[2, i] = pz
 
 
-@njit(inline="always")
+@njit(cache=True, nogil=True, _nrt=False)
+def _sample_maps(attributes, textures, options, fragments, count):
+    """Each map kind the options read (options.reads), for every fragment (texel_of)."""
+    for kind in range(options.reads.shape[0]):
+        if options.reads[kind]:
+            _sample_kind(textures, kind, options.filter_mode, fragments, count)
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _sample_kind(textures, kind, filter_mode, fragments, count):
+    """fragments.texel[kind] from each fragment's material, uv and derivatives."""
+    texels, maps, constants = textures
+    for i in range(count):
+        r, g, b = texel_of(texels, maps, constants, fragments.material[i], kind,
+                           fragments.uv[0, i], fragments.uv[1, i], filter_mode,
+                           fragments.uv_derivatives[0, i], fragments.uv_derivatives[1, i],
+                           fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i])
+        fragments.texel[kind, 0, i] = r
+        fragments.texel[kind, 1, i] = g
+        fragments.texel[kind, 2, i] = b
+
+
+@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
+def _apply_normal_map(textures, fragments, count):
+    """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 and binormal = h ·
+    cross(n, tangent) (render spec, "PixelShading"), for the fragments whose material has a
+    normal map (width 0: a constant, the unmapped normal)."""
+    maps = textures.maps
+    for i in range(count):
+        if maps[fragments.material[i], KIND_NORMAL, 1] <= 0:
+            continue
+        nx, ny, nz = fragments.normal[0, i], fragments.normal[1, i], fragments.normal[2, i]
+        tx, ty, tz = fragments.tangent[0, i], fragments.tangent[1, i], fragments.tangent[2, i]
+        sign = fragments.handedness[i]
+        bx = sign * (ny * tz - nz * ty)
+        by = sign * (nz * tx - nx * tz)
+        bz = sign * (nx * ty - ny * tx)
+        sr = 2.0 * fragments.texel[KIND_NORMAL, 0, i] - 1.0
+        sg = 2.0 * fragments.texel[KIND_NORMAL, 1, i] - 1.0
+        sb = 2.0 * fragments.texel[KIND_NORMAL, 2, i] - 1.0
+        mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx, sr * ty + sg * by + sb * ny,
+                                    sr * tz + sg * bz + sb * nz)
+        if ok:
+            fragments.normal[0, i] = mx
+            fragments.normal[1, i] = my
+            fragments.normal[2, i] = mz
+
+
+@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
+def _light(attributes, lighting, options, fragments, count):
+    """PixelShading up to Phong's pow: OA, the colour before the specular term, and pow's base
+    and exponent where the fragment has a specular term."""
+    mode = options.mode
+    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
+    intensity = lighting.intensity
+    camera = lighting.camera_position
+    diffuse = mode == MODE_DIFFUSE or mode == MODE_COMBINED
+    with_specular = mode == MODE_SPECULAR or mode == MODE_COMBINED
+    texel = fragments.texel
+    for i in range(count):
+        nx, ny, nz = fragments.normal[0, i], fragments.normal[1, i], fragments.normal[2, i]
+        observed_area = max(0.0, -(nx * lx + ny * ly + nz * lz))
+        fragments.observed_area[i] = observed_area
+        r = g = b = 0.0
+        if mode == MODE_OBSERVED_AREA:
+            r = g = b = observed_area
+        if diffuse:
+            # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
+            r += intensity * texel[KIND_DIFFUSE, 0, i] / math.pi * observed_area
+            g += intensity * texel[KIND_DIFFUSE, 1, i] / math.pi * observed_area
+            b += intensity * texel[KIND_DIFFUSE, 2, i] / math.pi * observed_area
+        fragments.color[0, i] = r
+        fragments.color[1, i] = g
+        fragments.color[2, i] = b
+        # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a
+        # fragment needs no view vector and no pow.
+        specular = (with_specular and observed_area > 0.0
+                    and (texel[KIND_SPECULAR, 0, i] != 0.0 or texel[KIND_SPECULAR, 1, i] != 0.0
+                         or texel[KIND_SPECULAR, 2, i] != 0.0))
+        fragments.specular[i] = specular
+        cosine = exponent = 0.0
+        if specular:
+            # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
+            vx, vy, vz, ok = _normalize(fragments.world[0, i] - camera[0],
+                                        fragments.world[1, i] - camera[1],
+                                        fragments.world[2, i] - camera[2])
+            n_dot_l = nx * lx + ny * ly + nz * lz
+            rx = lx - 2.0 * n_dot_l * nx
+            ry = ly - 2.0 * n_dot_l * ny
+            rz = lz - 2.0 * n_dot_l * nz
+            cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
+            exponent = texel[KIND_GLOSS, 0, i] * lighting.shininess
+        fragments.cosine[i] = cosine
+        fragments.exponent[i] = exponent
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
+    """Phong's pow, the specular term, ambient and MaxToOne per fragment, then each pixel from
+    the sum of its fragments' colours (in gather order) and its background samples. pow is a
+    library call: in a pass of its own it does not hold up the rest of the shading."""
+    red = green = blue = 0.0
+    covered = 0
+    combined = options.mode == MODE_COMBINED
+    for i in range(count):
+        r, g, b = fragments.color[0, i], fragments.color[1, i], fragments.color[2, i]
+        if fragments.specular[i]:
+            phong = _phong(fragments.cosine[i], fragments.exponent[i])
+            observed_area = fragments.observed_area[i]
+            r += fragments.texel[KIND_SPECULAR, 0, i] * phong * observed_area
+            g += fragments.texel[KIND_SPECULAR, 1, i] * phong * observed_area
+            b += fragments.texel[KIND_SPECULAR, 2, i] * phong * observed_area
+        if combined:
+            r += lighting.ambient[0]
+            g += lighting.ambient[1]
+            b += lighting.ambient[2]
+        # MaxToOne: if the largest channel exceeds 1, divide all three by it.
+        top = max(r, max(g, b))
+        if top > 1.0:
+            r, g, b = r / top, g / top, b / top
+        weight = fragments.count[i]
+        red += weight * min(max(r, 0.0), 1.0)
+        green += weight * min(max(g, 0.0), 1.0)
+        blue += weight * min(max(b, 0.0), 1.0)
+        covered += np.int64(weight)
+        x = fragments.x[i]
+        if i + 1 == count or fragments.x[i + 1] != x:  # the pixel's last fragment
+            _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, options)
+            red = green = blue = 0.0
+            covered = 0
+
+
+@njit(cache=True)
 def _phong(cosine, exponent):
     """cosine^exponent for cosine >= 0, with pow only where it matters: 0^e = 0 for e > 0,
     and 0^0 = 1."""
@@ -528,141 +631,18 @@ def _phong(cosine, exponent):
     return 1.0 if exponent == 0.0 else 0.0
 
 
-@njit(inline="always")
-def _pixel_finish(r, g, b, kr, kg, kb, observed_area, phong, specular, lighting, mode):
-    """The colour after MaxToOne, from _pixel_terms' colour before the specular term, its k,
-    OA and whether it has one (specular), and phong = max(0, reflect·(-v))^exponent."""
-    if specular:
-        r += kr * phong * observed_area
-        g += kg * phong * observed_area
-        b += kb * phong * observed_area
-    if mode == MODE_COMBINED:
-        r += lighting.ambient[0]
-        g += lighting.ambient[1]
-        b += lighting.ambient[2]
-    # MaxToOne: if the largest channel exceeds 1, divide all three by it.
-    top = max(r, max(g, b))
-    if top > 1.0:
-        r, g, b = r / top, g / top, b / top
-    return r, g, b
-
-
-@njit(inline="always")
-def _pixel_terms(s, x, y, attributes, texels, maps, constants, lighting, filter_mode, mode,
-                 normal_map, shift):
-    """PixelShading of screen triangle s at the centre of pixel (x, y) up to Phong's pow:
-    (r, g, b) before the specular term, (kr, kg, kb) and OA of that term, pow's base and
-    exponent, and whether the pixel has the term at all; _pixel_finish does the rest (shift:
-    sample_grid_shift's). The tuples are unpacked here, per pixel: without reference counting
-    that costs nothing, and the compiler keeps what does not change in registers."""
-    one_over_w, normal, face_normal, uv, tangent, handedness, world, materials, origin = \
-        attributes
-    lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
-    intensity = lighting.intensity
-    shininess = lighting.shininess
-    camera = lighting.camera_position
-    # Perspective-correct attributes from the triangle's planes (render spec,
-    # "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w).
-    dx = x - origin[s, 0]
-    dy = y - origin[s, 1]
-    inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
-    material = materials[s]
-    nx, ny, nz = _at3(normal, s, dx, dy, inv_w)
-    nx, ny, nz, ok = _normalize(nx, ny, nz)
-    if not ok:  # a zero-length normal falls back to the face normal
-        nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
-    u = v = 0.0
-    du_dx = dv_dx = du_dy = dv_dy = 0.0
-    if mode != MODE_OBSERVED_AREA or normal_map:  # conditions on constants alone are pruned
-        u = _at(uv, s, 0, dx, dy, inv_w)
-        v = _at(uv, s, 1, dx, dy, inv_w)
-        if filter_mode == FILTER_TRILINEAR:
-            # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w and
-            # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel. On a grid of
-            # samples the planes step per sample: times the samples per pixel side (exact,
-            # a power of two; 1 otherwise), the level of detail is the pixel's.
-            side = np.float64(1 << shift)
-            du_dx = (uv[s, 0, 0] - (u - uv[s, 0, 3]) * one_over_w[s, 0]) * inv_w * side
-            du_dy = (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w * side
-            dv_dx = (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w * side
-            dv_dy = (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w * side
-    # Every map the pixel reads, first, so that the fetches do not wait for one another; the
-    # maps of one size are read at one footprint, found by the first of them. (Texel cache
-    # misses do not limit the stage: reading every map's first row instead, always cached,
-    # left the textured scene's time unchanged at 640×480 and at 1080p.)
-    at = NO_FOOTPRINT
-    # A material without a normal map (width 0: a constant) has the unmapped normal.
-    mapped = normal_map and maps[material, KIND_NORMAL, 1] > 0
-    sr = sg = sb = dr = dg = db = kr = kg = kb = gloss = 0.0
-    if mapped:
-        sr, sg, sb, at = sample_shared(texels, maps, constants, material, KIND_NORMAL, u, v,
-                                       filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
-    if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
-        dr, dg, db, at = sample_shared(texels, maps, constants, material, KIND_DIFFUSE, u, v,
-                                       filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
-    if mode == MODE_SPECULAR or mode == MODE_COMBINED:
-        kr, kg, kb, at = sample_shared(texels, maps, constants, material, KIND_SPECULAR, u, v,
-                                       filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
-        gloss, _, _, at = sample_shared(texels, maps, constants, material, KIND_GLOSS, u, v,
-                                        filter_mode, du_dx, dv_dx, du_dy, dv_dy, at)
-    if mapped:
-        tx, ty, tz = _at3(tangent, s, dx, dy, inv_w)
-        tx, ty, tz, ok = _normalize(tx, ty, tz)
-        if not ok:
-            tx, ty, tz = _perpendicular(nx, ny, nz)
-        h = _at(handedness, s, 0, dx, dy, inv_w)
-        sign = -1.0 if h < 0.0 else 1.0
-        bx = sign * (ny * tz - nz * ty)
-        by = sign * (nz * tx - nx * tz)
-        bz = sign * (nx * ty - ny * tx)
-        sr, sg, sb = 2.0 * sr - 1.0, 2.0 * sg - 1.0, 2.0 * sb - 1.0
-        mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx,
-                                    sr * ty + sg * by + sb * ny,
-                                    sr * tz + sg * bz + sb * nz)
-        if ok:
-            nx, ny, nz = mx, my, mz
-
-    observed_area = max(0.0, -(nx * lx + ny * ly + nz * lz))
-    r = g = b = 0.0
-    if mode == MODE_OBSERVED_AREA:
-        r = g = b = observed_area
-    if mode == MODE_DIFFUSE or mode == MODE_COMBINED:
-        # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
-        r += intensity * dr / math.pi * observed_area
-        g += intensity * dg / math.pi * observed_area
-        b += intensity * db / math.pi * observed_area
-    # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a pixel
-    # needs no view vector and no pow.
-    specular = False
-    cosine = exponent = 0.0
-    if ((mode == MODE_SPECULAR or mode == MODE_COMBINED) and observed_area > 0.0
-            and (kr != 0.0 or kg != 0.0 or kb != 0.0)):
-        specular = True
-        # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
-        px, py, pz = _at3(world, s, dx, dy, inv_w)
-        vx, vy, vz, ok = _normalize(px - camera[0], py - camera[1], pz - camera[2])
-        n_dot_l = nx * lx + ny * ly + nz * lz
-        rx = lx - 2.0 * n_dot_l * nx
-        ry = ly - 2.0 * n_dot_l * ny
-        rz = lz - 2.0 * n_dot_l * nz
-        cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
-        exponent = gloss * shininess
-    return r, g, b, kr, kg, kb, observed_area, cosine, exponent, specular
-
-
 @njit(parallel=True, cache=True, nogil=True)
-def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, background,
-                transparent, image):
+def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
     """Depth mode in one pass: covered samples gray by (z - z_min)/(z_max - z_min), near dark,
-    each of the K samples (triangle_ids and depth (H, W, K)) counting once. (Supersampled depth
-    goes through accumulate_depth and resolve_depth.)"""
+    each of the K samples (triangle_ids and depth (H, W, K)) counting once (options.accumulate
+    is False: supersampled depth goes through accumulate_depth and resolve_depth)."""
     height, width, samples = triangle_ids.shape
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
     no_accumulator = np.zeros((0, 0, image.shape[2]))
-    for k in prange(band_order.shape[0]):
-        row0 = band_order[k] * band_rows
-        row1 = min(height, row0 + band_rows)
+    for k in prange(bands.order.shape[0]):
+        row0 = bands.order[k] * bands.rows
+        row1 = min(height, row0 + bands.rows)
         for y in range(row0, row1):
             for x in range(width):
                 gray = 0.0
@@ -672,7 +652,7 @@ def shade_depth(band_order, band_rows, triangle_ids, depth, z_min, z_max, backgr
                         gray += min(max((depth[y, x, j] - z_min) * inv_span, 0.0), 1.0)
                         covered += 1
                 _store_mix(image, no_accumulator, y, x, gray, gray, gray, covered, samples,
-                           background, transparent, 0)
+                           options)
 
 
 @njit(parallel=True, cache=True, nogil=True)
@@ -693,21 +673,20 @@ def resolve(accumulator, samples, transparent, image):
 
 
 @njit(parallel=True, cache=True, nogil=True)
-def accumulate_depth(band_order, band_rows, triangle_ids, depth, accumulator):
+def accumulate_depth(bands, triangle_ids, depth, grid_shift, accumulator):
     """Depth mode, one supersampling pass: add each covered sample's z/w to accumulator[..., 0]
-    and count it in accumulator[..., 1] (H, W, 3 or 4) float64 (one multisample: (H, W, 1)).
-    The gray of a sample is affine in z, so resolve_depth can map the sums with the frame's one
-    z range once every pass is in."""
+    and count it in accumulator[..., 1] (H, W, 3 or 4) float64 (one multisample: (H, W, 1)),
+    at pixel (y >> grid_shift, x >> grid_shift). The gray of a sample is affine in z, so
+    resolve_depth can map the sums with the frame's one z range once every pass is in."""
     height, width = triangle_ids.shape[:2]
-    shift = sample_grid_shift(triangle_ids, accumulator)
-    for k in prange(band_order.shape[0]):
-        row0 = band_order[k] * band_rows
-        row1 = min(height, row0 + band_rows)
+    for k in prange(bands.order.shape[0]):
+        row0 = bands.order[k] * bands.rows
+        row1 = min(height, row0 + bands.rows)
         for y in range(row0, row1):
             for x in range(width):
                 if triangle_ids[y, x, 0] >= 0:
-                    accumulator[y >> shift, x >> shift, 0] += depth[y, x, 0]
-                    accumulator[y >> shift, x >> shift, 1] += 1.0
+                    accumulator[y >> grid_shift, x >> grid_shift, 0] += depth[y, x, 0]
+                    accumulator[y >> grid_shift, x >> grid_shift, 1] += 1.0
 
 
 @njit(parallel=True, cache=True, nogil=True)

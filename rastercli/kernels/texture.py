@@ -6,26 +6,25 @@ Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major 
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
 
-A shader that reads several maps of one size at one (u, v) finds the texels once: footprint
-gives where a map of that size is read, relative to its first texel, and sample_shared reads a
-map at a footprint it is handed when the sizes agree (and finds its own when not). The result
-is the very texels and weights sample_map uses.
-
-Only sample_map and sample_shared are inlined into the caller; the address and weight
-arithmetic and the bilinear gather are separate compiled functions (the gather is compiled
-without reference counting, so a call costs no atomic operations). Inlining all of it made a
-kernel with four sample_map calls take 85 s of CPU to compile, instead of 5-8; numba's inliner
-costs about 0.35 s of cold compile per inlined call, and the gather, inlined twice into each of
-four sample_shared calls, cost 1.5 s with no measurable gain per frame (1080p bilinear, three
-alternated rounds).
+The shader reads every texel through texel_of, inlined into its sampling pass; the address
+and weight arithmetic (scalars in and out) and the bilinear gather (compiled without reference
+counting) are functions of their own, compiled once.
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR
+
+# The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
+Textures = namedtuple("Textures", [
+    "texels",  # (T, 3) uint8: every level of every map
+    "maps",  # (n_materials, 4, 4) int64: per material and kind, the MAP_* columns below
+    "constants",  # (n_materials, 4, 3) float64: the value of a map of width 0
+])
 
 # Columns of the descriptor table.
 MAP_OFFSET = 0  # row of level 0's first texel in the pool
@@ -40,7 +39,7 @@ _INT64_SAFE = 2.0 ** 62
 _UNIT_OF_BYTE = np.arange(256) / 255.0
 
 
-@njit(inline="always")
+@njit(cache=True)
 def _wrap(index, size):
     """An integral float index modulo size, as an int in [0, size), for any float: repeat
     wrapping, never out of bounds. Powers of two take a mask, other sizes a modulo only when the
@@ -126,49 +125,18 @@ def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
     return red, green, blue
 
 
-# Where a map is read at one (u, v), relative to its first texel, for maps of one size:
-# (width, height, levels, t00, t01, t10, t11, w00, w01, w10, w11, frac, c00, c01, c10, c11,
-#  v00, v01, v10, v11). Nearest reads t00 alone; bilinear the four taps t with weights w;
-# trilinear those on its finer level and, when frac > 0, the coarser level's taps c with
-# weights v, blended by frac.
-NO_FOOTPRINT = (-1, -1, -1, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
+@njit(cache=True, _nrt=False)
+def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
+             dv_dy):
+    """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
+    constant.
 
-
-@njit(cache=True)
-def footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy):
-    """The footprint (NO_FOOTPRINT's layout) of a map of this size at (u, v), for filter_mode
-    and the derivatives (uv units per pixel; trilinear only). Scalars in and out: a call, not
-    inlined, compiled once per filter (numba passes the shader's constant filter as a literal)."""
-    if filter_mode == FILTER_NEAREST:
-        return (width, height, levels, _nearest_texel(width, height, u, v), 0, 0, 0, 0.0, 0.0,
-                0.0, 0.0, 0.0, 0, 0, 0, 0, 0.0, 0.0, 0.0, 0.0)
-    offset = 0
-    level_width = width
-    level_height = height
-    frac = 0.0
-    if filter_mode == FILTER_TRILINEAR and levels > 1:
-        offset, level_width, level_height, frac = _trilinear_level(
-            width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
-    t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, level_width, level_height,
-                                                            u, v)
-    c00 = c01 = c10 = c11 = 0
-    v00 = v01 = v10 = v11 = 0.0
-    if frac > 0.0:  # the next level: (1 - frac)·this + frac·next
-        c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
-            offset + level_width * level_height, max(1, level_width >> 1),
-            max(1, level_height >> 1), u, v)
-    return (width, height, levels, t00, t01, t10, t11, w00, w01, w10, w11, frac, c00, c01, c10,
-            c11, v00, v01, v10, v11)
-
-
-@njit(inline="always")
-def sample_shared(texels, maps, constants, material, kind, u, v, filter_mode,
-                  du_dx, dv_dx, du_dy, dv_dy, shared):
-    """sample_map, at the footprint `shared` when the map has its size: (r, g, b, footprint),
-    the footprint the map was read at (`shared`, or the map's own), for the next map."""
-    # Every read of maps and constants first, and one return: an array whose last use lies in
-    # one branch only keeps numba's reference counting (two atomic operations) in the caller's
-    # loop, where a pair that spans the whole function is pruned.
+    texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
+    float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
+    derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
+    mipmaps is bilinear. Compiled without reference counting: a call costs no atomic
+    operations.
+    """
     offset = maps[material, kind, MAP_OFFSET]
     width = maps[material, kind, MAP_WIDTH]
     height = maps[material, kind, MAP_HEIGHT]
@@ -176,39 +144,33 @@ def sample_shared(texels, maps, constants, material, kind, u, v, filter_mode,
     r = constants[material, kind, 0]
     g = constants[material, kind, 1]
     b = constants[material, kind, 2]
-    at = shared
     if width != 0:
-        if width != at[0] or height != at[1] or levels != at[2]:
-            at = footprint(width, height, levels, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy)
         if filter_mode == FILTER_NEAREST:
-            t = offset + at[3]
+            t = offset + _nearest_texel(width, height, u, v)
             r = _UNIT_OF_BYTE[texels[t, 0]]
             g = _UNIT_OF_BYTE[texels[t, 1]]
             b = _UNIT_OF_BYTE[texels[t, 2]]
         else:
-            r, g, b = _gather(texels, offset + at[3], offset + at[4], offset + at[5],
-                              offset + at[6], at[7], at[8], at[9], at[10])
-            frac = at[11]
-            if frac > 0.0:
-                r1, g1, b1 = _gather(texels, offset + at[12], offset + at[13], offset + at[14],
-                                     offset + at[15], at[16], at[17], at[18], at[19])
+            level_offset = 0  # from the map's first texel
+            level_width = width
+            level_height = height
+            frac = 0.0
+            if filter_mode == FILTER_TRILINEAR and levels > 1:
+                level_offset, level_width, level_height, frac = _trilinear_level(
+                    width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
+            t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(
+                offset + level_offset, level_width, level_height, u, v)
+            r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
+            if frac > 0.0:  # the next level: (1 - frac)·this + frac·next
+                c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
+                    offset + level_offset + level_width * level_height, max(1, level_width >> 1),
+                    max(1, level_height >> 1), u, v)
+                r1, g1, b1 = _gather(texels, c00, c01, c10, c11, v00, v01, v10, v11)
                 r = (1.0 - frac) * r + frac * r1
                 g = (1.0 - frac) * g + frac * g1
                 b = (1.0 - frac) * b + frac * b1
-    return r, g, b, at
-
-
-@njit(inline="always")
-def sample_map(texels, maps, constants, material, kind, u, v, filter_mode,
-               du_dx, dv_dx, du_dy, dv_dy):
-    """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
-    constant.
-
-    texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
-    float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
-    derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
-    mipmaps is bilinear.
-    """
-    r, g, b, _ = sample_shared(texels, maps, constants, material, kind, u, v, filter_mode,
-                               du_dx, dv_dx, du_dy, dv_dy, NO_FOOTPRINT)
     return r, g, b
+
+
+# One texel outside the shader (tests, tools): texel_of itself.
+sample_map = texel_of
