@@ -35,6 +35,7 @@ from rastercli.errors import RastercliError, SceneError
 from rastercli.mesh import Mesh
 from rastercli.pipeline import STAGES, Renderer
 from rastercli.scene import MODES, Scene, override
+from rastercli.threads import THREADING, thread_count
 
 TRUTH_SAMPLES = 64
 TRUTH_FILTER = "bilinear"
@@ -297,20 +298,11 @@ def machine() -> dict:
 
     import rastercli
 
-    return {"cpu": _cpu_model(), "cores": os.cpu_count(), "threads": numba.get_num_threads(),
-            "threading_layer": _threading_layer(), "platform": platform.platform(),
+    return {"cpu": _cpu_model(), "cores": os.cpu_count(), "threads": thread_count(),
+            "threading_layer": THREADING, "platform": platform.platform(),
             "python": platform.python_version(), "numpy": np.__version__,
             "numba": numba.__version__, "llvmlite": llvmlite.__version__,
             "rastercli": rastercli.__version__}
-
-
-def _threading_layer() -> str:
-    import numba
-
-    try:
-        return numba.threading_layer()
-    except ValueError:  # no parallel kernel has run yet
-        return "not yet chosen"
 
 
 def read_llvmpipe(path: Path) -> dict:

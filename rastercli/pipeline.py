@@ -12,7 +12,6 @@ import math
 import time
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from rastercli import kernels
@@ -21,7 +20,7 @@ from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
 from rastercli.kernels.raster import rasterize
-from rastercli.kernels.setup import ScreenTriangles, setup_triangles
+from rastercli.kernels.setup import bin_triangles, plan_setup, setup_chunks
 from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
     accumulate_depth, resolve, resolve_depth, setup_attributes, shade, shade_depth
 from rastercli.kernels.texture import Textures
@@ -29,6 +28,7 @@ from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mesh import Mesh, compute_tangents
 from rastercli.scene import MAX_IMAGE_SIDE, RenderSettings, Scene
+from rastercli.threads import contiguous, interleaved, run_parts, thread_count
 from rastercli.texture_pool import build_texture_pool
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
@@ -144,12 +144,6 @@ def check_buffer_memory(width: int, height: int, images: int = 1) -> None:
     if available is not None and needed > available:
         raise RenderError(f"a {width}×{height} render needs about {needed / 2**30:.1f} GiB of "
                           f"buffers, but only {available / 2**30:.1f} GiB of memory is available")
-
-
-def band_order(bands: int, threads: int) -> np.ndarray:
-    """Bands interleaved so that numba's static split of a prange gives each thread every
-    threads-th band: the load stays balanced when the model covers only part of the frame."""
-    return np.concatenate([np.arange(r, bands, threads) for r in range(threads)]).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -309,11 +303,19 @@ class Renderer:
         clip_from_object = world @ self._view_projection
         mesh = self.mesh
         tangents = self._tangents if self._tangents is not None else _NO_TANGENTS
-        transform_vertices(mesh.positions, mesh.normals, tangents, clip_from_object, world,
-                           self._guard_x, self._guard_y, self._clip, self._world,
-                           self._world_normals, self._world_tangents, self._outcodes)
+        threads = thread_count()
+
+        def transform(part: tuple[int, int]) -> None:
+            share = slice(*part)
+            transform_vertices(mesh.positions[share], mesh.normals[share], tangents[share],
+                               clip_from_object, world, self._guard_x, self._guard_y,
+                               self._clip[share], self._world[share],
+                               self._world_normals[share], self._world_tangents[share],
+                               self._outcodes[share])
+
+        run_parts(transform, contiguous(mesh.vertex_count, threads))
         spent["vertex"] += clock() - start
-        order = band_order(self._bands, numba.get_num_threads())
+        band_shares = interleaved(self._bands, threads)
         channels = 4 if self._transparent else 3
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
@@ -324,32 +326,31 @@ class Renderer:
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
         for offset_x, offset_y in offsets:
             before = clock()
-            *triangles, band_start, band_triangles = setup_triangles(
-                mesh.triangles, self._clip, self._outcodes, self._screen_width,
-                self._screen_height, offset_x, offset_y, self._grid, self._sample_reach,
-                self._guard_x, self._guard_y, self._cull, BAND_ROWS,
-                SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
-            screen = ScreenTriangles(*triangles)
+            screen, band_start, band_triangles = self._setup(offset_x, offset_y, threads)
             after_setup = clock()
             coverage = (np.zeros((self._screen_height, self._screen_width), np.int32)
                         if count_coverage else _NO_COVERAGE)
             visible = np.zeros(len(screen.areas), np.uint8)
-            rasterize(order, band_start, band_triangles, screen.edges, screen.areas, screen.info,
-                      screen.zw, BAND_ROWS, self._msaa_offsets, self._depth, self._triangle_ids,
-                      coverage, visible, self._band_spans)
+            run_parts(lambda share: rasterize(
+                share, band_start, band_triangles, screen.edges, screen.areas, screen.info,
+                screen.zw, BAND_ROWS, self._msaa_offsets, self._depth, self._triangle_ids,
+                coverage, visible, self._band_spans), band_shares)
             after_raster = clock()
-            self._shade(order, screen, visible, image, accumulator, z_range)
+            self._shade(band_shares, screen, visible, image, accumulator, z_range)
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
         if samples > 1:
             before = clock()
+            rows = [np.array(part, np.int64) for part in contiguous(self.height, threads)]
             if self.mode == kernels.MODE_DEPTH:
                 z_min, z_max = z_range if z_range[0] <= z_range[1] else (0.0, 0.0)
-                resolve_depth(accumulator, samples, z_min, z_max, self._background,
-                              self._transparent, image)
+                run_parts(lambda part: resolve_depth(accumulator, samples, z_min, z_max,
+                                                     self._background, self._transparent,
+                                                     part, image), rows)
             else:
-                resolve(accumulator, samples, self._transparent, image)
+                run_parts(lambda part: resolve(accumulator, samples, self._transparent, part,
+                                               image), rows)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
         return image, screen.info, coverage
@@ -366,25 +367,44 @@ class Renderer:
             world=planes(3, self._needs_world), material=np.empty(count, np.int32),
             origin=np.empty((count, 2)))
 
-    def _shade(self, order, screen, visible, image, accumulator, z_range) -> None:
-        bands = Bands(order=order, rows=BAND_ROWS, spans=self._band_spans)
+    def _setup(self, offset_x: float, offset_y: float, threads: int):
+        """Clip, cull, snap and bin every mesh triangle for one sample position: the
+        ScreenTriangles, band_start and band_triangles (kernels.setup), the threads taking the
+        chunks of triangles in turn."""
+        mesh = self.mesh
+        bounds, slots, clip_slots, screen, used = plan_setup(
+            mesh.triangles, self._outcodes, SETUP_CHUNKS_PER_THREAD * threads)
+        run_parts(lambda share: setup_chunks(
+            share, bounds, slots, clip_slots, mesh.triangles, self._clip, self._outcodes,
+            self._screen_width, self._screen_height, offset_x, offset_y, self._grid,
+            self._sample_reach, self._guard_x, self._guard_y, self._cull, screen, used),
+            interleaved(len(used), threads))
+        band_start, band_triangles = bin_triangles(screen.info, slots, used,
+                                                   self._screen_height, BAND_ROWS)
+        return screen, band_start, band_triangles
+
+    def _shade(self, band_shares, screen, visible, image, accumulator, z_range) -> None:
+        shares = [Bands(order=share, rows=BAND_ROWS, spans=self._band_spans)
+                  for share in band_shares]
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             if covered.any():
                 z_range[0] = min(z_range[0], float(self._depth[covered].min()))
                 z_range[1] = max(z_range[1], float(self._depth[covered].max()))
             if self._options.accumulate:
-                accumulate_depth(bands, self._triangle_ids, self._depth,
-                                 self._options.grid_shift, accumulator)
+                run_parts(lambda bands: accumulate_depth(
+                    bands, self._triangle_ids, self._depth, self._options.grid_shift,
+                    accumulator), shares)
             else:
                 z_min, z_max = z_range if covered.any() else (0.0, 0.0)
-                shade_depth(bands, self._triangle_ids, self._depth, z_min, z_max,
-                            self._options, image)
+                run_parts(lambda bands: shade_depth(bands, self._triangle_ids, self._depth,
+                                                    z_min, z_max, self._options, image), shares)
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
-        shade(bands, self._triangle_ids, attributes, self._textures, self._lighting,
-              self._options, image, accumulator)
+        run_parts(lambda bands: shade(bands, self._triangle_ids, attributes, self._textures,
+                                      self._lighting, self._options, image, accumulator),
+                  shares)
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:
     """Render one frame of a scene (builds a Renderer; use Renderer for many frames)."""

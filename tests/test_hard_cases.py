@@ -20,6 +20,7 @@ from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Light, Textures
+from rastercli.threads import set_thread_count, thread_count
 from tests.conftest import REPO, load_module, skip_unless_observed_area_reads_the_normal_map, \
     write_png
 from tests.test_against_reference import reference_of, with_mode
@@ -554,14 +555,14 @@ def test_one_and_two_threads_and_a_second_run_write_identical_files(tmp_path, na
 def test_depth_ties_go_to_the_earlier_triangle_in_every_band():
     s = scene("determinism/ties.toml")
     originals = 40  # then 15 exact repeats of some of them
-    previous = numba.get_num_threads()
+    previous = thread_count()
     frames = []
     try:
         for threads in range(1, numba.config.NUMBA_NUM_THREADS + 1):
-            numba.set_num_threads(threads)
+            set_thread_count(threads)
             frames.append(frame(s))
     finally:
-        numba.set_num_threads(previous)
+        set_thread_count(previous)
     ids = frames[0].triangle_ids
     assert (frames[0].coverage >= 2).mean() > 0.3  # overlaps over much of the screen
     repeated = read_obj(s.vehicle.mesh).triangles[originals:]

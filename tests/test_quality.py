@@ -264,16 +264,17 @@ def test_msaa_is_the_same_with_one_and_two_threads(default_scene):
     import numba
 
     from rastercli.scene import override
+    from rastercli.threads import set_thread_count, thread_count
 
     scene = with_render(override(default_scene, size=(96, 72)), msaa=8)
-    previous = numba.get_num_threads()
+    previous = thread_count()
     try:
         images = []
         for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-            numba.set_num_threads(threads)
+            set_thread_count(threads)
             images.append(Renderer(scene).render(1.1))
     finally:
-        numba.set_num_threads(previous)
+        set_thread_count(previous)
     np.testing.assert_array_equal(images[0], images[1])
 
 

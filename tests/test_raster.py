@@ -177,12 +177,17 @@ def test_perspective_correct_uv_matches_the_ray_plane_intersection(tmp_path):
     np.testing.assert_array_equal(frame.image[..., 0][check], expected_image[check])
 
 
-@pytest.mark.parametrize("threads", [1, 2])
-def test_band_order_partitions_every_band(threads):
-    from rastercli.pipeline import band_order
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_thread_shares_partition_every_band_and_every_vertex(threads):
+    from rastercli.threads import contiguous, interleaved
 
-    order = band_order(31, threads)
-    assert sorted(order.tolist()) == list(range(31))
+    shares = interleaved(31, threads)
+    assert len(shares) == threads
+    assert sorted(np.concatenate(shares).tolist()) == list(range(31))
+    assert shares[0].tolist()[:2] == [0, threads]  # round-robin: balanced bands
+    ranges = contiguous(31, threads)
+    assert [i for start, stop in ranges for i in range(start, stop)] == list(range(31))
+    assert contiguous(0, threads) == [(0, 0)] and interleaved(1, threads)[0].tolist() == [0]
 
 
 @pytest.mark.parametrize("chunks_per_thread", [1, 13])

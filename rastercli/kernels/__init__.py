@@ -1,9 +1,11 @@
 """Numba kernels: @njit functions over contiguous arrays and scalars only.
 
-The stages, in order: vertex.transform_vertices (parallel over vertices), setup.setup_triangles
-(serial: clip, cull, snap, edge equations, binning into bands of rows), raster.rasterize (parallel
-over bands: coverage and depth, the visible triangle per pixel), shade.shade (parallel over bands:
-PixelShading of each visible pixel, MaxToOne, 8-bit rounding).
+The stages, in order: vertex.transform_vertices (object to clip and world space),
+setup.plan_setup, setup_chunks and bin_triangles (clip, cull, snap, edge equations, binning into
+bands of rows), raster.rasterize (coverage and depth, the visible triangle per pixel),
+shade.setup_attributes and shade.shade (PixelShading of each visible pixel, MaxToOne, 8-bit
+rounding). Every kernel is serial and releases the GIL; rastercli.threads runs one per thread,
+each on its own share (vertices, chunks of triangles, bands of rows).
 """
 
 # Outcode bits of a clip-space vertex (kernels.vertex) and the planes setup clips against.
@@ -37,3 +39,13 @@ FILTER_NEAREST = 0
 FILTER_BILINEAR = 1
 FILTER_TRILINEAR = 2
 
+
+
+def helper(function=None, **options):
+    """@njit for a function only other kernels call, cached: numba compiles it without the
+    Python and C wrappers that a call from Python needs (calling one from Python is not
+    possible), which were most of a small helper's machine code and compile time."""
+    from numba import njit
+
+    settings = dict(cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)
+    return njit(**settings) if function is None else njit(function, **settings)

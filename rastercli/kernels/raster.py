@@ -1,18 +1,20 @@
-"""Raster stage: coverage and depth per band of rows, in parallel.
+"""Raster stage: coverage and depth per band of rows, each thread its own bands
+(rastercli.threads).
 
-Each band is owned by one iteration, so no two threads write the same pixel, and within a band the
+Each band is owned by one thread, so no two threads write the same pixel, and within a band the
 triangles come in index order: with the strict `less` depth test an equal depth keeps the earlier
 triangle whatever the thread count. The result is the visible screen triangle per pixel (or -1);
 shading happens once per visible pixel afterwards (kernels.shade).
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
+from rastercli.kernels import helper
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
               sample_offsets, depth, triangle_ids, coverage, visible, band_spans):
     """Fill depth (H, W, K) float64 with z/w and triangle_ids (H, W, K) int32 with screen
@@ -21,7 +23,7 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
     and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
     depth test: a superset of those left visible, for which the shader's attributes are set up.
 
-    band_order (B,) int64 is the order bands are handed to threads (interleaved, for balance).
+    band_order (b,) int64: the bands this call rasterizes (a thread's share).
     coverage is (H, W) int32 to count every sample each triangle covers (tests of the fill rule),
     or (0, 0) to skip counting.
 
@@ -30,17 +32,16 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
     (+inf, -1): only that span is cleared again, and the new span recorded. Rendering a 1080p
     frame clears the pixels near the model instead of 2 million of them.
     """
-    for k in prange(band_order.shape[0]):
+    for k in range(band_order.shape[0]):
         _rasterize_band(band_order[k], band_start, band_triangles, edges, areas, info, zw,
                         band_rows, sample_offsets, depth, triangle_ids, coverage, visible,
                         band_spans)
 
 
-@njit(cache=True, nogil=True)
+@helper(nogil=True)
 def _rasterize_band(band, band_start, band_triangles, edges, areas, info, zw, band_rows,
                     sample_offsets, depth, triangle_ids, coverage, visible, band_spans):
-    """rasterize for one band of rows. A function of its own, called per band: compiled
-    inside the parallel loop, rasterize took 2.1 s of cold compile instead of 1.7."""
+    """rasterize for one band of rows."""
     height, width, samples = depth.shape
     count_coverage = coverage.shape[0] == height
     row0 = band * band_rows

@@ -1,8 +1,9 @@
 """Triangle setup: clip, cull, snap to the sub-pixel grid, edge equations, and binning into bands.
 
-One parallel loop over contiguous chunks of triangle indices: each chunk writes its own slots, and the band
-lists are laid out chunk after chunk, so every band still sees its screen triangles in index order
-(a clipped triangle's fan in its own order), which is what keeps depth ties in index order.
+The mesh triangles are cut into contiguous chunks of indices (plan_setup), each chunk writes its
+own slots (setup_chunks, the threads taking chunks in turn), and the band lists are laid out chunk
+after chunk (bin_triangles), so every band still sees its screen triangles in index order (a
+clipped triangle's fan in its own order), which is what keeps depth ties in index order.
 
 A screen triangle remembers the mesh triangle it came from (`info[s, 0]`). A clipped one also has a
 row in `weights`: the barycentric weights of its three corners with respect to that mesh triangle,
@@ -12,10 +13,11 @@ in clip space, so the shader interpolates the mesh's own vertex attributes.
 from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_BITS, SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, NEAR, RIGHT, TOP
+from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, NEAR, RIGHT, TOP, \
+    helper
 
 # Sutherland-Hodgman against at most five planes: a triangle grows to at most 8 vertices, and its
 # fan to at most 6 triangles.
@@ -27,7 +29,7 @@ PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
 ScreenTriangles = namedtuple("ScreenTriangles", ["edges", "areas", "info", "zw", "weights"])
 
 
-@njit(cache=True)
+@helper
 def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
     """Signed distance to a clip plane in homogeneous space; inside is >= 0."""
     if plane == NEAR:
@@ -41,7 +43,7 @@ def _plane_distance(plane, x, y, z, w, guard_x, guard_y):
     return guard_y * w + y
 
 
-@njit(cache=True)
+@helper
 def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon, out_weights):
     """Clip a convex polygon against one plane; returns the new vertex count.
 
@@ -79,7 +81,7 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
 
 
 
-@njit(cache=True)
+@helper
 def _snap(x, y, z, w, width, height, offset_x, offset_y, scale):
     """A clip-space corner on the screen's sub-pixel grid, moved by minus the sample offset (so
     that the pixel centre samples the offset point): (x, y) in sub-pixel units, z/w and 1/w.
@@ -162,11 +164,10 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sa
     return True
 
 
-@njit(cache=True)
+@helper
 def _chunk_slots(triangles, outcodes, bounds):
     """The most screen triangles (and clipped ones) each chunk of triangles can produce, as
-    prefix sums: chunk c owns slots[c]…slots[c + 1]. Cheap, so serial: under contention every
-    parallel region costs a barrier."""
+    prefix sums: chunk c owns slots[c]…slots[c + 1]."""
     chunks = bounds.shape[0] - 1
     slots = np.zeros(chunks + 1, np.int64)
     clip_slots = np.zeros(chunks + 1, np.int64)
@@ -187,10 +188,11 @@ def _chunk_slots(triangles, outcodes, bounds):
     return slots, clip_slots
 
 
-@njit(cache=True)
-def _bin(info, slots, used, height, band_rows):
-    """Band lists: count per chunk and band, lay the lists out band by band (chunks in order
-    within a band), then fill; index order holds within every band. Serial, as _chunk_slots."""
+@njit(cache=True, nogil=True)
+def bin_triangles(info, slots, used, height, band_rows):
+    """band_start (B + 1,) int64 and band_triangles (sum,) int32: the screen triangles touching
+    each band of rows, in index order. Count per chunk and band, lay the lists out band by band
+    (chunks in order within a band), then fill: chunk order is index order."""
     chunks = used.shape[0]
     bands = (height + band_rows - 1) // band_rows
     per_chunk = np.zeros((chunks, bands), np.int64)
@@ -217,14 +219,12 @@ def _bin(info, slots, used, height, band_rows):
     return band_start, band_triangles
 
 
-@njit(cache=True, nogil=True)
+@helper(nogil=True)
 def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
                  sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot,
                  first_clip_slot, edges, areas, info, zw, weights):
-    """setup_triangles for mesh triangles first…last - 1, into the slots from first_slot on
-    (and the clip weights from first_clip_slot on); returns the first slot left unused. A
-    function of its own, called per chunk: compiled inside the parallel loop, setup_triangles
-    took 5.3 s of cold compile instead of 4.4."""
+    """setup_chunks for mesh triangles first…last - 1, into the slots from first_slot on
+    (and the clip weights from first_clip_slot on); returns the first slot left unused."""
     corners = np.empty((3, 4), np.float64)
     polygon = np.empty((MAX_POLYGON, 4), np.float64)
     polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
@@ -274,46 +274,51 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
     return count
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def setup_triangles(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
-                    sample_reach, guard_x, guard_y, cull_mode, band_rows, chunks):
-    """Clip, cull, snap and bin every mesh triangle.
-
-    triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
-    sample position relative to the pixel centre, in pixels (0, 0 for one sample); scale 1, or
-    for supersampling on a regular grid of scale × scale samples per pixel, that grid as the
-    screen (width and height are then the grid's; _snap); sample_reach (sub-pixel units) how far
-    the farthest multisample lies from the pixel centre on an axis, so that a triangle's pixel
-    box and bands include every pixel with a sample it may cover. The triangles are set up in
-    `chunks` contiguous index ranges in parallel, each into its own slots, so the slot arrays
-    below have unused slots between chunks; only the band lists index them. Returns:
-      edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
-        top-left bias (a sample is inside when E - bias >= 0 for all three edges);
-      areas (S,) int64: twice the area, > 0;
-      info (S, 6) int32: mesh triangle, weights row (-1: not clipped), x0, x1, y0, y1 (pixels);
-      zw (S, 2, 3) float64: z/w and 1/w of the corners;
-      weights (R, 3, 3) float64: corner k's weights of the mesh triangle's vertices;
-      band_start (B + 1,) int64 and band_triangles (sum,) int32: the screen triangles touching
-        each band of rows, in index order (chunk order is index order).
-    """
+@njit(cache=True, nogil=True)
+def plan_setup(triangles, outcodes, chunks):
+    """Room for setup_chunks: the mesh triangles cut into `chunks` contiguous index ranges, each
+    with its own slots for the screen triangles it can produce (so the arrays have unused slots
+    between chunks; only the band lists index them). Returns the ranges' bounds (chunks + 1,)
+    int64, the slots and clip slots as _chunk_slots gives them, the empty ScreenTriangles (S
+    slots, R clip slots; shapes at setup_chunks) and used (chunks,) int64."""
     m = triangles.shape[0]
     chunks = max(1, min(chunks, m))
     bounds = np.empty(chunks + 1, np.int64)
     for c in range(chunks + 1):
         bounds[c] = (c * m) // chunks
     slots, clip_slots = _chunk_slots(triangles, outcodes, bounds)
-    edges = np.empty((slots[chunks], 3, 4), np.int64)
-    areas = np.empty(slots[chunks], np.int64)
-    info = np.empty((slots[chunks], 6), np.int32)
-    zw = np.empty((slots[chunks], 2, 3), np.float64)
-    weights = np.empty((clip_slots[chunks], 3, 3), np.float64)
-    used = np.zeros(chunks, np.int64)
+    screen = ScreenTriangles(
+        edges=np.empty((slots[chunks], 3, 4), np.int64), areas=np.empty(slots[chunks], np.int64),
+        info=np.empty((slots[chunks], 6), np.int32), zw=np.empty((slots[chunks], 2, 3)),
+        weights=np.empty((clip_slots[chunks], 3, 3)))
+    return bounds, slots, clip_slots, screen, np.zeros(chunks, np.int64)
 
-    for c in prange(chunks):
+
+@njit(cache=True, nogil=True)
+def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, width, height,
+                 offset_x, offset_y, scale, sample_reach, guard_x, guard_y, cull_mode, screen,
+                 used):
+    """Clip, cull and snap the mesh triangles of the chunks in share (int64 chunk indices, a
+    thread's part of plan_setup's chunks) into their slots of screen, and set used[c] to the
+    slots each chunk filled.
+
+    triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
+    sample position relative to the pixel centre, in pixels (0, 0 for one sample); scale 1, or
+    for supersampling on a regular grid of scale × scale samples per pixel, that grid as the
+    screen (width and height are then the grid's; _snap); sample_reach (sub-pixel units) how far
+    the farthest multisample lies from the pixel centre on an axis, so that a triangle's pixel
+    box and bands include every pixel with a sample it may cover. Writes screen
+    (ScreenTriangles):
+      edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
+        top-left bias (a sample is inside when E - bias >= 0 for all three edges);
+      areas (S,) int64: twice the area, > 0;
+      info (S, 6) int32: mesh triangle, weights row (-1: not clipped), x0, x1, y0, y1 (pixels);
+      zw (S, 2, 3) float64: z/w and 1/w of the corners;
+      weights (R, 3, 3) float64: corner k's weights of the mesh triangle's vertices.
+    """
+    for k in range(share.shape[0]):
+        c = share[k]
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
                                scale, sample_reach, guard_x, guard_y, cull_mode, bounds[c],
-                               bounds[c + 1], slots[c], clip_slots[c], edges, areas, info, zw,
-                               weights) - slots[c]
-
-    band_start, band_triangles = _bin(info, slots, used, height, band_rows)
-    return edges, areas, info, zw, weights, band_start, band_triangles
+                               bounds[c + 1], slots[c], clip_slots[c], screen.edges,
+                               screen.areas, screen.info, screen.zw, screen.weights) - slots[c]

@@ -8,11 +8,11 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, \
-    KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR
+    KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, helper
 from rastercli.kernels.texture import texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -57,7 +57,7 @@ WorldMesh = namedtuple("WorldMesh", [
 ])
 
 
-@njit(cache=True)
+@helper
 def _normalize(x, y, z):
     """(unit vector, True), or the input and False when its length is about zero."""
     length = math.sqrt(x * x + y * y + z * z)
@@ -67,7 +67,7 @@ def _normalize(x, y, z):
     return x * inv, y * inv, z * inv, True
 
 
-@njit(cache=True)
+@helper
 def _perpendicular(nx, ny, nz):
     """A unit vector perpendicular to unit n, as mesh.compute_tangents picks it: the axis of
     n's smallest |component| (the first on ties), rejected against n."""
@@ -82,13 +82,13 @@ def _perpendicular(nx, ny, nz):
     return px, py, pz
 
 
-@njit(cache=True)
+@helper
 def _to_byte(c):
     """round(clamp(c, 0, 1) · 255)."""
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
 
 
-@njit(cache=True, _nrt=False)
+@helper(_nrt=False)
 def _store(image, accumulator, y, x, r, g, b, options, transparent):
     """Write one covered sample: 8-bit into the image (alpha 255 when transparent), or, when
     options.accumulate, add it to the float accumulator (H, W, 3 or 4: the count of covered
@@ -109,7 +109,7 @@ def _store(image, accumulator, y, x, r, g, b, options, transparent):
             accumulator[row, column, 3] += 1.0
 
 
-@njit(cache=True)
+@helper
 def _store_background(image, accumulator, y, x0, x1, options):
     """The background into pixels x0…x1 - 1 of row y: the colour, or with a transparent
     background (0, 0, 0, 0), which adds nothing to an accumulator."""
@@ -130,7 +130,7 @@ def _store_background(image, accumulator, y, x0, x1, options):
                    options, False)
 
 
-@njit(cache=True, _nrt=False)
+@helper(_nrt=False)
 def _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, options):
     """A pixel from the sum of its covered samples' colours (each in [0, 1]): the mean of all
     its samples, the uncovered ones the background (transparent: the mean of the covered ones,
@@ -183,7 +183,7 @@ def _set_plane(plane, s, c, a0, a1, a2, q):
     plane[s, c, 3] = a0
 
 
-@njit(cache=True)
+@helper
 def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
     """The planes of every component of one attribute (not inlined: it runs per triangle, and
     four attributes of different dtypes would each be inlined into the kernel)."""
@@ -193,13 +193,13 @@ def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
                    _corner(values, i0, i1, i2, weights, row, 2, c), q)
 
 
-@njit(cache=True, _nrt=False)
+@helper(_nrt=False)
 def _at(plane, s, c, dx, dy, inv_w):
     """Component c of a perspective-correct attribute at (dx, dy) from the planes' origin."""
     return plane[s, c, 3] + (plane[s, c, 0] * dx + plane[s, c, 1] * dy + plane[s, c, 2]) * inv_w
 
 
-@njit(cache=True, _nrt=False)
+@helper(_nrt=False)
 def _at3(plane, s, dx, dy, inv_w):
     """Components 0, 1 and 2 of _at (one inlined call instead of three: numba's inliner costs
     compile time per call)."""
@@ -281,9 +281,9 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "background",  # (3,) float64
 ])
 
-# The bands of rows the threads shade, as the raster stage left them.
+# The bands of rows a thread shades, as the raster stage left them.
 Bands = namedtuple("Bands", [
-    "order",  # (B,) int64: the bands in the order the threads take them (pipeline.band_order)
+    "order",  # (b,) int64: the bands of this thread's share (threads.interleaved)
     "rows",  # int: rows per band
     "spans",  # (B, 2) int64: the first and last column where a band can have a triangle
 ])
@@ -317,7 +317,7 @@ Fragments = namedtuple("Fragments", [
 RUN = 256
 
 
-@njit(cache=True)
+@helper
 def new_fragments():
     """Room for one run's Fragments."""
     return Fragments(
@@ -330,24 +330,24 @@ def new_fragments():
         exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_))
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def shade(bands, triangle_ids, attributes, textures, lighting, options, image, accumulator):
     """Write image (H, W, 3 or 4) uint8, or add to accumulator (H, W, 3 or 4) float64 when
     options.accumulate, from the visible screen triangle per sample (triangle_ids (H, W, K)
     int32, -1 for none, K the multisamples).
 
-    bands: Bands; attributes: Attributes set up for the visible triangles; textures: the
-    TexturePool (texels, maps, constants); lighting: Lighting; options: ShadeOptions.
+    bands: Bands, the bands this call shades (a thread's share); attributes: Attributes set up
+    for the visible triangles; textures: Textures; lighting: Lighting; options: ShadeOptions.
     """
     height, width = triangle_ids.shape[:2]
-    for k in prange(bands.order.shape[0]):
+    fragments = new_fragments()
+    column0 = np.int64(0)  # a variable: a literal 0 would compile the callee again
+    for k in range(bands.order.shape[0]):
         band = bands.order[k]
         row0 = band * bands.rows
         row1 = min(height, row0 + bands.rows)
         span0 = min(bands.spans[band, 0], width)
         span1 = max(bands.spans[band, 1] + 1, span0)  # pixels span0…span1 - 1
-        fragments = new_fragments()
-        column0 = np.int64(0)  # a variable: a literal 0 would compile the callee again
         for y in range(row0, row1):
             _store_background(image, accumulator, y, column0, span0, options)
             _store_background(image, accumulator, y, span1, width, options)
@@ -355,7 +355,7 @@ def shade(bands, triangle_ids, attributes, textures, lighting, options, image, a
                        image, accumulator, fragments)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@helper(nogil=True, _nrt=False)
 def _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, options, image,
                accumulator, fragments):
     """Pixels span0…span1 - 1 of row y, a run at a time, each pass over the whole run. Compiled
@@ -375,7 +375,7 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, op
         _finish(y, samples, lighting, options, image, accumulator, fragments, count)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@helper(nogil=True, _nrt=False)
 def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, fragments):
     """The fragments of pixels x0…x1 - 1 of row y, in pixel order; a pixel no triangle covers
     gets the background at once. Multisampling (render spec, "Quality settings beyond the
@@ -403,7 +403,7 @@ def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, frag
     return count
 
 
-@njit(cache=True, _nrt=False)
+@helper(_nrt=False)
 def _seen_before(triangle_ids, y, x, j, s):
     """Whether an earlier sample of the pixel has triangle s (it was shaded then)."""
     for i in range(j):
@@ -412,7 +412,7 @@ def _seen_before(triangle_ids, y, x, j, s):
     return False
 
 
-@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
+@helper(nogil=True, _nrt=False, error_model="numpy")
 def _interpolate(y, attributes, options, fragments, count):
     """Perspective-correct attributes (render spec, "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w),
     from the triangle's planes, for what the options need: the unit normal always (the face
@@ -490,7 +490,7 @@ def _interpolate(y, attributes, options, fragments, count):
             fragments.world[2, i] = pz
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@helper(nogil=True, _nrt=False)
 def _sample_maps(attributes, textures, options, fragments, count):
     """Each map kind the options read (options.reads), for every fragment (texel_of)."""
     for kind in range(options.reads.shape[0]):
@@ -498,7 +498,7 @@ def _sample_maps(attributes, textures, options, fragments, count):
             _sample_kind(textures, kind, options.filter_mode, fragments, count)
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@helper(nogil=True, _nrt=False)
 def _sample_kind(textures, kind, filter_mode, fragments, count):
     """fragments.texel[kind] from each fragment's material, uv and derivatives."""
     texels, maps, constants = textures
@@ -512,7 +512,7 @@ def _sample_kind(textures, kind, filter_mode, fragments, count):
         fragments.texel[kind, 2, i] = b
 
 
-@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
+@helper(nogil=True, _nrt=False, error_model="numpy")
 def _apply_normal_map(textures, fragments, count):
     """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 and binormal = h ·
     cross(n, tangent) (render spec, "PixelShading"), for the fragments whose material has a
@@ -538,7 +538,7 @@ def _apply_normal_map(textures, fragments, count):
             fragments.normal[2, i] = mz
 
 
-@njit(cache=True, nogil=True, _nrt=False, error_model="numpy")
+@helper(nogil=True, _nrt=False, error_model="numpy")
 def _light(attributes, lighting, options, fragments, count):
     """PixelShading up to Phong's pow: OA, the colour before the specular term, and pow's base
     and exponent where the fragment has a specular term."""
@@ -586,7 +586,7 @@ def _light(attributes, lighting, options, fragments, count):
         fragments.exponent[i] = exponent
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@helper(nogil=True, _nrt=False)
 def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
     """Phong's pow, the specular term, ambient and MaxToOne per fragment, then each pixel from
     the sum of its fragments' colours (in gather order) and its background samples. pow is a
@@ -622,7 +622,7 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
             covered = 0
 
 
-@njit(cache=True)
+@helper
 def _phong(cosine, exponent):
     """cosine^exponent for cosine >= 0, with pow only where it matters: 0^e = 0 for e > 0,
     and 0^0 = 1."""
@@ -631,7 +631,7 @@ def _phong(cosine, exponent):
     return 1.0 if exponent == 0.0 else 0.0
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
     """Depth mode in one pass: covered samples gray by (z - z_min)/(z_max - z_min), near dark,
     each of the K samples (triangle_ids and depth (H, W, K)) counting once (options.accumulate
@@ -640,7 +640,7 @@ def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
     no_accumulator = np.zeros((0, 0, image.shape[2]))
-    for k in prange(bands.order.shape[0]):
+    for k in range(bands.order.shape[0]):
         row0 = bands.order[k] * bands.rows
         row1 = min(height, row0 + bands.rows)
         for y in range(row0, row1):
@@ -655,12 +655,13 @@ def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
                            options)
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def resolve(accumulator, samples, transparent, image):
-    """Box filter: the mean of the accumulated samples, rounded to 8 bits. Transparent: alpha
-    is the covered share of the samples and RGB the mean of the covered ones (0 for none)."""
-    height, width = image.shape[:2]
-    for y in prange(height):
+@njit(cache=True, nogil=True)
+def resolve(accumulator, samples, transparent, rows, image):
+    """Box filter: the mean of the accumulated samples, rounded to 8 bits, in the image rows
+    rows[0]…rows[1] - 1 (a thread's share). Transparent: alpha is the covered share of the
+    samples and RGB the mean of the covered ones (0 for none)."""
+    width = image.shape[1]
+    for y in range(rows[0], rows[1]):
         for x in range(width):
             if transparent:
                 covered = accumulator[y, x, 3]
@@ -672,14 +673,14 @@ def resolve(accumulator, samples, transparent, image):
                 image[y, x, c] = _to_byte(accumulator[y, x, c] * inv)
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def accumulate_depth(bands, triangle_ids, depth, grid_shift, accumulator):
     """Depth mode, one supersampling pass: add each covered sample's z/w to accumulator[..., 0]
     and count it in accumulator[..., 1] (H, W, 3 or 4) float64 (one multisample: (H, W, 1)),
     at pixel (y >> grid_shift, x >> grid_shift). The gray of a sample is affine in z, so
     resolve_depth can map the sums with the frame's one z range once every pass is in."""
     height, width = triangle_ids.shape[:2]
-    for k in prange(bands.order.shape[0]):
+    for k in range(bands.order.shape[0]):
         row0 = bands.order[k] * bands.rows
         row1 = min(height, row0 + bands.rows)
         for y in range(row0, row1):
@@ -689,16 +690,17 @@ def accumulate_depth(bands, triangle_ids, depth, grid_shift, accumulator):
                     accumulator[y >> grid_shift, x >> grid_shift, 1] += 1.0
 
 
-@njit(parallel=True, cache=True, nogil=True)
-def resolve_depth(accumulator, samples, z_min, z_max, background, transparent, image):
+@njit(cache=True, nogil=True)
+def resolve_depth(accumulator, samples, z_min, z_max, background, transparent, rows, image):
     """Depth mode after every pass: the mean of the samples' grays (z - z_min)/(z_max - z_min),
     over the frame's one range, and the background for the samples no triangle covered
-    (transparent: alpha the covered share, gray the mean over the covered samples)."""
-    height, width = image.shape[:2]
+    (transparent: alpha the covered share, gray the mean over the covered samples), in the
+    image rows rows[0]…rows[1] - 1."""
+    width = image.shape[1]
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
     inv = 1.0 / samples
-    for y in prange(height):
+    for y in range(rows[0], rows[1]):
         for x in range(width):
             covered = accumulator[y, x, 1]
             gray_sum = (accumulator[y, x, 0] - covered * z_min) * inv_span

@@ -3,7 +3,7 @@
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP
 
@@ -20,10 +20,10 @@ def _direction_to_world(x, y, z, r):
     return wx * inv, wy * inv, wz * inv
 
 
-@njit(parallel=True, cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def transform_vertices(positions, normals, tangents, clip_from_object, world_from_object,
                        guard_x, guard_y, clip, world, world_normals, world_tangents, outcodes):
-    """Transform every vertex (row vectors: p · M).
+    """Transform every vertex (row vectors: p · M); a thread's share is a slice of each array.
 
     positions, normals (N, 3) float32; tangents (N, 3) float32 or (0, 3) when not needed;
     clip_from_object, world_from_object (4, 4) float64. Writes clip (N, 4), world (N, 3),
@@ -34,7 +34,7 @@ def transform_vertices(positions, normals, tangents, clip_from_object, world_fro
     with_tangents = tangents.shape[0] == n
     m = clip_from_object
     r = world_from_object
-    for i in prange(n):
+    for i in range(n):
         x = np.float64(positions[i, 0])
         y = np.float64(positions[i, 1])
         z = np.float64(positions[i, 2])
