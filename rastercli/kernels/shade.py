@@ -297,6 +297,7 @@ Fragments = namedtuple("Fragments", [
     "triangle",  # (RUN,) int64: the screen triangle
     "count",  # (RUN,) float64: how many of the pixel's samples it covers
     "material",  # (RUN,) int64
+    "mapped",  # (RUN,) bool: the material has a normal map (when the normal map is on)
     "dx",  # (RUN,) float64: the pixel's offset from the triangle's planes' origin
     "dy",
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
@@ -312,6 +313,7 @@ Fragments = namedtuple("Fragments", [
     "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
     "exponent",  # (RUN,) float64: gloss · shininess
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
+    "phong",  # (RUN,) float64: cosine^exponent
 ])
 # Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
 RUN = 256
@@ -322,12 +324,13 @@ def new_fragments():
     """Room for one run's Fragments."""
     return Fragments(
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
-        material=np.empty(RUN, np.int64), dx=np.empty(RUN), dy=np.empty(RUN),
+        material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
+        dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         handedness=np.empty(RUN), world=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)),
         color=np.empty((3, RUN)), observed_area=np.empty(RUN), cosine=np.empty(RUN),
-        exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_))
+        exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
 
 @njit(cache=True, nogil=True)
@@ -367,10 +370,10 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, op
                                   image, accumulator, fragments)
         if count == 0:
             continue
-        _interpolate(y, attributes, options, fragments, count)
+        _interpolate(y, attributes, textures, options, fragments, count)
         _sample_maps(attributes, textures, options, fragments, count)
         if options.normal_map:
-            _apply_normal_map(textures, fragments, count)
+            _apply_normal_map(fragments, count)
         _light(attributes, lighting, options, fragments, count)
         _finish(y, samples, lighting, options, image, accumulator, fragments, count)
 
@@ -413,59 +416,67 @@ def _seen_before(triangle_ids, y, x, j, s):
 
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
-def _interpolate(y, attributes, options, fragments, count):
+def _interpolate(y, attributes, textures, options, fragments, count):
     """Perspective-correct attributes (render spec, "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w),
     from the triangle's planes, for what the options need: the unit normal always (the face
     normal where it has no length), uv and its screen derivatives, the tangent frame, the
-    world position."""
+    world position; with the normal map, whether each fragment's material has one. One loop
+    per attribute, each without branches (a fallback is computed and selected)."""
     one_over_w = attributes.one_over_w
     origin = attributes.origin
-    normal = attributes.normal
-    face_normal = attributes.face_normal
     for i in range(count):
         s = fragments.triangle[i]
         dx = fragments.x[i] - origin[s, 0]
         dy = y - origin[s, 1]
-        inv_w = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy + one_over_w[s, 2])
         fragments.dx[i] = dx
         fragments.dy[i] = dy
-        fragments.inv_w[i] = inv_w
+        fragments.inv_w[i] = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy
+                                    + one_over_w[s, 2])
         fragments.material[i] = attributes.material[s]
-        nx, ny, nz = _at3(normal, s, dx, dy, inv_w)
+    normal = attributes.normal
+    face_normal = attributes.face_normal
+    for i in range(count):
+        s = fragments.triangle[i]
+        nx, ny, nz = _at3(normal, s, fragments.dx[i], fragments.dy[i], fragments.inv_w[i])
         nx, ny, nz, ok = _normalize(nx, ny, nz)
-        if not ok:  # a zero-length normal falls back to the face normal
-            nx, ny, nz = face_normal[s, 0], face_normal[s, 1], face_normal[s, 2]
-        fragments.normal[0, i] = nx
-        fragments.normal[1, i] = ny
-        fragments.normal[2, i] = nz
+        # A zero-length normal falls back to the face normal.
+        fragments.normal[0, i] = nx if ok else face_normal[s, 0]
+        fragments.normal[1, i] = ny if ok else face_normal[s, 1]
+        fragments.normal[2, i] = nz if ok else face_normal[s, 2]
     if options.needs_uv:
         uv = attributes.uv
-        # On a grid of samples the planes step per sample: the derivatives times the samples per
-        # pixel side (exact, a power of two), so the level of detail is the pixel's.
-        side = np.float64(1 << options.grid_shift)
-        trilinear = options.filter_mode == FILTER_TRILINEAR
         for i in range(count):
             s = fragments.triangle[i]
             dx = fragments.dx[i]
             dy = fragments.dy[i]
             inv_w = fragments.inv_w[i]
-            u = _at(uv, s, 0, dx, dy, inv_w)
-            v = _at(uv, s, 1, dx, dy, inv_w)
-            fragments.uv[0, i] = u
-            fragments.uv[1, i] = v
-            if trilinear:
-                # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w
-                # and 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel.
+            fragments.uv[0, i] = _at(uv, s, 0, dx, dy, inv_w)
+            fragments.uv[1, i] = _at(uv, s, 1, dx, dy, inv_w)
+        if options.filter_mode == FILTER_TRILINEAR:
+            # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w and
+            # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel. On a grid of
+            # samples the planes step per sample: times the samples per pixel side (exact, a
+            # power of two), so the level of detail is the pixel's.
+            side = np.float64(1 << options.grid_shift)
+            for i in range(count):
+                s = fragments.triangle[i]
+                inv_w = fragments.inv_w[i]
+                du = fragments.uv[0, i] - uv[s, 0, 3]
+                dv = fragments.uv[1, i] - uv[s, 1, 3]
                 fragments.uv_derivatives[0, i] = (
-                    (uv[s, 0, 0] - (u - uv[s, 0, 3]) * one_over_w[s, 0]) * inv_w * side)
+                    (uv[s, 0, 0] - du * one_over_w[s, 0]) * inv_w * side)
                 fragments.uv_derivatives[1, i] = (
-                    (uv[s, 1, 0] - (v - uv[s, 1, 3]) * one_over_w[s, 0]) * inv_w * side)
+                    (uv[s, 1, 0] - dv * one_over_w[s, 0]) * inv_w * side)
                 fragments.uv_derivatives[2, i] = (
-                    (uv[s, 0, 1] - (u - uv[s, 0, 3]) * one_over_w[s, 1]) * inv_w * side)
+                    (uv[s, 0, 1] - du * one_over_w[s, 1]) * inv_w * side)
                 fragments.uv_derivatives[3, i] = (
-                    (uv[s, 1, 1] - (v - uv[s, 1, 3]) * one_over_w[s, 1]) * inv_w * side)
+                    (uv[s, 1, 1] - dv * one_over_w[s, 1]) * inv_w * side)
     if options.normal_map:
+        maps = textures.maps
+        for i in range(count):  # a normal map of width 0 is a constant: the unmapped normal
+            fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, 1] > 0
         tangent = attributes.tangent
+        handedness = attributes.handedness
         for i in range(count):
             s = fragments.triangle[i]
             dx = fragments.dx[i]
@@ -473,18 +484,18 @@ def _interpolate(y, attributes, options, fragments, count):
             inv_w = fragments.inv_w[i]
             tx, ty, tz = _at3(tangent, s, dx, dy, inv_w)
             tx, ty, tz, ok = _normalize(tx, ty, tz)
-            if not ok:
-                tx, ty, tz = _perpendicular(fragments.normal[0, i], fragments.normal[1, i],
-                                            fragments.normal[2, i])
-            fragments.tangent[0, i] = tx
-            fragments.tangent[1, i] = ty
-            fragments.tangent[2, i] = tz
-            h = _at(attributes.handedness, s, 0, dx, dy, inv_w)
+            px, py, pz = _perpendicular(fragments.normal[0, i], fragments.normal[1, i],
+                                        fragments.normal[2, i])
+            fragments.tangent[0, i] = tx if ok else px
+            fragments.tangent[1, i] = ty if ok else py
+            fragments.tangent[2, i] = tz if ok else pz
+            h = _at(handedness, s, 0, dx, dy, inv_w)
             fragments.handedness[i] = -1.0 if h < 0.0 else 1.0
     if options.needs_world:
+        world = attributes.world
         for i in range(count):
-            px, py, pz = _at3(attributes.world, fragments.triangle[i], fragments.dx[i],
-                              fragments.dy[i], fragments.inv_w[i])
+            px, py, pz = _at3(world, fragments.triangle[i], fragments.dx[i], fragments.dy[i],
+                              fragments.inv_w[i])
             fragments.world[0, i] = px
             fragments.world[1, i] = py
             fragments.world[2, i] = pz
@@ -513,107 +524,134 @@ def _sample_kind(textures, kind, filter_mode, fragments, count):
 
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
-def _apply_normal_map(textures, fragments, count):
+def _apply_normal_map(fragments, count):
     """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 and binormal = h ·
     cross(n, tangent) (render spec, "PixelShading"), for the fragments whose material has a
-    normal map (width 0: a constant, the unmapped normal)."""
-    maps = textures.maps
+    normal map (fragments.mapped). Computed for every fragment and selected, so that the loop
+    has no branch."""
+    normal = fragments.normal
+    tangent = fragments.tangent
+    texel = fragments.texel
     for i in range(count):
-        if maps[fragments.material[i], KIND_NORMAL, 1] <= 0:
-            continue
-        nx, ny, nz = fragments.normal[0, i], fragments.normal[1, i], fragments.normal[2, i]
-        tx, ty, tz = fragments.tangent[0, i], fragments.tangent[1, i], fragments.tangent[2, i]
+        nx, ny, nz = normal[0, i], normal[1, i], normal[2, i]
+        tx, ty, tz = tangent[0, i], tangent[1, i], tangent[2, i]
         sign = fragments.handedness[i]
         bx = sign * (ny * tz - nz * ty)
         by = sign * (nz * tx - nx * tz)
         bz = sign * (nx * ty - ny * tx)
-        sr = 2.0 * fragments.texel[KIND_NORMAL, 0, i] - 1.0
-        sg = 2.0 * fragments.texel[KIND_NORMAL, 1, i] - 1.0
-        sb = 2.0 * fragments.texel[KIND_NORMAL, 2, i] - 1.0
+        sr = 2.0 * texel[KIND_NORMAL, 0, i] - 1.0
+        sg = 2.0 * texel[KIND_NORMAL, 1, i] - 1.0
+        sb = 2.0 * texel[KIND_NORMAL, 2, i] - 1.0
         mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx, sr * ty + sg * by + sb * ny,
                                     sr * tz + sg * bz + sb * nz)
-        if ok:
-            fragments.normal[0, i] = mx
-            fragments.normal[1, i] = my
-            fragments.normal[2, i] = mz
+        use = fragments.mapped[i] & ok
+        normal[0, i] = mx if use else nx
+        normal[1, i] = my if use else ny
+        normal[2, i] = mz if use else nz
 
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
 def _light(attributes, lighting, options, fragments, count):
     """PixelShading up to Phong's pow: OA, the colour before the specular term, and pow's base
-    and exponent where the fragment has a specular term."""
+    and exponent where the fragment has a specular term. A loop per term, each without
+    branches, so that LLVM vectorizes them."""
     mode = options.mode
     lx, ly, lz = lighting.direction[0], lighting.direction[1], lighting.direction[2]
-    intensity = lighting.intensity
-    camera = lighting.camera_position
-    diffuse = mode == MODE_DIFFUSE or mode == MODE_COMBINED
-    with_specular = mode == MODE_SPECULAR or mode == MODE_COMBINED
+    normal = fragments.normal
+    observed_area = fragments.observed_area
+    color = fragments.color
     texel = fragments.texel
     for i in range(count):
-        nx, ny, nz = fragments.normal[0, i], fragments.normal[1, i], fragments.normal[2, i]
-        observed_area = max(0.0, -(nx * lx + ny * ly + nz * lz))
-        fragments.observed_area[i] = observed_area
-        r = g = b = 0.0
-        if mode == MODE_OBSERVED_AREA:
-            r = g = b = observed_area
-        if diffuse:
-            # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
-            r += intensity * texel[KIND_DIFFUSE, 0, i] / math.pi * observed_area
-            g += intensity * texel[KIND_DIFFUSE, 1, i] / math.pi * observed_area
-            b += intensity * texel[KIND_DIFFUSE, 2, i] / math.pi * observed_area
-        fragments.color[0, i] = r
-        fragments.color[1, i] = g
-        fragments.color[2, i] = b
-        # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a
-        # fragment needs no view vector and no pow.
-        specular = (with_specular and observed_area > 0.0
-                    and (texel[KIND_SPECULAR, 0, i] != 0.0 or texel[KIND_SPECULAR, 1, i] != 0.0
-                         or texel[KIND_SPECULAR, 2, i] != 0.0))
-        fragments.specular[i] = specular
-        cosine = exponent = 0.0
-        if specular:
+        observed_area[i] = max(0.0, -(normal[0, i] * lx + normal[1, i] * ly
+                                      + normal[2, i] * lz))
+    if mode == MODE_OBSERVED_AREA:
+        for i in range(count):
+            color[0, i] = observed_area[i]
+            color[1, i] = observed_area[i]
+            color[2, i] = observed_area[i]
+    elif mode == MODE_DIFFUSE or mode == MODE_COMBINED:
+        # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
+        intensity = lighting.intensity
+        for i in range(count):
+            oa = observed_area[i]
+            color[0, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 0, i] / math.pi * oa
+            color[1, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 1, i] / math.pi * oa
+            color[2, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 2, i] / math.pi * oa
+    else:
+        for i in range(count):
+            color[0, i] = 0.0
+            color[1, i] = 0.0
+            color[2, i] = 0.0
+    if mode == MODE_SPECULAR or mode == MODE_COMBINED:
+        cx, cy, cz = (lighting.camera_position[0], lighting.camera_position[1],
+                      lighting.camera_position[2])
+        shininess = lighting.shininess
+        world = fragments.world
+        cosine = fragments.cosine
+        for i in range(count):
             # v = normalize(pixel_world - camera); reflect(L, n) = L - 2(n·L)n.
-            vx, vy, vz, ok = _normalize(fragments.world[0, i] - camera[0],
-                                        fragments.world[1, i] - camera[1],
-                                        fragments.world[2, i] - camera[2])
+            vx, vy, vz, ok = _normalize(world[0, i] - cx, world[1, i] - cy, world[2, i] - cz)
+            nx, ny, nz = normal[0, i], normal[1, i], normal[2, i]
             n_dot_l = nx * lx + ny * ly + nz * lz
             rx = lx - 2.0 * n_dot_l * nx
             ry = ly - 2.0 * n_dot_l * ny
             rz = lz - 2.0 * n_dot_l * nz
-            cosine = max(0.0, -(rx * vx + ry * vy + rz * vz))
-            exponent = texel[KIND_GLOSS, 0, i] * lighting.shininess
-        fragments.cosine[i] = cosine
-        fragments.exponent[i] = exponent
+            cosine[i] = max(0.0, -(rx * vx + ry * vy + rz * vz))
+        # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a
+        # fragment has no specular term, so no pow.
+        for i in range(count):
+            fragments.specular[i] = (observed_area[i] > 0.0) & (
+                (texel[KIND_SPECULAR, 0, i] != 0.0) | (texel[KIND_SPECULAR, 1, i] != 0.0)
+                | (texel[KIND_SPECULAR, 2, i] != 0.0))
+        for i in range(count):
+            term = fragments.specular[i]
+            cosine[i] = cosine[i] if term else 0.0
+            fragments.exponent[i] = texel[KIND_GLOSS, 0, i] * shininess if term else 0.0
+    else:
+        for i in range(count):
+            fragments.specular[i] = False
+            fragments.cosine[i] = 0.0
+            fragments.exponent[i] = 0.0
 
 
-@helper(nogil=True, _nrt=False)
+@helper(nogil=True, _nrt=False, error_model="numpy")
 def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
     """Phong's pow, the specular term, ambient and MaxToOne per fragment, then each pixel from
     the sum of its fragments' colours (in gather order) and its background samples. pow is a
-    library call: in a pass of its own it does not hold up the rest of the shading."""
-    red = green = blue = 0.0
-    covered = 0
+    library call, in a loop of its own; the colour arithmetic after it is a loop without
+    branches; the stores, which scatter, come last."""
+    phong = fragments.phong
+    for i in range(count):
+        phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) if fragments.specular[i] \
+            else 0.0
+    color = fragments.color
+    k = fragments.texel
+    ambient_r, ambient_g, ambient_b = (lighting.ambient[0], lighting.ambient[1],
+                                       lighting.ambient[2])
     combined = options.mode == MODE_COMBINED
     for i in range(count):
-        r, g, b = fragments.color[0, i], fragments.color[1, i], fragments.color[2, i]
-        if fragments.specular[i]:
-            phong = _phong(fragments.cosine[i], fragments.exponent[i])
-            observed_area = fragments.observed_area[i]
-            r += fragments.texel[KIND_SPECULAR, 0, i] * phong * observed_area
-            g += fragments.texel[KIND_SPECULAR, 1, i] * phong * observed_area
-            b += fragments.texel[KIND_SPECULAR, 2, i] * phong * observed_area
-        if combined:
-            r += lighting.ambient[0]
-            g += lighting.ambient[1]
-            b += lighting.ambient[2]
+        r, g, b = color[0, i], color[1, i], color[2, i]
+        term = fragments.specular[i]
+        oa = fragments.observed_area[i]
+        r = r + k[KIND_SPECULAR, 0, i] * phong[i] * oa if term else r
+        g = g + k[KIND_SPECULAR, 1, i] * phong[i] * oa if term else g
+        b = b + k[KIND_SPECULAR, 2, i] * phong[i] * oa if term else b
+        r = r + ambient_r if combined else r
+        g = g + ambient_g if combined else g
+        b = b + ambient_b if combined else b
         # MaxToOne: if the largest channel exceeds 1, divide all three by it.
         top = max(r, max(g, b))
-        if top > 1.0:
-            r, g, b = r / top, g / top, b / top
+        over = top > 1.0
+        color[0, i] = min(max(r / top if over else r, 0.0), 1.0)
+        color[1, i] = min(max(g / top if over else g, 0.0), 1.0)
+        color[2, i] = min(max(b / top if over else b, 0.0), 1.0)
+    red = green = blue = 0.0
+    covered = 0
+    for i in range(count):
         weight = fragments.count[i]
-        red += weight * min(max(r, 0.0), 1.0)
-        green += weight * min(max(g, 0.0), 1.0)
-        blue += weight * min(max(b, 0.0), 1.0)
+        red += weight * color[0, i]
+        green += weight * color[1, i]
+        blue += weight * color[2, i]
         covered += np.int64(weight)
         x = fragments.x[i]
         if i + 1 == count or fragments.x[i + 1] != x:  # the pixel's last fragment
