@@ -269,7 +269,7 @@ class Renderer:
     def render_frame(self, t: float = 0.0, count_coverage: bool = False) -> Frame:
         """The frame at time t with copies of its depth and visibility buffers (those of the
         last sample when supersampling)."""
-        image, info, coverage = self._run(t, count_coverage)
+        image, source, coverage = self._run(t, count_coverage)
         # (H, W) with one multisample, (H, W, K) with K; of a sample grid, its last samples.
         last = slice(self._grid - 1, None, self._grid)
         ids = self._triangle_ids[last, last]
@@ -278,7 +278,8 @@ class Renderer:
             ids, depth = ids[..., 0], depth[..., 0]
         if count_coverage:
             coverage = coverage[last, last]
-        mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
+        mesh_ids = (np.where(ids >= 0, source[np.maximum(ids, 0)], -1) if len(source)
+                    else ids.copy())
         return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
                      coverage=coverage if count_coverage else None)
 
@@ -294,8 +295,8 @@ class Renderer:
                     or (y > w).all() or (y < -w).all())
 
     def _run(self, t: float, count_coverage: bool):
-        """Run every stage, once per sample; returns the image, the last pass's screen
-        triangles and the coverage of the last pass."""
+        """Run every stage, once per sample; returns the image, the mesh triangle of each of
+        the last pass's screen triangles and the coverage of the last pass."""
         clock = time.perf_counter
         spent = dict.fromkeys(STAGES, 0.0)
         start = clock()
@@ -332,9 +333,9 @@ class Renderer:
                         if count_coverage else _NO_COVERAGE)
             visible = np.zeros(len(screen.areas), np.uint8)
             run_parts(lambda share: rasterize(
-                share, band_start, band_triangles, screen.edges, screen.areas, screen.info,
-                screen.zw, BAND_ROWS, self._msaa_offsets, self._depth, self._triangle_ids,
-                coverage, visible, self._band_spans), band_shares)
+                share, band_start, band_triangles, screen, BAND_ROWS, self._msaa_offsets,
+                self._depth, self._triangle_ids, coverage, visible, self._band_spans),
+                band_shares)
             after_raster = clock()
             self._shade(band_shares, screen, visible, image, accumulator, z_range)
             spent["setup"] += after_setup - before
@@ -353,7 +354,7 @@ class Renderer:
                                                image), rows)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
-        return image, screen.info, coverage
+        return image, screen.mesh_triangle, coverage
 
     def _attributes(self, count: int) -> Attributes:
         """Room for the attribute planes of `count` screen triangles, for what the mode needs."""
@@ -379,7 +380,7 @@ class Renderer:
             self._screen_width, self._screen_height, offset_x, offset_y, self._grid,
             self._sample_reach, self._guard_x, self._guard_y, self._cull, screen, used),
             interleaved(len(used), threads))
-        band_start, band_triangles = bin_triangles(screen.info, slots, used,
+        band_start, band_triangles = bin_triangles(screen, slots, used,
                                                    self._screen_height, BAND_ROWS)
         return screen, band_start, band_triangles
 
@@ -401,7 +402,7 @@ class Renderer:
                                                     z_min, z_max, self._options, image), shares)
             return
         attributes = self._attributes(len(screen.areas))
-        setup_attributes(visible, screen, self._world_mesh, attributes)
+        setup_attributes(visible, screen, self._world_mesh, self._options, attributes)
         run_parts(lambda bands: shade(bands, self._triangle_ids, attributes, self._textures,
                                       self._lighting, self._options, image, accumulator),
                   shares)

@@ -15,12 +15,12 @@ from rastercli.kernels import helper
 
 
 @njit(cache=True, nogil=True)
-def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, band_rows,
-              sample_offsets, depth, triangle_ids, coverage, visible, band_spans):
+def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_offsets, depth,
+              triangle_ids, coverage, visible, band_spans):
     """Fill depth (H, W, K) float64 with z/w and triangle_ids (H, W, K) int32 with screen
     triangles at the K sample positions sample_offsets (K, 2) int64 (sub-pixel units from the
-    pixel centre; one (0, 0) sample without multisampling),
-    and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
+    pixel centre; one (0, 0) sample without multisampling) from screen (kernels.setup's
+    ScreenTriangles), and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
     depth test: a superset of those left visible, for which the shader's attributes are set up.
 
     band_order (b,) int64: the bands this call rasterizes (a thread's share).
@@ -33,15 +33,15 @@ def rasterize(band_order, band_start, band_triangles, edges, areas, info, zw, ba
     frame clears the pixels near the model instead of 2 million of them.
     """
     for k in range(band_order.shape[0]):
-        _rasterize_band(band_order[k], band_start, band_triangles, edges, areas, info, zw,
-                        band_rows, sample_offsets, depth, triangle_ids, coverage, visible,
-                        band_spans)
+        _rasterize_band(band_order[k], band_start, band_triangles, screen, band_rows,
+                        sample_offsets, depth, triangle_ids, coverage, visible, band_spans)
 
 
 @helper(nogil=True)
-def _rasterize_band(band, band_start, band_triangles, edges, areas, info, zw, band_rows,
-                    sample_offsets, depth, triangle_ids, coverage, visible, band_spans):
+def _rasterize_band(band, band_start, band_triangles, screen, band_rows, sample_offsets, depth,
+                    triangle_ids, coverage, visible, band_spans):
     """rasterize for one band of rows."""
+    edges, areas, zw = screen.edges, screen.areas, screen.zw
     height, width, samples = depth.shape
     count_coverage = coverage.shape[0] == height
     row0 = band * band_rows
@@ -50,8 +50,8 @@ def _rasterize_band(band, band_start, band_triangles, edges, areas, info, zw, ba
     span1 = -1
     for e in range(band_start[band], band_start[band + 1]):
         s = band_triangles[e]
-        span0 = min(span0, info[s, 2])
-        span1 = max(span1, info[s, 3])
+        span0 = min(span0, screen.x0[s])
+        span1 = max(span1, screen.x1[s])
     # Clear what the last frame may have drawn and what this one may draw.
     for y in range(row0, row1):
         for x in range(min(span0, band_spans[band, 0]), max(span1, band_spans[band, 1]) + 1):
@@ -67,9 +67,9 @@ def _rasterize_band(band, band_start, band_triangles, edges, areas, info, zw, ba
         a2, b2, c2, bias2 = edges[s, 2, 0], edges[s, 2, 1], edges[s, 2, 2], edges[s, 2, 3]
         inv_area = 1.0 / areas[s]
         z0, z1, z2 = zw[s, 0, 0], zw[s, 0, 1], zw[s, 0, 2]
-        x0, x1 = info[s, 2], info[s, 3]
-        y_first = max(info[s, 4], row0)
-        y_last = min(info[s, 5], row1 - 1)
+        x0, x1 = screen.x0[s], screen.x1[s]
+        y_first = max(screen.y0[s], row0)
+        y_last = min(screen.y1[s], row1 - 1)
         px0 = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
         step0 = a0 * SUBPIXEL_ONE
         step1 = a1 * SUBPIXEL_ONE

@@ -5,9 +5,10 @@ own slots (setup_chunks, the threads taking chunks in turn), and the band lists 
 after chunk (bin_triangles), so every band still sees its screen triangles in index order (a
 clipped triangle's fan in its own order), which is what keeps depth ties in index order.
 
-A screen triangle remembers the mesh triangle it came from (`info[s, 0]`). A clipped one also has a
-row in `weights`: the barycentric weights of its three corners with respect to that mesh triangle,
-in clip space, so the shader interpolates the mesh's own vertex attributes.
+A screen triangle remembers the mesh triangle it came from (`mesh_triangle[s]`). A clipped one
+also has a row in `weights` (`clip_row[s]`): the barycentric weights of its three corners with
+respect to that mesh triangle, in clip space, so the shader interpolates the mesh's own vertex
+attributes.
 """
 
 from collections import namedtuple
@@ -26,7 +27,20 @@ MAX_FAN = 6
 PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
 
 # The screen triangles, as setup_triangles returns them (shapes there).
-ScreenTriangles = namedtuple("ScreenTriangles", ["edges", "areas", "info", "zw", "weights"])
+# The screen triangles, as setup_chunks writes them: S slots, R of them for clipped triangles.
+ScreenTriangles = namedtuple("ScreenTriangles", [
+    "edges",  # (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
+    #           top-left bias (a sample is inside when E - bias >= 0 for all three edges)
+    "areas",  # (S,) int64: twice the area, > 0
+    "mesh_triangle",  # (S,) int32: the mesh triangle it came from
+    "clip_row",  # (S,) int32: its row of weights, -1 when not clipped
+    "x0",  # (S,) int32: the pixels whose centres its box covers, x0…x1 by y0…y1
+    "x1",
+    "y0",
+    "y1",
+    "zw",  # (S, 2, 3) float64: z/w and 1/w of the corners
+    "weights",  # (R, 3, 3) float64: corner k's weights of the mesh triangle's vertices
+])
 
 
 @helper
@@ -99,8 +113,9 @@ def _snap(x, y, z, w, width, height, offset_x, offset_y, scale):
 
 @njit(inline="always")
 def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sample_reach,
-                           cull_mode, s, edges, areas, info, zw):
-    """Snap one clip-space triangle (3, 4) to the screen and write its setup at index s.
+                           cull_mode, s, screen):
+    """Snap one clip-space triangle (3, 4) to the screen and write its setup at slot s of
+    screen (ScreenTriangles), but for its mesh triangle and clip row.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
     for corners no projection can place (not finite, or w <= 0 where rounding defeated clipping).
@@ -109,6 +124,7 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sa
         if not (corners[k, 3] > 0.0 and np.isfinite(corners[k, 0]) and np.isfinite(corners[k, 1])
                 and np.isfinite(corners[k, 2]) and np.isfinite(corners[k, 3])):
             return False
+    zw = screen.zw
     x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[0, 0], corners[0, 1], corners[0, 2],
                                                  corners[0, 3], width, height, offset_x, offset_y,
                                                  scale)
@@ -142,6 +158,7 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sa
     y1 = min(height - 1, (y_max - SUBPIXEL_HALF) >> SUBPIXEL_BITS)
     if x0 > x1 or y0 > y1:
         return False
+    edges = screen.edges
     for k in range(3):
         # Edge k runs from corner k+1 to corner k+2 and is zero on them; its value over the
         # area is corner k's screen barycentric.
@@ -156,11 +173,11 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sa
         # left edge runs upwards (-y). Samples on any other edge are left to the neighbour.
         top_left = (dy == 0 and dx > 0) or dy < 0
         edges[s, k, 3] = 0 if top_left else 1
-    areas[s] = sign * area2
-    info[s, 2] = x0
-    info[s, 3] = x1
-    info[s, 4] = y0
-    info[s, 5] = y1
+    screen.areas[s] = sign * area2
+    screen.x0[s] = x0
+    screen.x1[s] = x1
+    screen.y0[s] = y0
+    screen.y1[s] = y1
     return True
 
 
@@ -189,7 +206,7 @@ def _chunk_slots(triangles, outcodes, bounds):
 
 
 @njit(cache=True, nogil=True)
-def bin_triangles(info, slots, used, height, band_rows):
+def bin_triangles(screen, slots, used, height, band_rows):
     """band_start (B + 1,) int64 and band_triangles (sum,) int32: the screen triangles touching
     each band of rows, in index order. Count per chunk and band, lay the lists out band by band
     (chunks in order within a band), then fill: chunk order is index order."""
@@ -198,7 +215,7 @@ def bin_triangles(info, slots, used, height, band_rows):
     per_chunk = np.zeros((chunks, bands), np.int64)
     for c in range(chunks):
         for s in range(slots[c], slots[c] + used[c]):
-            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+            for band in range(screen.y0[s] // band_rows, screen.y1[s] // band_rows + 1):
                 per_chunk[c, band] += 1
     band_start = np.zeros(bands + 1, np.int64)
     fill_start = np.empty((chunks, bands), np.int64)
@@ -213,7 +230,7 @@ def bin_triangles(info, slots, used, height, band_rows):
     for c in range(chunks):
         fill = fill_start[c].copy()
         for s in range(slots[c], slots[c] + used[c]):
-            for band in range(info[s, 4] // band_rows, info[s, 5] // band_rows + 1):
+            for band in range(screen.y0[s] // band_rows, screen.y1[s] // band_rows + 1):
                 band_triangles[fill[band]] = s
                 fill[band] += 1
     return band_start, band_triangles
@@ -222,7 +239,7 @@ def bin_triangles(info, slots, used, height, band_rows):
 @helper(nogil=True)
 def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
                  sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot,
-                 first_clip_slot, edges, areas, info, zw, weights):
+                 first_clip_slot, screen):
     """setup_chunks for mesh triangles first…last - 1, into the slots from first_slot on
     (and the clip weights from first_clip_slot on); returns the first slot left unused."""
     corners = np.empty((3, 4), np.float64)
@@ -259,16 +276,15 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
                 corners[1, q] = polygon[i, q]
                 corners[2, q] = polygon[i + 1, q]
             if _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale,
-                                      sample_reach, cull_mode, count, edges, areas, info,
-                                      zw):
-                info[count, 0] = f
-                info[count, 1] = -1
+                                      sample_reach, cull_mode, count, screen):
+                screen.mesh_triangle[count] = f
+                screen.clip_row[count] = -1
                 if planes:
                     for q in range(3):
-                        weights[clip_count, 0, q] = polygon_weights[0, q]
-                        weights[clip_count, 1, q] = polygon_weights[i, q]
-                        weights[clip_count, 2, q] = polygon_weights[i + 1, q]
-                    info[count, 1] = clip_count
+                        screen.weights[clip_count, 0, q] = polygon_weights[0, q]
+                        screen.weights[clip_count, 1, q] = polygon_weights[i, q]
+                        screen.weights[clip_count, 2, q] = polygon_weights[i + 1, q]
+                    screen.clip_row[count] = clip_count
                     clip_count += 1
                 count += 1
     return count
@@ -287,10 +303,13 @@ def plan_setup(triangles, outcodes, chunks):
     for c in range(chunks + 1):
         bounds[c] = (c * m) // chunks
     slots, clip_slots = _chunk_slots(triangles, outcodes, bounds)
+    count = slots[chunks]
     screen = ScreenTriangles(
-        edges=np.empty((slots[chunks], 3, 4), np.int64), areas=np.empty(slots[chunks], np.int64),
-        info=np.empty((slots[chunks], 6), np.int32), zw=np.empty((slots[chunks], 2, 3)),
-        weights=np.empty((clip_slots[chunks], 3, 3)))
+        edges=np.empty((count, 3, 4), np.int64), areas=np.empty(count, np.int64),
+        mesh_triangle=np.empty(count, np.int32), clip_row=np.empty(count, np.int32),
+        x0=np.empty(count, np.int32), x1=np.empty(count, np.int32),
+        y0=np.empty(count, np.int32), y1=np.empty(count, np.int32),
+        zw=np.empty((count, 2, 3)), weights=np.empty((clip_slots[chunks], 3, 3)))
     return bounds, slots, clip_slots, screen, np.zeros(chunks, np.int64)
 
 
@@ -307,18 +326,11 @@ def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     for supersampling on a regular grid of scale × scale samples per pixel, that grid as the
     screen (width and height are then the grid's; _snap); sample_reach (sub-pixel units) how far
     the farthest multisample lies from the pixel centre on an axis, so that a triangle's pixel
-    box and bands include every pixel with a sample it may cover. Writes screen
-    (ScreenTriangles):
-      edges (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
-        top-left bias (a sample is inside when E - bias >= 0 for all three edges);
-      areas (S,) int64: twice the area, > 0;
-      info (S, 6) int32: mesh triangle, weights row (-1: not clipped), x0, x1, y0, y1 (pixels);
-      zw (S, 2, 3) float64: z/w and 1/w of the corners;
-      weights (R, 3, 3) float64: corner k's weights of the mesh triangle's vertices.
+    box and bands include every pixel with a sample it may cover. Writes the slots of screen
+    (ScreenTriangles) the chunks own.
     """
     for k in range(share.shape[0]):
         c = share[k]
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
                                scale, sample_reach, guard_x, guard_y, cull_mode, bounds[c],
-                               bounds[c + 1], slots[c], clip_slots[c], screen.edges,
-                               screen.areas, screen.info, screen.zw, screen.weights) - slots[c]
+                               bounds[c + 1], slots[c], clip_slots[c], screen) - slots[c]

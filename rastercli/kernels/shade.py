@@ -209,31 +209,26 @@ def _at3(plane, s, dx, dy, inv_w):
 
 
 @njit(cache=True, nogil=True)
-def setup_attributes(visible, screen, mesh, attributes):
+def setup_attributes(visible, screen, mesh, options, attributes):
     """Write the attribute planes (Attributes, all rows S) of every screen triangle marked in
-    visible (S,) uint8, for the attributes whose arrays have rows (the normal always).
+    visible (S,) uint8, for the attributes the options need (the normal always).
 
-    screen: ScreenTriangles of the setup stage; mesh: WorldMesh, the vertices in world space.
-    Barycentrics come from the snapped triangle's exact edge functions (render spec,
-    "Attributes"): λ_k/w is affine in the screen, so its plane is exact up to rounding; it is
-    taken at the triangle's first pixel (its box's top-left corner) so that the pixel offsets
-    the shader multiplies stay small. Serial: a parallel loop here cost about 3 s of cold
-    compile for a fraction of a millisecond per frame.
+    screen: ScreenTriangles of the setup stage; mesh: WorldMesh, the vertices in world space;
+    options: ShadeOptions. Barycentrics come from the snapped triangle's exact edge functions
+    (render spec, "Attributes"): λ_k/w is affine in the screen, so its plane is exact up to
+    rounding; it is taken at the triangle's first pixel (its box's top-left corner) so that the
+    pixel offsets the shader multiplies stay small. One thread: it is a small part of a frame.
     """
-    # Named arrays out of the tuples before the parallel loop (as in shade).
-    edges, areas, info, zw, weights = screen
-    triangles, triangle_materials, world, normals, tangents, handedness, uvs = mesh
-    one_over_w, normal, face_normal, uv, tangent, handed, world_plane, materials, origin = \
-        attributes
-    with_uv = uv.shape[0] > 0
-    with_tangent = tangent.shape[0] > 0
-    with_world = world_plane.shape[0] > 0
+    edges, areas, zw, weights = screen.edges, screen.areas, screen.zw, screen.weights
+    world = mesh.world
+    one_over_w = attributes.one_over_w
+    face_normal = attributes.face_normal
     q = np.empty((3, 3))
     for s in range(visible.shape[0]):
         if not visible[s]:
             continue
-        x0 = info[s, 2]
-        y0 = info[s, 4]
+        x0 = screen.x0[s]
+        y0 = screen.y0[s]
         px = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
         py = np.int64(y0) * SUBPIXEL_ONE + SUBPIXEL_HALF
         inv_area = 1.0 / areas[s]
@@ -244,26 +239,26 @@ def setup_attributes(visible, screen, mesh, attributes):
             q[k, 2] = (edges[s, k, 0] * px + edges[s, k, 1] * py + edges[s, k, 2]) * scale
         for j in range(3):
             one_over_w[s, j] = q[0, j] + q[1, j] + q[2, j]
-        origin[s, 0] = x0
-        origin[s, 1] = y0
-        f = info[s, 0]
-        row = info[s, 1]
-        i0, i1, i2 = triangles[f, 0], triangles[f, 1], triangles[f, 2]
-        materials[s] = triangle_materials[f]
-        _set_planes(normal, normals, i0, i1, i2, weights, row, s, q)
+        attributes.origin[s, 0] = x0
+        attributes.origin[s, 1] = y0
+        f = screen.mesh_triangle[s]
+        row = screen.clip_row[s]
+        i0, i1, i2 = mesh.triangles[f, 0], mesh.triangles[f, 1], mesh.triangles[f, 2]
+        attributes.material[s] = mesh.triangle_materials[f]
+        _set_planes(attributes.normal, mesh.normal, i0, i1, i2, weights, row, s, q)
         ex, ey, ez = (world[i1, 0] - world[i0, 0], world[i1, 1] - world[i0, 1],
                       world[i1, 2] - world[i0, 2])
         fx, fy, fz = (world[i2, 0] - world[i0, 0], world[i2, 1] - world[i0, 1],
                       world[i2, 2] - world[i0, 2])
         face_normal[s, 0], face_normal[s, 1], face_normal[s, 2], ok = _normalize(
             ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx)
-        if with_uv:
-            _set_planes(uv, uvs, i0, i1, i2, weights, row, s, q)
-        if with_tangent:
-            _set_planes(tangent, tangents, i0, i1, i2, weights, row, s, q)
-            _set_planes(handed, handedness, i0, i1, i2, weights, row, s, q)
-        if with_world:
-            _set_planes(world_plane, world, i0, i1, i2, weights, row, s, q)
+        if options.needs_uv:
+            _set_planes(attributes.uv, mesh.uv, i0, i1, i2, weights, row, s, q)
+        if options.normal_map:
+            _set_planes(attributes.tangent, mesh.tangent, i0, i1, i2, weights, row, s, q)
+            _set_planes(attributes.handedness, mesh.handedness, i0, i1, i2, weights, row, s, q)
+        if options.needs_world:
+            _set_planes(attributes.world, world, i0, i1, i2, weights, row, s, q)
 
 
 # What the shader is asked to do, chosen once per render: flags and tags read per run of
