@@ -621,9 +621,6 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
                f"{result.fps:g} fps) in {result.seconds:.2f} s")
 
 
-DEFAULT_MAX_FLIP = 0.02
-
-
 class CannotJudge(click.ClickException):
     """compare could not judge the images (its environment, not the images, is at fault): exit 2,
     since 1 means that the images differ."""
@@ -631,98 +628,103 @@ class CannotJudge(click.ClickException):
     exit_code = 2
 
 
-@main.command()
-@click.argument("expected_path", metavar="EXPECTED",
-                type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.argument("actual_path", metavar="ACTUAL",
-                type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--diff", "diff_path", metavar="DIFF.png", type=click.Path(path_type=Path),
-              help="Write a heat map of the difference: black where equal, then dark red through "
-                   "yellow to white at 64/255 and more. With --json also the FLIP error map "
-                   "(magma colours) beside it, as DIFF.flip.png.")
-@click.option("--tolerance", type=click.IntRange(0, 255), default=2, show_default=True,
+def _json_error(message: str) -> None:
+    import json
+
+    click.echo(json.dumps({"verdict": "ERROR", "error": message}, indent=2))
+
+
+class _JsonOnEveryExit(click.Command):
+    """With --json, a usage error prints {"verdict": "ERROR", "error": ...} too, so that
+    stdout is JSON on every exit status."""
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        as_json = "--json" in args  # before parsing, which consumes args
+        try:
+            return super().parse_args(ctx, args)
+        except click.UsageError as exc:
+            if as_json:
+                _json_error(exc.format_message())
+            raise
+
+
+@main.command(cls=_JsonOnEveryExit)
+@click.argument("expected_path", metavar="GOLDEN", type=click.Path(path_type=Path))
+@click.argument("actual_path", metavar="ACTUAL", type=click.Path(path_type=Path))
+@click.option("--preset", type=click.Choice(["exact", "same-renderer", "cross-renderer"]),
+              default="same-renderer", show_default=True,
+              help="The thresholds: exact (every byte), same-renderer (a golden made by "
+                   "rastercli: at most 1/255 on at most 0.05 % of the pixels), cross-renderer "
+                   "(another renderer: tolerance 2, max-over 0.001, min-psnr 36, max-flip 0.02). "
+                   "The options below change one threshold of it.")
+@click.option("--diff", "diff_path", metavar="DIFF", type=click.Path(path_type=Path),
+              help="Write a signed heat map of the difference (actual brighter: red to yellow, "
+                   "darker: blue to cyan, a green ring around each differing pixel) and the FLIP "
+                   "map beside it as DIFF.flip.png when FLIP is installed. For folders: a "
+                   "folder, with a heat map for each file that fails.")
+@click.option("--tolerance", type=click.IntRange(0, 255),
               help="A pixel is over the tolerance when any channel differs by more (in 1/255).")
-@click.option("--max-over", type=click.FloatRange(0.0, 1.0), default=0.001, show_default=True,
-              callback=finite_float,
+@click.option("--max-over", type=click.FloatRange(0.0, 1.0), callback=finite_float,
               help="Fail when a larger share of the pixels (0…1) is over the tolerance.")
-@click.option("--min-psnr", type=click.FloatRange(min=0.0), default=36.0, show_default=True,
-              callback=finite_float, help="Fail when the PSNR (dB, over every channel) is lower.")
-@click.option("--max-flip", type=click.FloatRange(0.0, 1.0),
-              show_default=f"{DEFAULT_MAX_FLIP} where flip-evaluator is installed",
-              callback=finite_float,
+@click.option("--max-difference", type=click.IntRange(0, 255),
+              help="Fail when any channel differs by more (in 1/255).")
+@click.option("--min-psnr", type=click.FloatRange(min=0.0), callback=finite_float,
+              help="Fail when the PSNR (dB, over every channel) is lower.")
+@click.option("--max-flip", type=click.FloatRange(0.0, 1.0), callback=finite_float,
               help="Fail when the mean FLIP error (NVIDIA ꟻLIP, 0…1) is higher. Without the "
-                   "flip-evaluator package FLIP is not computed, and giving this exits 2.")
+                   "flip-evaluator package giving this exits 2.")
+@click.option("--update", is_flag=True,
+              help="Accept on purpose: copy each render that fails (or has no golden, or "
+                   "another size) over its golden. Passing goldens are left as they are.")
 @click.option("--json", "as_json", is_flag=True,
-              help="Print every metric, the thresholds and the verdict as JSON (PSNR null when "
-                   "the images are identical).")
-def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tolerance: int,
-            max_over: float, min_psnr: float, max_flip: float, as_json: bool) -> None:
-    """Compare the image ACTUAL with the reference EXPECTED, as a golden-image check in CI.
+              help="Print every metric, the thresholds and the verdict as JSON, on every exit "
+                   "status (an error: {\"verdict\": \"ERROR\", \"error\": ...}).")
+def compare(expected_path: Path, actual_path: Path, preset: str, diff_path: Path | None,
+            tolerance: int | None, max_over: float | None, max_difference: int | None,
+            min_psnr: float | None, max_flip: float | None, update: bool,
+            as_json: bool) -> None:
+    """Compare the image ACTUAL with its golden image GOLDEN, or every PNG of the folder ACTUAL
+    with the one of the same name in the folder GOLDEN, as a golden-image check in CI.
 
-    Prints one line: the worst channel difference, the share of pixels over the tolerance, RMSE,
-    PSNR, the mean FLIP error, and PASS or FAIL with the thresholds that failed. Images of any
-    mode are compared as 8-bit RGB (alpha is dropped). FLIP needs the flip-evaluator package
-    (pip install 'rastercli[compare]'); without it the other metrics are judged alone.
+    A line per file: PASS or FAIL, both paths, how many pixels differ and where, the worst
+    pixel with both values, the bias (signed mean), RMSE, PSNR, the mean FLIP error, and the
+    thresholds that failed; for folders a summary after them. Images with alpha compare it
+    too (an image without alpha counts as opaque). FLIP needs the flip-evaluator package
+    (pip install 'rastercli[compare]'); the default preset does not need it.
 
-    Exit status: 0 when every threshold holds, 1 when one fails (only the images can cause it),
-    2 when the images could not be judged: a usage error (a missing or unreadable file,
-    different sizes), --max-flip without flip-evaluator, or DIFF.png not written.
+    Exit status: 0 when every file passes, 1 when one fails, a render has no golden or a
+    golden has no render (only the images can cause it), 2 when an image could not be judged:
+    a missing or unreadable file, different sizes, --max-flip without flip-evaluator, or an
+    output not written.
     """
     import json
 
-    from rastercli.compare import FLIP_MISSING, Thresholds, compare_images, flip_available, \
-        heat_map
-    from rastercli.errors import AssetError
-    from rastercli.output import PNG_SUFFIX, check_writable, write_png
-    from rastercli.textures import load_texture
+    from rastercli.compare import EXIT_STATUS, FLIP_MISSING, CannotCompare, Thresholds, \
+        compare_files, compare_folders, flip_available
 
-    flip = flip_available()
-    if max_flip is not None and not flip:
-        raise CannotJudge(f"--max-flip: {FLIP_MISSING}")
-    if max_flip is None and flip:
-        max_flip = DEFAULT_MAX_FLIP
-    flip_path = None
-    if diff_path is not None:
-        if diff_path.suffix.lower() != PNG_SUFFIX:
-            raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(diff_path)!r}",
-                                     param_hint="'--diff'")
-        flip_path = diff_path.with_suffix(f".flip{PNG_SUFFIX}") if as_json and flip else None
-        try:
-            for path in (diff_path, flip_path or diff_path):
-                check_writable(path)
-        except RastercliError as exc:
-            raise click.BadParameter(str(exc), param_hint="'--diff'") from None
-    images = []
-    for path, hint in ((expected_path, "'EXPECTED'"), (actual_path, "'ACTUAL'")):
-        try:
-            images.append(load_texture(path))
-        except AssetError as exc:
-            raise click.BadParameter(str(exc), param_hint=hint) from None
-    expected, actual = images
-    if expected.shape != actual.shape:
-        (expected_height, expected_width), (actual_height, actual_width) = \
-            expected.shape[:2], actual.shape[:2]
-        raise click.UsageError(f"the images differ in size: {str(expected_path)!r} is "
-                               f"{expected_width}×{expected_height}, {str(actual_path)!r} is "
-                               f"{actual_width}×{actual_height}")
-
-    comparison = compare_images(expected, actual,
-                                Thresholds(tolerance, max_over, min_psnr, max_flip))
     try:
-        if diff_path is not None:
-            write_png(diff_path, heat_map(expected, actual))
-        if flip_path is not None:
-            write_png(flip_path, comparison.flip_map)
-    except RastercliError as exc:
+        if max_flip is not None and not flip_available():
+            raise CannotCompare(f"--max-flip: {FLIP_MISSING}")
+        thresholds = Thresholds.preset(preset, tolerance=tolerance, max_over=max_over,
+                                       max_difference=max_difference, min_psnr=min_psnr,
+                                       max_flip=max_flip)
+        if expected_path.is_dir() and actual_path.is_dir():
+            result = compare_folders(expected_path, actual_path, thresholds, diff_path, update)
+            lines = [f.line() for f in result.files] + [result.summary()]
+            verdict = result.as_dict()["verdict"]
+        elif expected_path.is_dir() or actual_path.is_dir():
+            raise CannotCompare(f"{str(expected_path)!r} and {str(actual_path)!r} must both be "
+                                f"files or both be folders")
+        else:
+            result = compare_files(expected_path, actual_path, thresholds, diff_path, update)
+            lines, verdict = [result.line()], result.status
+    except CannotCompare as exc:
+        if as_json:
+            _json_error(str(exc))
         raise CannotJudge(str(exc)) from None
     if as_json:
-        height, width = expected.shape[:2]
-        report = {"expected": str(expected_path), "actual": str(actual_path),
-                  "width": width, "height": height, **comparison.as_dict(),
-                  "diff": None if diff_path is None else str(diff_path),
-                  "flip_map": None if flip_path is None else str(flip_path)}
-        click.echo(json.dumps(report, indent=2, allow_nan=False))
+        click.echo(json.dumps(result.as_dict(), indent=2, allow_nan=False))
     else:
-        click.echo(f"{actual_path}: {comparison.summary()}")
-    if not comparison.passed:
-        click.get_current_context().exit(1)
+        for line in lines:
+            click.echo(line)
+    click.get_current_context().exit(EXIT_STATUS[verdict])
