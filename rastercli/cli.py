@@ -176,9 +176,15 @@ def main() -> None:
                    "in the current folder.")
 @click.option("--time", "t", type=float, default=0.0, show_default=True, callback=finite_float,
               help="Time in seconds: the vehicle has turned by rotation_speed × time.")
+@click.option("--buffers", "buffers_dir", metavar="DIR", type=click.Path(path_type=Path),
+              help="Also write the frame's buffers into DIR as .npy files: depth, triangle, "
+                   "coverage, and for what the mode interpolates normal, uv, tangent, and color "
+                   "(float, after MaxToOne, before rounding). Shapes and dtypes: README, "
+                   "\"Inside a frame\". Not with --mode all.")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
            rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
-           texture_filter: str | None, msaa: str | None, output: Path | None, t: float) -> None:
+           texture_filter: str | None, msaa: str | None, output: Path | None, t: float,
+           buffers_dir: Path | None) -> None:
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
@@ -186,7 +192,7 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     turn, in the richest mode its materials allow (`rastercli init DIR --mesh MODEL.obj` writes
     that scene out to edit).
     """
-    from rastercli.output import PNG_SUFFIX, contact_sheet, write_png
+    from rastercli.output import PNG_SUFFIX, check_writable, contact_sheet, write_png
     from rastercli.pipeline import Renderer, check_buffer_memory
     from rastercli.provenance import KEYWORD, frame_text, making_digest, scene_making
 
@@ -198,6 +204,13 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
                                  param_hint="'-o' / '--output'")
     check_output_path(out)
+    if buffers_dir is not None:
+        if sheet:
+            raise click.BadParameter("needs one mode, not --mode all", param_hint="'--buffers'")
+        try:
+            check_writable(buffers_dir / "depth.npy")
+        except RastercliError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--buffers'") from None
     started = time.perf_counter()
     with library_errors():
         if sheet:
@@ -207,7 +220,14 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             text = None
         else:
             renderers = [Renderer(scene)]
-            image = renderers[0].render(t)
+            if buffers_dir is None:
+                image = renderers[0].render(t)
+            else:
+                from rastercli.buffers import frame_buffers, write_buffers
+
+                frame = renderers[0].render_frame(t, count_coverage=True, float_color=True)
+                image = frame.image
+                write_buffers(buffers_dir, frame_buffers(renderers[0], frame, t))
             # As the frame at t of `animate` carries it (rastercli.provenance).
             text = {KEYWORD: frame_text(making_digest(scene_making(scene)), t)}
         write_png(out, image, text)

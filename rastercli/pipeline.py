@@ -158,13 +158,17 @@ class Frame:
     image (H, W, 3) uint8 (or RGBA); depth (H, W) float64 z/w (+inf where uncovered);
     triangle_ids (H, W) int32, the visible mesh triangle (-1 where uncovered), both (H, W, K)
     with K multisamples; coverage (H, W) int32, how many samples triangles covered in each
-    pixel before the depth test, or None when not asked for.
+    pixel before the depth test, or None when not asked for; color (H, W, 3) float64 in
+    [0, 1], the colour after MaxToOne and the box filter that the image rounds to 8 bits
+    ((H, W, 4) when transparent: alpha is the covered share), or None when not asked for (and
+    in depth mode).
     """
 
     image: np.ndarray
     depth: np.ndarray
     triangle_ids: np.ndarray
     coverage: np.ndarray | None
+    color: np.ndarray | None = None
 
 
 class Renderer:
@@ -266,10 +270,11 @@ class Renderer:
         4) RGBA with straight alpha when render.transparent."""
         return self._run(t, count_coverage=False)[0]
 
-    def render_frame(self, t: float = 0.0, count_coverage: bool = False) -> Frame:
+    def render_frame(self, t: float = 0.0, count_coverage: bool = False,
+                     float_color: bool = False) -> Frame:
         """The frame at time t with copies of its depth and visibility buffers (those of the
-        last sample when supersampling)."""
-        image, info, coverage = self._run(t, count_coverage)
+        last sample when supersampling), and with float_color its colour before rounding."""
+        image, info, coverage, color = self._run(t, count_coverage, float_color)
         # (H, W) with one multisample, (H, W, K) with K; of a sample grid, its last samples.
         last = slice(self._grid - 1, None, self._grid)
         ids = self._triangle_ids[last, last]
@@ -280,7 +285,7 @@ class Renderer:
             coverage = coverage[last, last]
         mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
         return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
-                     coverage=coverage if count_coverage else None)
+                     coverage=coverage if count_coverage else None, color=color)
 
     def in_view(self, t: float = 0.0) -> bool:
         """Whether any of the model can reach the image at time t. False when every vertex lies
@@ -293,9 +298,13 @@ class Renderer:
         return not ((z < 0).all() or (z > w).all() or (x > w).all() or (x < -w).all()
                     or (y > w).all() or (y < -w).all())
 
-    def _run(self, t: float, count_coverage: bool):
+    def _run(self, t: float, count_coverage: bool, float_color: bool = False):
         """Run every stage, once per sample; returns the image, the last pass's screen
-        triangles and the coverage of the last pass."""
+        triangles, the coverage of the last pass and the float colour (None unless asked for).
+
+        The float colour is the supersampling accumulator's: with one sample the shader adds
+        each pixel's colour after MaxToOne to a zeroed accumulator, and resolve rounds it, so
+        the image is the same bytes either way."""
         clock = time.perf_counter
         spent = dict.fromkeys(STAGES, 0.0)
         start = clock()
@@ -312,7 +321,9 @@ class Renderer:
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
         samples = self.scene.render.samples
-        accumulator = np.zeros((self.height, self.width, channels) if samples > 1
+        float_color = float_color and self.mode != kernels.MODE_DEPTH
+        accumulated = samples > 1 or float_color
+        accumulator = np.zeros((self.height, self.width, channels) if accumulated
                                else (0, 0, channels))
         coverage = _NO_COVERAGE
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
@@ -336,7 +347,8 @@ class Renderer:
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
-        if samples > 1:
+        color = None
+        if accumulated:
             before = clock()
             if self.mode == kernels.MODE_DEPTH:
                 z_min, z_max = z_range if z_range[0] <= z_range[1] else (0.0, 0.0)
@@ -344,9 +356,29 @@ class Renderer:
                               self._transparent, image)
             else:
                 resolve(accumulator, samples, self._transparent, image)
+            if float_color:
+                color = self._float_color(accumulator, samples, image)
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
-        return image, screen.info, coverage
+        return image, screen.info, coverage, color
+
+    def _float_color(self, accumulator: np.ndarray, samples: int,
+                     image: np.ndarray) -> np.ndarray:
+        """The colour resolve rounded, in [0, 1] (its very products: the sum times 1/samples,
+        or transparent, times 1/covered); alpha the covered share. With one sample and K > 1
+        multisamples the shader wrote each pixel's alpha into the image, and the accumulator
+        counted a covered pixel once: alpha comes from the triangle ids instead."""
+        if not self._transparent:
+            return accumulator * (1.0 / samples)
+        covered = accumulator[..., 3:]
+        color = accumulator[..., :3] * np.where(covered > 0.0, 1.0 / np.maximum(covered, 1.0),
+                                                0.0)
+        if samples > 1:
+            alpha = covered / samples
+        else:
+            alpha = (self._triangle_ids >= 0).mean(axis=-1, keepdims=True)
+            image[..., 3] = np.rint(alpha[..., 0] * 255.0).astype(np.uint8)
+        return np.concatenate([color, alpha], axis=-1)
 
     def _attributes(self, count: int) -> Attributes:
         """Room for the attribute planes of `count` screen triangles, for what the mode needs."""
