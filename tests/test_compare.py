@@ -159,7 +159,10 @@ def test_the_heat_map_is_signed_and_shows_a_single_pixel():
     # A ring around the single pixel, three pixels out, and nothing bright elsewhere near it.
     assert all(tuple(heat[y, x]) == MARKER for y, x in ((27, 70), (33, 70), (30, 67), (30, 73),
                                                         (27, 67), (33, 73)))
-    assert heat[28:33, 68:73].sum() == heat[30, 70].sum() + 24 * heat[29, 68].sum()
+    # Inside the ring only the pixel itself is coloured: the rest is the dimmed golden.
+    inside = heat[28:33, 68:73].copy()
+    inside[2, 2] = round(100 * 0.25)
+    assert (inside == round(100 * 0.25)).all()
     assert heat[0, 0].max() == round(100 * 0.25)  # the golden, dimmed, behind
 
 
