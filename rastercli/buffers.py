@@ -45,7 +45,8 @@ def barycentrics(renderer: Renderer, triangles: np.ndarray, t: float) -> tuple[n
     centre_x = triangles[:, 1] + 0.5
     centre_y = triangles[:, 2] + 0.5
     in_front = (z >= 0.0).all(axis=1)
-    # Snapped screen positions (render spec, "Snapping"): 1/SUBPIXEL_ONE pixel, ties to even.
+    # Snapped screen positions (render spec, "Clipping, culling, coverage"): 1/SUBPIXEL_ONE
+    # pixel, ties to even.
     with np.errstate(divide="ignore", invalid="ignore"):
         screen_x = np.round((x / w + 1.0) / 2.0 * renderer.width * SUBPIXEL_ONE) \
             / SUBPIXEL_ONE

@@ -116,7 +116,8 @@ def scene_options(allow_all: bool) -> Callable:
 
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
-                texture_filter: str | None = None, msaa: str | None = None) -> Scene:
+                texture_filter: str | None = None, msaa: str | None = None,
+                compat: str | None = None) -> Scene:
     """Load the scene (or the default, or a scene made for a bare .obj), apply the command-line
     overrides, and resolve what needs the mesh (a "center" pivot, a framed camera)."""
     from rastercli.assets import resolve_scene, scene_for_mesh
@@ -132,7 +133,7 @@ def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | No
             scene = load_scene(scene_path)
         scene = override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
                           samples=int(samples) if samples else None, filter=texture_filter,
-                          msaa=int(msaa) if msaa else None)
+                          msaa=int(msaa) if msaa else None, compat=compat)
         return resolve_scene(scene)
 
 
@@ -181,10 +182,15 @@ def main() -> None:
                    "coverage, and for what the mode interpolates normal, uv, tangent, and color "
                    "(float, after MaxToOne, before rounding). Shapes and dtypes: README, "
                    "\"Inside a frame\". Not with --mode all.")
+@click.option("--compat", type=click.Choice(["none", "course"]),
+              help="course: the course framework's four differences from the render spec "
+                   "(truncating 8-bit, the binormal without handedness, per-face tangents, "
+                   "culling at the near plane instead of clipping), to match a render made the "
+                   "handout's way. Default: the scene's render.compat, \"none\".")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
            rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
            texture_filter: str | None, msaa: str | None, output: Path | None, t: float,
-           buffers_dir: Path | None) -> None:
+           buffers_dir: Path | None, compat: str | None) -> None:
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
@@ -198,7 +204,7 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
     sheet = mode == "all"
     scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
-                        texture_filter, msaa)
+                        texture_filter, msaa, compat)
     out = output if output is not None else Path(f"{scene.name}{PNG_SUFFIX}")
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from rastercli import kernels
+from rastercli import compat, kernels
 from rastercli.assets import ContentCache, load_vehicle, resolve_scene
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
@@ -202,10 +202,15 @@ class Renderer:
             materials = vehicle_materials if materials is None else materials
         if "normal" in self.maps and all(material.normal is None for material in materials):
             self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
+        self._differences = compat.DIFFERENCES[scene.render.compat]
+        if "normal" in self.maps and compat.FACE_TANGENTS in self._differences:
+            mesh = compat.unwelded(mesh)
         self.mesh = _read_only_mesh(mesh)
         self._tangents = self._handedness = None
         if "normal" in self.maps:
             self._tangents, self._handedness = _tangents_of(self.mesh)
+            if compat.BINORMAL in self._differences:
+                self._handedness = read_only(compat.without_handedness(self._handedness))
         self.timings_ms: dict[str, float] = {}
         self._shader = None  # the shade kernel of this mode (kernels.specialized)
 
@@ -321,16 +326,20 @@ class Renderer:
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
         samples = self.scene.render.samples
-        float_color = float_color and self.mode != kernels.MODE_DEPTH
+        truncate = compat.TRUNCATE in self._differences and self.mode != kernels.MODE_DEPTH
+        float_color = (float_color or truncate) and self.mode != kernels.MODE_DEPTH
         accumulated = samples > 1 or float_color
         accumulator = np.zeros((self.height, self.width, channels) if accumulated
                                else (0, 0, channels))
         coverage = _NO_COVERAGE
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
+        triangles_in = mesh.triangles
+        if compat.NEAR_CULL in self._differences:
+            triangles_in = read_only(compat.culled_at_near_plane(mesh.triangles, self._outcodes))
         for offset_x, offset_y in offsets:
             before = clock()
             *triangles, band_start, band_triangles = setup_triangles(
-                mesh.triangles, self._clip, self._outcodes, self._screen_width,
+                triangles_in, self._clip, self._outcodes, self._screen_width,
                 self._screen_height, offset_x, offset_y, self._grid, self._sample_reach,
                 self._guard_x, self._guard_y, self._cull, BAND_ROWS,
                 SETUP_CHUNKS_PER_THREAD * numba.get_num_threads())
@@ -358,6 +367,8 @@ class Renderer:
                 resolve(accumulator, samples, self._transparent, image)
             if float_color:
                 color = self._float_color(accumulator, samples, image)
+            if truncate:
+                image[..., :3] = compat.truncated(color[..., :3])
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
         return image, screen.info, coverage, color

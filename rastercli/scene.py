@@ -34,6 +34,7 @@ SAMPLE_COUNTS = (1, 4, 16, 64)
 MSAA_COUNTS = (1, 2, 4, 8)  # 64 (8×8) is for reference renders, such as the bench's
 SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear", "trilinear")
+COMPAT_MODES = ("none", "course")  # rastercli.compat.DIFFERENCES says what each changes
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
 PIVOTS = ("origin", "center")
 NORMAL_SOURCES = ("file", "smooth", "flat")
@@ -142,6 +143,7 @@ class RenderSettings:
     # default gray as the colour for formats without alpha).
     transparent: bool = False
     msaa: int = 1  # multisamples: coverage and depth at this many positions, shaded once
+    compat: str = "none"  # "course": the course framework's differences from the render spec
 
     def __post_init__(self) -> None:
         _set(self, "width", _integer("render.width", self.width, 1, MAX_IMAGE_SIDE))
@@ -165,6 +167,7 @@ class RenderSettings:
         _set(self, "samples", samples)
         _set(self, "sample_grid", _choice("render.sample_grid", self.sample_grid, SAMPLE_GRIDS))
         _set(self, "filter", _choice("render.filter", self.filter, TEXTURE_FILTERS))
+        _set(self, "compat", _choice("render.compat", self.compat, COMPAT_MODES))
 
     def sample_offsets(self) -> list[tuple[float, float]]:
         """Sample positions relative to the pixel centre, in pixels.
@@ -587,7 +590,7 @@ def scene_to_toml(scene: Scene, folder: Path, header: str = "") -> str:
 def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None = None,
              rotate: bool | None = None, size: tuple[int, int] | None = None,
              samples: int | None = None, filter: str | None = None,
-             msaa: int | None = None) -> Scene:
+             msaa: int | None = None, compat: str | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it."""
     shading, vehicle, render = scene.shading, scene.vehicle, scene.render
     if samples is not None or msaa is not None:
@@ -595,6 +598,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
                                      msaa=render.msaa if msaa is None else msaa)
     if filter is not None:
         render = dataclasses.replace(render, filter=filter)
+    if compat is not None:
+        render = dataclasses.replace(render, compat=compat)
     if mode is not None:
         shading = dataclasses.replace(shading, mode=mode)
     if normal_map is not None:
