@@ -3,10 +3,11 @@ ids, coverage, the interpolated normal, uv and tangent, and the colour before ro
 
 The attributes are computed here in numpy, per pixel, from the visible triangle and the same
 perspective-correct barycentrics the render spec defines ("Attributes"): the screen
-barycentrics of the snapped triangle at the pixel centre, then Σ(λ·a/w) / Σ(λ/w). A triangle
-that crosses the near plane has no snapped screen triangle of its own (it is clipped first);
-there the barycentrics come from its clip coordinates directly (2D homogeneous
-interpolation), which is the same function of the pixel up to the snapping.
+barycentrics of the snapped triangle at the pixel centre, then Σ(λ·a/w) / Σ(λ/w). The
+renderer clips a triangle that crosses the near plane and carries the result back to the
+triangle's own corners; here the corners are projected as they are, a corner behind the camera
+too (w < 0): Σ(λ·a/w) / Σ(λ/w) is the same function of the pixel either way, up to the snapping
+of the clipped corners (measured against the reference renderer: tests/test_buffers.py).
 """
 
 from __future__ import annotations
@@ -30,46 +31,29 @@ def _normalized(vectors: np.ndarray) -> np.ndarray:
     return np.divide(vectors, length, out=np.zeros_like(vectors), where=length > 1e-30)
 
 
-def barycentrics(renderer: Renderer, triangles: np.ndarray, t: float) -> tuple[np.ndarray, ...]:
-    """Perspective-correct barycentrics (P, 3) float64 at the pixel centres of the P pixels,
-    and the clip coordinates (N, 4) of the mesh at time t.
-
-    triangles (P, 3): (mesh triangle id, x, y) of each pixel."""
+def barycentrics(renderer: Renderer, pixels: np.ndarray, t: float) -> np.ndarray:
+    """Perspective-correct barycentrics (P, 3) float64 at the centres of P pixels, given as
+    pixels (P, 3) int: (mesh triangle id, x, y), at time t."""
     scene = renderer.scene
     clip_from_object = world_from_object(scene.vehicle, t) @ view_from_world(scene.camera) \
         @ clip_from_view(scene.camera, renderer.width / renderer.height)
     positions = renderer.mesh.positions.astype(np.float64)
     clip = positions @ clip_from_object[:3] + clip_from_object[3]
-    corners = clip[renderer.mesh.triangles[triangles[:, 0]]]  # (P, 3, 4)
-    x, y, z, w = np.moveaxis(corners, -1, 0)  # each (P, 3)
-    centre_x = triangles[:, 1] + 0.5
-    centre_y = triangles[:, 2] + 0.5
-    in_front = (z >= 0.0).all(axis=1)
+    corners = clip[renderer.mesh.triangles[pixels[:, 0]]]  # (P, 3, 4)
+    x, y, _z, w = np.moveaxis(corners, -1, 0)  # each (P, 3)
+    centre_x = pixels[:, 1] + 0.5
+    centre_y = pixels[:, 2] + 0.5
     # Snapped screen positions (render spec, "Clipping, culling, coverage"): 1/SUBPIXEL_ONE
     # pixel, ties to even.
-    with np.errstate(divide="ignore", invalid="ignore"):
-        screen_x = np.round((x / w + 1.0) / 2.0 * renderer.width * SUBPIXEL_ONE) \
-            / SUBPIXEL_ONE
-        screen_y = np.round((1.0 - y / w) / 2.0 * renderer.height * SUBPIXEL_ONE) \
-            / SUBPIXEL_ONE
+    screen_x = np.round((x / w + 1.0) / 2.0 * renderer.width * SUBPIXEL_ONE) / SUBPIXEL_ONE
+    screen_y = np.round((1.0 - y / w) / 2.0 * renderer.height * SUBPIXEL_ONE) / SUBPIXEL_ONE
     weights = np.empty_like(x)
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3
         weights[:, i] = ((screen_x[:, j] - centre_x) * (screen_y[:, k] - centre_y)
                          - (screen_x[:, k] - centre_x) * (screen_y[:, j] - centre_y))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        over_w = weights / w
-        snapped = over_w / over_w.sum(axis=1, keepdims=True)
-    # Across the near plane: the pixel centre in NDC against the clip coordinates' 3×3 system.
-    ndc = np.stack([centre_x / renderer.width * 2.0 - 1.0,
-                    1.0 - centre_y / renderer.height * 2.0, np.ones_like(centre_x)], axis=-1)
-    homogeneous = np.zeros_like(x)
-    crossing = ~in_front
-    if crossing.any():
-        system = np.stack([x[crossing], y[crossing], w[crossing]], axis=1)  # (Q, 3, 3)
-        solved = np.linalg.solve(system, ndc[crossing][..., None])[..., 0]
-        homogeneous[crossing] = solved / solved.sum(axis=1, keepdims=True)
-    return np.where(in_front[:, None], snapped, homogeneous), clip
+    over_w = weights / w
+    return over_w / over_w.sum(axis=1, keepdims=True)
 
 
 def interpolated(renderer: Renderer, triangle_ids: np.ndarray,
@@ -88,7 +72,7 @@ def interpolated(renderer: Renderer, triangle_ids: np.ndarray,
         wanted.append("tangent")
     ys, xs = np.nonzero(triangle_ids >= 0)
     ids = triangle_ids[ys, xs]
-    weights, _clip = barycentrics(renderer, np.stack([ids, xs, ys], axis=-1), t)
+    weights = barycentrics(renderer, np.stack([ids, xs, ys], axis=-1), t)
     corners = renderer.mesh.triangles[ids]  # (P, 3)
     rotation = world_from_object(renderer.scene.vehicle, t)[:3, :3]
     values = {"normal": _normalized(renderer.mesh.normals.astype(np.float64) @ rotation),

@@ -12,6 +12,8 @@ from rastercli import Renderer, load_scene
 from rastercli.buffers import interpolated
 from rastercli.cli import main
 from rastercli.scene import override
+from rastercli.transforms import clip_from_view, view_from_world, world_from_object
+from tests.conftest import tiny_scene, write_obj
 from tests.reference_renderer import render_reference_buffers
 
 SIZE = (160, 120)
@@ -65,11 +67,12 @@ def test_the_float_colour_rounds_to_the_image_with_alpha_and_samples():
         assert np.array_equal(np.rint(frame.color * 255).astype(np.uint8), frame.image)
 
 
-def test_normals_agree_with_the_reference_renderer():
+@pytest.mark.parametrize("near", [0.1, 48.5])  # 48.5: the near plane cuts the car
+def test_normals_agree_with_the_reference_renderer(near):
     # Observed area without the normal map is max(0, n·(−L)) of the interpolated normal, and the
     # reference renderer's float colour holds it before any rounding.
-    scene = override(load_scene(), mode="observed-area", normal_map=False, size=SIZE)
-    s = scene
+    base = override(load_scene(), mode="observed-area", normal_map=False)
+    s = scene = dataclasses.replace(base, camera=dataclasses.replace(base.camera, near=near))
     reference = render_reference_buffers(
         s.vehicle.mesh, width=s.render.width, height=s.render.height,
         camera_position=s.camera.position, camera_target=s.camera.look_at, fov_deg=s.camera.fov,
@@ -79,11 +82,42 @@ def test_normals_agree_with_the_reference_renderer():
         light_intensity=s.light.intensity, mode=s.shading.mode, normal_map=False,
         background=s.render.background, cull=s.render.cull)
     renderer = Renderer(scene)
-    frame = renderer.render_frame()
-    normal = interpolated(renderer, frame.triangle_ids)["normal"]
+    ids = renderer.render_frame().triangle_ids
+    normal = interpolated(renderer, ids)["normal"]
     light = np.asarray(scene.light.unit_direction)
-    same = (frame.triangle_ids >= 0) & (frame.triangle_ids == reference["triangle"])
-    assert same.sum() > 0.99 * (frame.triangle_ids >= 0).sum()
-    observed_area = np.maximum(0.0, normal[same] @ -light)
+    same = (ids >= 0) & (ids == reference["triangle"])
+    assert same.sum() > 0.99 * (ids >= 0).sum()
+    error = np.abs(np.maximum(0.0, normal @ -light) - reference["color"][..., 0])
+    resolved = renderer.scene
+    clip_from_object = world_from_object(resolved.vehicle, 0.0) @ view_from_world(
+        resolved.camera) @ clip_from_view(resolved.camera, s.render.width / s.render.height)
+    z = (renderer.mesh.positions.astype(np.float64) @ clip_from_object[:3, 2]
+         + clip_from_object[3, 2])
+    crossing = (z[renderer.mesh.triangles] < 0).any(axis=1)[np.maximum(ids, 0)] & same
     # float32 mesh against the reference's float64 OBJ: a millionth, far below an 8-bit step.
-    assert np.abs(observed_area - reference["color"][same][:, 0]).max() < 1e-6
+    assert error[same & ~crossing].max() < 1e-6
+    # Across the near plane the renderer snaps the clipped corners, this the triangle's own:
+    # still below an 8-bit step.
+    assert (crossing.sum() > 100) == (near > 1)
+    if crossing.any():
+        assert error[crossing].max() < 1 / 255
+
+
+def test_normals_of_a_floor_reaching_behind_the_camera(tmp_path):
+    # Two triangles with corners behind the camera (w < 0): the renderer clips them, the
+    # buffers project the corners as they are.
+    positions = [(-10, -1, -5), (10, -1, -5), (10, -1, 20), (-10, -1, 20)]
+    normals = [(0.6, 0.8, 0), (0, 0.8, 0.6), (-0.6, 0.8, 0), (0, 0.8, -0.6)]
+    obj = write_obj(tmp_path / "floor.obj", positions, [(0, 2, 1), (0, 3, 2)], normals=normals)
+    light = (0.3, -1.0, 0.2)
+    scene = tiny_scene(obj, size=64, light=light)
+    reference = render_reference_buffers(
+        obj, width=64, height=64, fov_deg=90.0, vehicle_position=(0, 0, 0), rotate=False,
+        light_direction=light, mode="observed-area", normal_map=False, background=(0, 0, 0),
+        cull="none")
+    renderer = Renderer(scene)
+    ids = renderer.render_frame().triangle_ids
+    assert np.array_equal(ids, reference["triangle"]) and (ids >= 0).sum() > 1000
+    normal = interpolated(renderer, ids)["normal"]
+    observed_area = np.maximum(0.0, normal @ -np.asarray(scene.light.unit_direction))
+    assert np.abs(observed_area - reference["color"][..., 0])[ids >= 0].max() < 1e-6
