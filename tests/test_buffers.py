@@ -43,7 +43,8 @@ def test_buffers_are_the_frame_behind_the_image(tmp_path, mode, arrays):
         assert buffers[name].shape == shape and buffers[name].dtype == dtype, name
     covered = buffers["triangle"] >= 0
     assert 0 < covered.sum() < covered.size
-    assert np.isfinite(buffers["depth"][covered]).all() and np.isinf(buffers["depth"][~covered]).all()
+    assert np.isfinite(buffers["depth"][covered]).all()
+    assert np.isinf(buffers["depth"][~covered]).all()
     assert (buffers["coverage"][covered] >= 1).all()
     frame = Renderer(override(load_scene(), mode=mode, size=SIZE)).render_frame()
     assert np.array_equal(frame.triangle_ids, buffers["triangle"])

@@ -13,7 +13,8 @@ from click.testing import CliRunner
 from PIL import Image
 
 from rastercli.cli import main
-from rastercli.compare import PRESETS, Thresholds, assert_matches_golden, heat_map, mean_flip
+from rastercli.compare import PRESETS, Thresholds, assert_matches_golden, compare_images, \
+    heat_map, mean_flip
 from rastercli.compare.maps import BRIGHTER, DARKER, MARKER
 from rastercli.errors import RastercliError
 from tests.conftest import write_png
@@ -180,6 +181,8 @@ def test_presets_set_the_bar(tmp_path, without_flip):
     assert compare(expected, plus2, "--preset", "cross-renderer",
                    "--tolerance", "1").exit_code == 1
     assert Thresholds() == PRESETS["same-renderer"]
+    preset_option = next(p for p in main.commands["compare"].params if p.name == "preset")
+    assert list(preset_option.type.choices) == list(PRESETS)
     code, report = compare_json(expected, small, "--preset", "exact", "--max-difference", "1")
     assert report["thresholds"] == {"tolerance": 0, "max_over": 0.0, "max_difference": 1,
                                     "min_psnr": None, "max_flip": None}
@@ -381,7 +384,9 @@ def test_the_pytest_helper_fails_with_one_short_paragraph(tmp_path, monkeypatch)
         assert_matches_golden(picture(), tmp_path / "none.png")
 
 
-def test_thresholds_replace_checks_names():
+def test_thresholds_replace_checks_names_and_a_comparison_prints_short():
     assert dataclasses.replace(Thresholds(), tolerance=3).tolerance == 3
     with pytest.raises(ValueError, match="unknown preset"):
         Thresholds.preset("close")
+    comparison = compare_images(picture(), brightened(picture(), 40))
+    assert "flip_map" not in repr(comparison) and len(repr(comparison)) < 1000

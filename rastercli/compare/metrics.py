@@ -11,7 +11,7 @@ Without that package every other metric is still computed, and FLIP is reported 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -117,7 +117,6 @@ PRESETS = {
     "cross-renderer": Thresholds(tolerance=2, max_over=0.001, max_difference=None,
                                  min_psnr=36.0, max_flip=0.02),
 }
-DEFAULT_PRESET = "same-renderer"
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,7 +125,9 @@ class Comparison:
 
     difference: ImageDifference
     mean_flip: float | None  # None: flip-evaluator is not installed
-    flip_map: np.ndarray | None  # (H, W, 3) uint8: the per-pixel FLIP error in magma colours
+    # (H, W, 3) uint8: the per-pixel FLIP error in magma colours; left out of repr, so that a
+    # failed `assert comparison.passed` does not print the whole array.
+    flip_map: np.ndarray | None = field(repr=False)
     thresholds: Thresholds
 
     def failed(self) -> list[str]:
