@@ -718,8 +718,8 @@ def compare(expected_path: Path, actual_path: Path, preset: str, diff_path: Path
     too (an image without alpha counts as opaque). FLIP needs the flip-evaluator package
     (pip install 'rastercli[compare]'); the default preset does not need it.
 
-    Exit status: 0 when every file passes, 1 when one fails, a render has no golden or a
-    golden has no render (only the images can cause it), 2 when an image could not be judged:
+    Exit status: 0 when every file passes (or was accepted with --update), 1 when one fails,
+    a render has no golden or a golden has no render (only the images can cause it), 2 when an image could not be judged:
     a missing or unreadable file, different sizes, --max-flip without flip-evaluator, or an
     output not written.
     """
@@ -734,7 +734,12 @@ def compare(expected_path: Path, actual_path: Path, preset: str, diff_path: Path
         thresholds = Thresholds.preset(preset, tolerance=tolerance, max_over=max_over,
                                        max_difference=max_difference, min_psnr=min_psnr,
                                        max_flip=max_flip)
-        if expected_path.is_dir() and actual_path.is_dir():
+        for path in (actual_path, expected_path) if not update else (actual_path,):
+            if not path.exists():
+                raise CannotCompare(f"{str(path)!r} does not exist")
+        # A first --update of a folder of renders creates the folder of goldens.
+        new_goldens = update and not expected_path.exists()
+        if actual_path.is_dir() and (expected_path.is_dir() or new_goldens):
             result = compare_folders(expected_path, actual_path, thresholds, diff_path, update)
             lines = [f.line() for f in result.files] + [result.summary()]
             verdict = result.as_dict()["verdict"]

@@ -357,6 +357,12 @@ def test_update_accepts_what_differs_and_nothing_else(tmp_path):
     assert (golden / "gone.png").exists()
     (golden / "gone.png").unlink()
     assert compare(golden, out).exit_code == 0
+    # A first --update creates the folder of goldens.
+    first = tmp_path / "first"
+    assert compare(first, out).exit_code == 2 and not first.exists()
+    assert compare(first, out, "--update").exit_code == 0
+    assert (first / "sub" / "changed.png").read_bytes() == \
+        (out / "sub" / "changed.png").read_bytes()
     # One file: a missing golden is written only with --update.
     fresh = tmp_path / "fresh.png"
     assert compare(fresh, out / "new.png").exit_code == 2 and not fresh.exists()
