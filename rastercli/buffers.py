@@ -16,14 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
+from rastercli.errors import RastercliError
 from rastercli.fixedpoint import SUBPIXEL_ONE
 from rastercli.mesh import compute_tangents
 from rastercli.output import atomic_write_bytes
 from rastercli.pipeline import Frame, Renderer
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
-
-# The files `render --buffers DIR` writes, and what each holds (README, "Inside a frame").
-BUFFER_FILES = ("depth", "triangle", "coverage", "normal", "uv", "tangent", "color")
 
 
 def _normalized(vectors: np.ndarray) -> np.ndarray:
@@ -103,7 +101,8 @@ def frame_buffers(renderer: Renderer, frame: Frame, t: float = 0.0) -> dict[str,
 
 
 def write_buffers(folder: Path, buffers: dict[str, np.ndarray]) -> list[Path]:
-    """Each buffer as NAME.npy in folder (created when missing), whole or not at all."""
+    """Each buffer as NAME.npy in folder (created when missing), each whole or not at all.
+    Raises RastercliError naming the file that could not be written."""
     import io
 
     written = []
@@ -111,6 +110,9 @@ def write_buffers(folder: Path, buffers: dict[str, np.ndarray]) -> list[Path]:
         data = io.BytesIO()
         np.save(data, np.ascontiguousarray(array))
         path = Path(folder) / f"{name}.npy"
-        atomic_write_bytes(path, data.getvalue())
+        try:
+            atomic_write_bytes(path, data.getvalue())
+        except OSError as exc:
+            raise RastercliError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
         written.append(path)
     return written

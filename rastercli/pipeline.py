@@ -290,7 +290,8 @@ class Renderer:
             coverage = coverage[last, last]
         mesh_ids = np.where(ids >= 0, info[np.maximum(ids, 0), 0], -1) if len(info) else ids.copy()
         return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
-                     coverage=coverage if count_coverage else None, color=color)
+                     coverage=coverage if count_coverage else None,
+                     color=color if float_color else None)
 
     def in_view(self, t: float = 0.0) -> bool:
         """Whether any of the model can reach the image at time t. False when every vertex lies
@@ -326,8 +327,9 @@ class Renderer:
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
         samples = self.scene.render.samples
+        # The course's truncation rounds the float colour its own way (compat.truncated).
         truncate = compat.TRUNCATE in self._differences and self.mode != kernels.MODE_DEPTH
-        float_color = (float_color or truncate) and self.mode != kernels.MODE_DEPTH
+        float_color = truncate or (float_color and self.mode != kernels.MODE_DEPTH)
         accumulated = samples > 1 or float_color
         accumulator = np.zeros((self.height, self.width, channels) if accumulated
                                else (0, 0, channels))

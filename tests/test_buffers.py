@@ -122,3 +122,15 @@ def test_normals_of_a_floor_reaching_behind_the_camera(tmp_path):
     normal = interpolated(renderer, ids)["normal"]
     observed_area = np.maximum(0.0, normal @ -np.asarray(scene.light.unit_direction))
     assert np.abs(observed_area - reference["color"][..., 0])[ids >= 0].max() < 1e-6
+
+
+def test_buffers_refuse_what_they_cannot_write(tmp_path):
+    in_the_way = tmp_path / "notes.txt"
+    in_the_way.write_text("mine")
+    for extra, words in ((["--buffers", in_the_way / "b"], "is a file, not a folder"),
+                         (["--mode", "all", "--buffers", tmp_path / "b"], "not --mode all")):
+        args = ["render", "-o", tmp_path / "f.png", "--size", "32x24", *extra]
+        result = CliRunner().invoke(main, [str(a) for a in args])
+        assert result.exit_code == 2 and words in result.output, result.output
+        assert not (tmp_path / "f.png").exists()
+    assert in_the_way.read_text() == "mine"
