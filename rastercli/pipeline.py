@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rastercli import kernels
+from rastercli import compat, kernels
 from rastercli.assets import ContentCache, load_vehicle, resolve_scene
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
@@ -153,13 +153,17 @@ class Frame:
     image (H, W, 3) uint8 (or RGBA); depth (H, W) float64 z/w (+inf where uncovered);
     triangle_ids (H, W) int32, the visible mesh triangle (-1 where uncovered), both (H, W, K)
     with K multisamples; coverage (H, W) int32, how many samples triangles covered in each
-    pixel before the depth test, or None when not asked for.
+    pixel before the depth test, or None when not asked for; color (H, W, 3) float64 in
+    [0, 1], the colour after MaxToOne and the box filter that the image rounds to 8 bits
+    ((H, W, 4) when transparent: alpha is the covered share), or None when not asked for (and
+    in depth mode).
     """
 
     image: np.ndarray
     depth: np.ndarray
     triangle_ids: np.ndarray
     coverage: np.ndarray | None
+    color: np.ndarray | None = None
 
 
 class Renderer:
@@ -193,10 +197,15 @@ class Renderer:
             materials = vehicle_materials if materials is None else materials
         if "normal" in self.maps and all(material.normal is None for material in materials):
             self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
+        self._differences = compat.DIFFERENCES[scene.render.compat]
+        if "normal" in self.maps and compat.FACE_TANGENTS in self._differences:
+            mesh = compat.unwelded(mesh)
         self.mesh = _read_only_mesh(mesh)
         self._tangents = self._handedness = None
         if "normal" in self.maps:
             self._tangents, self._handedness = _tangents_of(self.mesh)
+            if compat.BINORMAL in self._differences:
+                self._handedness = read_only(compat.without_handedness(self._handedness))
         self.timings_ms: dict[str, float] = {}
 
         n = self.mesh.vertex_count
@@ -266,10 +275,11 @@ class Renderer:
         4) RGBA with straight alpha when render.transparent."""
         return self._run(t, count_coverage=False)[0]
 
-    def render_frame(self, t: float = 0.0, count_coverage: bool = False) -> Frame:
+    def render_frame(self, t: float = 0.0, count_coverage: bool = False,
+                     float_color: bool = False) -> Frame:
         """The frame at time t with copies of its depth and visibility buffers (those of the
-        last sample when supersampling)."""
-        image, source, coverage = self._run(t, count_coverage)
+        last sample when supersampling), and with float_color its colour before rounding."""
+        image, source, coverage, color = self._run(t, count_coverage, float_color)
         # (H, W) with one multisample, (H, W, K) with K; of a sample grid, its last samples.
         last = slice(self._grid - 1, None, self._grid)
         ids = self._triangle_ids[last, last]
@@ -281,7 +291,8 @@ class Renderer:
         mesh_ids = (np.where(ids >= 0, source[np.maximum(ids, 0)], -1) if len(source)
                     else ids.copy())
         return Frame(image=image, depth=depth.copy(), triangle_ids=mesh_ids.astype(np.int32),
-                     coverage=coverage if count_coverage else None)
+                     coverage=coverage if count_coverage else None,
+                     color=color if float_color else None)
 
     def in_view(self, t: float = 0.0) -> bool:
         """Whether any of the model can reach the image at time t. False when every vertex lies
@@ -294,9 +305,14 @@ class Renderer:
         return not ((z < 0).all() or (z > w).all() or (x > w).all() or (x < -w).all()
                     or (y > w).all() or (y < -w).all())
 
-    def _run(self, t: float, count_coverage: bool):
+    def _run(self, t: float, count_coverage: bool, float_color: bool = False):
         """Run every stage, once per sample; returns the image, the mesh triangle of each of
-        the last pass's screen triangles and the coverage of the last pass."""
+        the last pass's screen triangles, the coverage of the last pass and the float colour
+        (None unless asked for).
+
+        The float colour is the supersampling accumulator's: with one sample the shader adds
+        each pixel's colour after MaxToOne to a zeroed accumulator, and resolve rounds it, so
+        the image is the same bytes either way."""
         clock = time.perf_counter
         spent = dict.fromkeys(STAGES, 0.0)
         start = clock()
@@ -321,13 +337,21 @@ class Renderer:
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
         samples = self.scene.render.samples
-        accumulator = np.zeros((self.height, self.width, channels) if samples > 1
+        # The course's truncation rounds the float colour its own way (compat.truncated).
+        truncate = compat.TRUNCATE in self._differences and self.mode != kernels.MODE_DEPTH
+        float_color = truncate or (float_color and self.mode != kernels.MODE_DEPTH)
+        accumulated = samples > 1 or float_color
+        accumulator = np.zeros((self.height, self.width, channels) if accumulated
                                else (0, 0, channels))
         coverage = _NO_COVERAGE
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
+        triangles_in = mesh.triangles
+        if compat.NEAR_CULL in self._differences:
+            triangles_in = read_only(compat.culled_at_near_plane(mesh.triangles, self._outcodes))
         for offset_x, offset_y in offsets:
             before = clock()
-            screen, band_start, band_triangles = self._setup(offset_x, offset_y, threads)
+            screen, band_start, band_triangles = self._setup(triangles_in, offset_x, offset_y,
+                                                             threads)
             after_setup = clock()
             coverage = (np.zeros((self._screen_height, self._screen_width), np.int32)
                         if count_coverage else _NO_COVERAGE)
@@ -337,11 +361,13 @@ class Renderer:
                 self._depth, self._triangle_ids, coverage, visible, self._band_spans),
                 band_shares)
             after_raster = clock()
-            self._shade(band_shares, screen, visible, image, accumulator, z_range)
+            self._shade(band_shares, screen, visible, image, accumulator, z_range,
+                        self._options._replace(accumulate=accumulated))
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
-        if samples > 1:
+        color = None
+        if accumulated:
             before = clock()
             rows = [np.array(part, np.int64) for part in contiguous(self.height, threads)]
             if self.mode == kernels.MODE_DEPTH:
@@ -352,9 +378,31 @@ class Renderer:
             else:
                 run_parts(lambda part: resolve(accumulator, samples, self._transparent, part,
                                                image), rows)
+            if float_color:
+                color = self._float_color(accumulator, samples, image)
+            if truncate:
+                image[..., :3] = compat.truncated(color[..., :3])
             spent["shade"] += clock() - before
         self.timings_ms.update({stage: seconds * 1e3 for stage, seconds in spent.items()})
-        return image, screen.mesh_triangle, coverage
+        return image, screen.mesh_triangle, coverage, color
+
+    def _float_color(self, accumulator: np.ndarray, samples: int,
+                     image: np.ndarray) -> np.ndarray:
+        """The colour resolve rounded, in [0, 1] (its very products: the sum times 1/samples,
+        or transparent, times 1/covered); alpha the covered share. With one sample and K > 1
+        multisamples the shader wrote each pixel's alpha into the image, and the accumulator
+        counted a covered pixel once: alpha comes from the triangle ids instead."""
+        if not self._transparent:
+            return accumulator * (1.0 / samples)
+        covered = accumulator[..., 3:]
+        color = accumulator[..., :3] * np.where(covered > 0.0, 1.0 / np.maximum(covered, 1.0),
+                                                0.0)
+        if samples > 1:
+            alpha = covered / samples
+        else:
+            alpha = (self._triangle_ids >= 0).mean(axis=-1, keepdims=True)
+            image[..., 3] = np.rint(alpha[..., 0] * 255.0).astype(np.uint8)
+        return np.concatenate([color, alpha], axis=-1)
 
     def _attributes(self, count: int) -> Attributes:
         """Room for the attribute planes of `count` screen triangles, for what the mode needs."""
@@ -368,15 +416,14 @@ class Renderer:
             world=planes(3, self._needs_world), material=np.empty(count, np.int32),
             origin=np.empty((count, 2)))
 
-    def _setup(self, offset_x: float, offset_y: float, threads: int):
-        """Clip, cull, snap and bin every mesh triangle for one sample position: the
+    def _setup(self, triangles: np.ndarray, offset_x: float, offset_y: float, threads: int):
+        """Clip, cull, snap and bin the mesh triangles (M, 3) for one sample position: the
         ScreenTriangles, band_start and band_triangles (kernels.setup), the threads taking the
         chunks of triangles in turn."""
-        mesh = self.mesh
         bounds, slots, clip_slots, screen, used = plan_setup(
-            mesh.triangles, self._outcodes, SETUP_CHUNKS_PER_THREAD * threads)
+            triangles, self._outcodes, SETUP_CHUNKS_PER_THREAD * threads)
         run_parts(lambda share: setup_chunks(
-            share, bounds, slots, clip_slots, mesh.triangles, self._clip, self._outcodes,
+            share, bounds, slots, clip_slots, triangles, self._clip, self._outcodes,
             self._screen_width, self._screen_height, offset_x, offset_y, self._grid,
             self._sample_reach, self._guard_x, self._guard_y, self._cull, screen, used),
             interleaved(len(used), threads))
@@ -384,7 +431,8 @@ class Renderer:
                                                    self._screen_height, BAND_ROWS)
         return screen, band_start, band_triangles
 
-    def _shade(self, band_shares, screen, visible, image, accumulator, z_range) -> None:
+    def _shade(self, band_shares, screen, visible, image, accumulator, z_range,
+               options: ShadeOptions) -> None:
         shares = [Bands(order=share, rows=BAND_ROWS, spans=self._band_spans)
                   for share in band_shares]
         if self.mode == kernels.MODE_DEPTH:
@@ -392,19 +440,19 @@ class Renderer:
             if covered.any():
                 z_range[0] = min(z_range[0], float(self._depth[covered].min()))
                 z_range[1] = max(z_range[1], float(self._depth[covered].max()))
-            if self._options.accumulate:
+            if options.accumulate:
                 run_parts(lambda bands: accumulate_depth(
-                    bands, self._triangle_ids, self._depth, self._options.grid_shift,
+                    bands, self._triangle_ids, self._depth, options.grid_shift,
                     accumulator), shares)
             else:
                 z_min, z_max = z_range if covered.any() else (0.0, 0.0)
                 run_parts(lambda bands: shade_depth(bands, self._triangle_ids, self._depth,
-                                                    z_min, z_max, self._options, image), shares)
+                                                    z_min, z_max, options, image), shares)
             return
         attributes = self._attributes(len(screen.areas))
-        setup_attributes(visible, screen, self._world_mesh, self._options, attributes)
+        setup_attributes(visible, screen, self._world_mesh, options, attributes)
         run_parts(lambda bands: shade(bands, self._triangle_ids, attributes, self._textures,
-                                      self._lighting, self._options, image, accumulator),
+                                      self._lighting, options, image, accumulator),
                   shares)
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:
