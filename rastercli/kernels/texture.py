@@ -6,9 +6,9 @@ Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major 
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
 
-The shader reads every texel through texel_of, called by its sampling pass; the address
-and weight arithmetic (scalars in and out) and the bilinear gather (compiled without reference
-counting) are functions of their own, compiled once.
+The shader reads every texel through texel_of, inlined with the address, weight and gather
+helpers into its one sampling pass: called as functions of their own, a fragment's texel took
+several calls per map, which doubled the time of the shading stage.
 """
 
 import math
@@ -16,7 +16,9 @@ from collections import namedtuple
 
 import numpy as np
 
-from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR, helper
+from numba import njit
+
+from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR
 
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
 Textures = namedtuple("Textures", [
@@ -38,7 +40,7 @@ _INT64_SAFE = 2.0 ** 62
 _UNIT_OF_BYTE = np.arange(256) / 255.0
 
 
-@helper
+@njit(inline="always")
 def _wrap(index, size):
     """An integral float index modulo size, as an int in [0, size), for any float: repeat
     wrapping, never out of bounds. Powers of two take a mask, other sizes a modulo only when the
@@ -57,7 +59,7 @@ def _wrap(index, size):
     return wrapped if 0 <= wrapped < size else np.int64(0)
 
 
-@helper
+@njit(inline="always")
 def _nearest_texel(width, height, u, v):
     """The row of texel (floor(u·W) mod W, floor(v·H) mod H), counted from the map's first."""
     col = _wrap(np.floor(u * width), width)
@@ -65,7 +67,7 @@ def _nearest_texel(width, height, u, v):
     return row * width + col
 
 
-@helper
+@njit(inline="always")
 def _bilinear_taps(offset, width, height, u, v):
     """The pool rows of the four texels of the level at `offset` around (u·W - ½, v·H - ½),
     each wrapped, and their weights by distance: (t00, t01, t10, t11, w00, w01, w10, w11)."""
@@ -88,7 +90,7 @@ def _bilinear_taps(offset, width, height, u, v):
             fx * fy)
 
 
-@helper
+@njit(inline="always")
 def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     """The finer of the two levels trilinear blends, (offset, width, height) with the offset
     counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as
@@ -112,7 +114,7 @@ def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     return offset, width, height, frac
 
 
-@helper(_nrt=False)
+@njit(inline="always")
 def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
     """Σ weight · texel over four pool rows, as floats in [0, 1]."""
     red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
@@ -124,7 +126,7 @@ def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
     return red, green, blue
 
 
-@helper(_nrt=False)
+@njit(inline="always")
 def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
              dv_dy):
     """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
@@ -133,8 +135,7 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
     texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
     float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
     derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
-    mipmaps is bilinear. Compiled without reference counting: a call costs no atomic
-    operations.
+    mipmaps is bilinear.
     """
     offset = maps[material, kind, MAP_OFFSET]
     width = maps[material, kind, MAP_WIDTH]
@@ -171,5 +172,5 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
     return r, g, b
 
 
-# One texel outside the shader (tests, tools): texel_of itself.
+# One texel outside the shader, from compiled code (tests): texel_of itself.
 sample_map = texel_of
