@@ -6,6 +6,12 @@ over bands: coverage and depth, the visible triangle per pixel), shade.shade (pa
 PixelShading of each visible pixel, MaxToOne, 8-bit rounding).
 """
 
+from rastercli import kernel_cache
+
+# Python runs this before any module of the package, so before any kernel is decorated: every
+# cached kernel gets a cache whose faults cost a compile, never a run.
+kernel_cache.install()
+
 # Outcode bits of a clip-space vertex (kernels.vertex) and the planes setup clips against.
 NEAR = 1  # z < 0
 FAR = 2  # z > w: only for trivial rejection; pixels past far are rejected one by one
