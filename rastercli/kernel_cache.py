@@ -28,7 +28,7 @@ import inspect
 import itertools
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from numba.core import config, sigutils
 from numba.core.caching import FunctionCache, InTreeCacheLocator, IndexDataCacheFile, NullCache, \
@@ -56,13 +56,13 @@ def install() -> None:
 
 
 def _enable_caching(dispatcher: Dispatcher) -> None:
-    if dispatcher.py_func.__module__.split(".")[0] != _PACKAGE:
+    if (dispatcher.py_func.__module__ or "").split(".")[0] != _PACKAGE:
         _numba_enable_caching(dispatcher)
         return
     dispatcher._cache = cache_for(dispatcher.py_func)
 
 
-def cache_for(py_func) -> _Cache:
+def cache_for(py_func: Callable) -> _Cache:
     """The cache of one kernel: a KernelCache in the folder numba chooses, or no cache (and one
     line on stderr) when NUMBA_CACHE_DIR, or every folder numba tries, cannot be written."""
     source = inspect.getfile(py_func)

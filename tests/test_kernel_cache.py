@@ -14,6 +14,7 @@ import resource
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -115,7 +116,7 @@ def test_a_damaged_cache_is_rebuilt_with_one_line_and_is_warm_again(filled, tmp_
     entry(damaged, shade, ".1.nbc").write_bytes(entry(cache, raster, ".1.nbc").read_bytes())
 
     status, stderr = render(damaged, tmp_path / "repaired.png")
-    assert status == 0
+    assert status == 0, stderr
     assert len(stderr) == 1, stderr
     assert stderr[0].startswith(f"warning: the kernel cache in {damaged}{os.sep}")
     assert "is damaged" in stderr[0] and stderr[0].endswith("rebuilding the damaged entries")
@@ -133,7 +134,7 @@ def test_a_cache_folder_that_cannot_be_created_costs_only_the_compile(filled, tm
     blocker.write_bytes(b"not a folder")
     cache = blocker / "cache"
     status, stderr = render(cache, tmp_path / "out.png")
-    assert status == 0
+    assert status == 0, stderr
     assert len(stderr) == 1, stderr
     assert stderr[0].startswith(f"warning: cannot write the kernel cache in {cache}{os.sep}")
     assert stderr[0].endswith("this run compiles the kernels without saving them")
@@ -153,7 +154,7 @@ def test_a_full_disk_costs_only_the_compile_and_leaves_nothing_half_written(fill
         resource.setrlimit(resource.RLIMIT_FSIZE, (8192, 8192))
 
     status, stderr = render(cache, tmp_path / "out.png", preexec_fn=limit_file_size)
-    assert status == 0
+    assert status == 0, stderr
     assert len(stderr) == 1, stderr
     assert stderr[0].startswith(f"warning: cannot write the kernel cache in {cache}{os.sep}")
     assert "File too large" in stderr[0]
@@ -199,3 +200,33 @@ def test_every_cached_kernel_of_the_package_has_the_guarded_cache():
         assert [type(cache) for cache in caches] == [kernel_cache.KernelCache] * decorated, source
         checked += decorated
     assert checked >= len(DISPATCHED)
+
+
+def test_two_saves_of_other_signatures_at_once_keep_apart(tmp_path, monkeypatch):
+    # Two saves into one kernel's index at once, through two handles on the folder as two
+    # processes have them: the first is held while it writes its data file until the second
+    # is inside the lock and has read the index, or for 2 s. Unlocked, both read an empty
+    # index and take data file 1.
+    first, second = (kernel_cache._LockedIndexDataFile(str(tmp_path), "kernel", "stamp")
+                     for _ in range(2))
+    second_inside = threading.Event()
+    second_saves = threading.Thread(target=second.save, args=("B", "code of B"))
+    save_data = first._save_data
+    read_index = second._index_or_empty
+
+    def held_save_data(name, data):
+        second_saves.start()
+        second_inside.wait(timeout=2)
+        save_data(name, data)
+
+    def signalled_read_index():
+        overloads = read_index()
+        second_inside.set()
+        return overloads
+
+    monkeypatch.setattr(first, "_save_data", held_save_data)
+    monkeypatch.setattr(second, "_index_or_empty", signalled_read_index)
+    first.save("A", "code of A")
+    second_saves.join()
+    assert (first.load("A"), first.load("B")) == ("code of A", "code of B")
+    assert sorted(p.name for p in tmp_path.glob("*.nbc")) == ["kernel.1.nbc", "kernel.2.nbc"]
