@@ -90,10 +90,7 @@ class KernelCache(FunctionCache):
 
     def load_overload(self, sig, target_context):
         try:
-            compiled = super().load_overload(sig, target_context)
-            if compiled is not None:
-                _check_entry(compiled, self._py_func, sig)
-            return compiled
+            return super().load_overload(sig, target_context)
         except Exception as exc:
             with contextlib.suppress(OSError):  # a folder that cannot be written says so on save
                 self._cache_file.discard(self._index_key(sig, target_context.codegen()))
@@ -101,6 +98,16 @@ class KernelCache(FunctionCache):
                  f"the kernel cache in {self._cache_path} is damaged ({_reason(exc)}); "
                  f"rebuilding the damaged entries")
             return None
+
+    def _load_overload(self, sig, target_context):
+        """numba's, with the entry checked before its code is loaded into the process."""
+        if not self._enabled:
+            return None
+        entry = self._cache_file.load(self._index_key(sig, target_context.codegen()))
+        if entry is None:
+            return None
+        _check_entry(entry, self._py_func, sig)
+        return self._impl.rebuild(target_context, entry)
 
     def save_overload(self, sig, data):
         global _saving_stopped
@@ -117,13 +124,14 @@ class _MismatchedEntry(Exception):
     pass
 
 
-def _check_entry(compiled, py_func, sig) -> None:
-    """Raise _MismatchedEntry unless the loaded code is py_func's, for sig."""
+def _check_entry(entry: tuple, py_func: Callable, sig) -> None:
+    """Raise _MismatchedEntry unless a cache entry (as CompileResult._reduce lays it out:
+    library, function descriptor, environment, signature, ...) holds py_func's code for sig."""
+    _, function, _, signature, *_ = entry
+    if (function.modname, function.qualname) != (py_func.__module__, py_func.__qualname__):
+        raise _MismatchedEntry(f"its entry holds the code of {function.qualname}")
     args, _ = sigutils.normalize_signature(sig)
-    if (compiled.fndesc.modname, compiled.fndesc.qualname) != (py_func.__module__,
-                                                               py_func.__qualname__):
-        raise _MismatchedEntry(f"its entry holds the code of {compiled.fndesc.qualname}")
-    if tuple(compiled.signature.args) != tuple(args):
+    if tuple(signature.args) != tuple(args):
         raise _MismatchedEntry("its entry holds the code of another signature")
 
 
