@@ -185,7 +185,8 @@ def test_every_cached_kernel_of_the_package_has_the_guarded_cache():
     from numba.core.caching import NullCache
     from numba.core.dispatcher import Dispatcher
 
-    decorator = re.compile(r"^@(numba\.)?n?jit\(.*\bcache=True", re.MULTILINE)
+    # Kernels are @njit(..., cache=True); helpers only kernels call are @helper (always cached).
+    decorator = re.compile(r"^@((numba\.)?n?jit\(.*\bcache=True|helper\b)", re.MULTILINE)
     package = REPO / "rastercli"
     checked = 0
     for source in sorted(package.rglob("*.py")):
