@@ -106,3 +106,14 @@ GL_TRILINEAR_DEFAULT = Bar("OpenGL trilinear, default scene", tolerance=2, min_s
                            min_psnr_db=57.0, max_abs_bias=0.01)
 GL_TRILINEAR_TEXTURED = Bar("OpenGL trilinear, textured scene", tolerance=2,
                             min_share_within=0.975, min_psnr_db=50.0, max_abs_bias=0.03)
+
+# The ordinary OpenGL program of tests/gl_ordinary.py (the speed comparison's other side) against
+# rastercli, tests/test_gl_ordinary.py, at 640×480, t = 0.5: not exact by design (GL's own
+# sampling, a 24-bit depth buffer, float32, no fallbacks), so these only say it draws the same
+# picture. Measured: the default scene 99.997 % within 3/255, 59.99 dB, bias ≤ 0.0005/255; the
+# textured scene 99.979 %, 44.26 dB, bias ≤ 0.0015/255; the textured scene with trilinear and
+# msaa 4 (GL's per-quad LOD and sample positions) 98.798 %, 44.57 dB, bias ≤ 0.023/255.
+GL_ORDINARY = Bar("ordinary OpenGL program", tolerance=3, min_share_within=0.999,
+                  min_psnr_db=42.0, max_abs_bias=0.01)
+GL_ORDINARY_FILTERED = Bar("ordinary OpenGL program, trilinear and msaa", tolerance=3,
+                           min_share_within=0.98, min_psnr_db=42.0, max_abs_bias=0.05)
