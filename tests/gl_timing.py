@@ -1,28 +1,35 @@
 """rastercli against OpenGL on Mesa's llvmpipe, each in its own process: the speed comparison.
 
     .venv/bin/python tests/gl_timing.py [SCENE ...] [--sizes 640x480,1920x1080] [--frames 60]
-        [--rounds 3] [--threads 2] [--msaa K] [--filter F] [--json OUT]
+        [--rounds 5] [--threads 2] [--msaa K] [--filter F] [--with-oracle] [--json OUT]
 
 SCENE is a scene file or `default` (the embedded scene, also what no SCENE means); each scene is
 timed at each size. The issue's comparison is
 `tests/gl_timing.py default scenes/textured/textured.toml --json gl.json`.
 
+The other side is the program a user would write instead (tests/gl_ordinary.py: GL's own texture
+filtering and mipmaps, a default depth buffer, the mode a uniform, no exactness fallbacks), not
+the spec oracle tests/gl_oracle.py, whose exactness devices llvmpipe pays for on every fragment.
+`--with-oracle` times the oracle as well (its unorm8 output, the same read-back), on record as
+"oracle" beside "llvmpipe" and never in the ratio.
+
 Measured as a user compares two programs. For each size, each renderer runs in a process of its
-own, once per round, the two alternated (rastercli, llvmpipe, rastercli, llvmpipe, ...), so that
-neither runs while the other's threads are still on the cores, and a slow stretch of a shared
-machine shows as one slow round rather than as a bias. Both get the same thread count:
+own, once per round, the renderers alternated (rastercli, llvmpipe, rastercli, llvmpipe, ...), so
+that none runs while another's threads are still on the cores, and a slow stretch of a shared
+machine shows as one slow round rather than as a bias. All get the same thread count:
 NUMBA_NUM_THREADS and LP_NUM_THREADS are both set to --threads (default 2) in the child's
 environment, before either library starts. In a process: the renderer is built, `--warmup`
 frames are rendered untimed, then `--frames` frames at distinct times 1/30 s apart (the vehicle
-turns, so no two frames are the same work); the process reports ms per frame and the parent
-takes medians: per round, and over every frame of every round.
+turns, so no two frames are the same work); the process reports ms per frame. Per round, the
+median of each renderer's frames and their ratio (rastercli over llvmpipe); the ratio on record
+is the median of those per-round ratios, with their range; the medians over every frame of every
+round are on record too.
 
 What a frame costs: for rastercli, `Renderer.render(t)` (the (H, W, 3) uint8 image); for GL, what
-an ordinary GL application does to get the same bytes into numpy (tests/gl_oracle.py with
-`output="unorm8"`: uniforms, clear, draw, an RGBA8 target converted by GL itself, the read-back,
-which waits for llvmpipe to finish, sliced to RGB). `--msaa` and `--filter` are passed to both
-where rastercli's scene accepts them (GL: a multisampled target resolved by a blit; GL_LINEAR, or
-GL_LINEAR_MIPMAP_LINEAR with glGenerateMipmap's mipmaps for trilinear).
+the program does to get the same bytes into numpy: uniforms, clear, draw, the msaa resolve, the
+read-back of the RGBA8 target (glReadPixels, which waits for llvmpipe to finish), turned right
+way up and sliced to RGB. `--msaa` and `--filter` set the scene's render.msaa and render.filter
+for all of them (rastercli must take them: the comparison would not be like for like).
 
 Also on record: the machine (CPU model, cores), the command line, and per round the share of the
 machine's CPU time that other processes used while the child ran (0 on a quiet machine).
@@ -46,7 +53,8 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 FRAME_STEP_S = 1.0 / 30.0
-RENDERERS = ("rastercli", "llvmpipe")
+RENDERERS = ("rastercli", "llvmpipe")  # timed against each other
+ORACLE = "oracle"  # --with-oracle: the spec oracle's time beside them, labelled
 
 
 def _cpu_jiffies() -> tuple[int, int]:
@@ -96,13 +104,22 @@ def _child(args: argparse.Namespace) -> int:
         renderer = Renderer(scene)
         render = renderer.render
         facts = {"threads": numba.get_num_threads(), "triangles": renderer.mesh.triangle_count}
+    elif args.child == "llvmpipe":
+        from tests.gl_ordinary import GLProgram
+
+        program = GLProgram(scene)
+        render = program.render
+        facts = {"gl": f"tests/gl_ordinary.py on {program.description}",
+                 "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
+                 "triangles": program.mesh.triangle_count}
     else:
         from tests.gl_oracle import GLRenderer
 
-        gl = GLRenderer(scene, output="unorm8", samples=args.msaa or 1)
-        render = gl.render
-        facts = {"gl": gl.description, "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
-                 "triangles": gl.mesh.triangle_count}
+        oracle = GLRenderer(scene, output="unorm8", samples=scene.render.msaa)
+        render = oracle.render
+        facts = {"gl": f"tests/gl_oracle.py on {oracle.description}",
+                 "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
+                 "triangles": oracle.mesh.triangle_count}
     for i in range(args.warmup):
         render(-1.0 - FRAME_STEP_S * i)
     spent = []
@@ -147,14 +164,16 @@ def run_child(renderer: str, scene: str, size: tuple[int, int], frames: int, war
 
 
 def time_size(scene: str, size: tuple[int, int], frames: int, warmup: int, rounds: int,
-              threads: int, msaa: int | None = None, texture_filter: str | None = None) -> dict:
-    """Both renderers at one size, `rounds` rounds alternated, each in its own process."""
+              threads: int, msaa: int | None = None, texture_filter: str | None = None,
+              with_oracle: bool = False) -> dict:
+    """The renderers at one size, `rounds` rounds alternated, each in its own process."""
+    names = RENDERERS + ((ORACLE,) if with_oracle else ())
     per_round = []
-    every: dict[str, list[float]] = {name: [] for name in RENDERERS}
+    every: dict[str, list[float]] = {name: [] for name in names}
     facts: dict[str, dict] = {}
     for _ in range(rounds):
         entry = {}
-        for name in RENDERERS:
+        for name in names:
             report = run_child(name, scene, size, frames, warmup, threads, msaa, texture_filter)
             every[name] += report["ms"]
             entry[name] = {"median_ms": statistics.median(report["ms"]),
@@ -163,8 +182,8 @@ def time_size(scene: str, size: tuple[int, int], frames: int, warmup: int, round
             facts[name] = {k: v for k, v in report.items()
                            if k not in ("ms", "pid", "other_processes_cpu_share")}
         per_round.append(entry)
-    median = {name: statistics.median(values) for name, values in every.items()}
-    return {
+    round_ratios = [r["rastercli"]["median_ms"] / r["llvmpipe"]["median_ms"] for r in per_round]
+    run = {
         "scene": scene,
         "size": list(size),
         "options": {"msaa": msaa, "filter": texture_filter},
@@ -172,14 +191,17 @@ def time_size(scene: str, size: tuple[int, int], frames: int, warmup: int, round
         "frames": frames,
         "warmup": warmup,
         "rounds": per_round,
-        "median_ms": median,
-        "ratio_rastercli_over_llvmpipe": median["rastercli"] / median["llvmpipe"],
-        "round_ratios": [r["rastercli"]["median_ms"] / r["llvmpipe"]["median_ms"]
-                         for r in per_round],
+        "median_ms": {name: statistics.median(values) for name, values in every.items()},
+        "ratio_rastercli_over_llvmpipe": statistics.median(round_ratios),
+        "round_ratios": round_ratios,
+        "ratio_range": [min(round_ratios), max(round_ratios)],
         "gl": facts["llvmpipe"]["gl"],
         "threads": {"rastercli": facts["rastercli"]["threads"],
                     "llvmpipe": facts["llvmpipe"]["LP_NUM_THREADS"]},
     }
+    if with_oracle:
+        run["oracle_gl"] = facts[ORACLE]["gl"]
+    return run
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -189,26 +211,34 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--sizes", default="640x480,1920x1080")
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--warmup", type=int, default=5)
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--msaa", type=int)
     parser.add_argument("--filter")
+    parser.add_argument("--with-oracle", action="store_true",
+                        help="time the spec oracle (tests/gl_oracle.py) too, labelled apart")
     parser.add_argument("--json", type=Path)
-    parser.add_argument("--child", choices=RENDERERS, help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=RENDERERS + (ORACLE,), help=argparse.SUPPRESS)
     parser.add_argument("--size", help=argparse.SUPPRESS)
     return parser
 
 
 def format_run(run: dict) -> str:
     width, height = run["size"]
-    ranges = {name: [r[name]["median_ms"] for r in run["rounds"]] for name in RENDERERS}
     shown = ", ".join(f"{k} {v}" for k, v in run["options"].items() if v is not None)
+    labels = {"rastercli": "rastercli", "llvmpipe": "llvmpipe (ordinary GL program)",
+              ORACLE: "llvmpipe (spec oracle, not in the ratio)"}
+    times = []
+    for name, label in labels.items():
+        if name in run["median_ms"]:
+            rounds = [r[name]["median_ms"] for r in run["rounds"]]
+            times.append(f"{label} {run['median_ms'][name]:.2f} ms "
+                         f"(rounds {min(rounds):.2f}-{max(rounds):.2f})")
+    low, high = run["ratio_range"]
     return (f"{run['scene']} ({run['triangles']} triangles{', ' + shown if shown else ''}) "
-            f"{width}x{height}: rastercli {run['median_ms']['rastercli']:.2f} ms "
-            f"(rounds {min(ranges['rastercli']):.2f}-{max(ranges['rastercli']):.2f}), "
-            f"llvmpipe {run['median_ms']['llvmpipe']:.2f} ms "
-            f"(rounds {min(ranges['llvmpipe']):.2f}-{max(ranges['llvmpipe']):.2f}): "
-            f"ratio {run['ratio_rastercli_over_llvmpipe']:.2f}")
+            f"{width}x{height}: " + ", ".join(times) +
+            f": ratio {run['ratio_rastercli_over_llvmpipe']:.2f} "
+            f"(median of {len(run['rounds'])} rounds, {low:.2f}-{high:.2f})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -226,11 +256,13 @@ def main(argv: list[str] | None = None) -> int:
     for scene in args.scenes:
         for size in args.sizes.split(","):
             run = time_size(scene, _size(size), args.frames, args.warmup, args.rounds,
-                            args.threads, args.msaa, args.filter)
+                            args.threads, args.msaa, args.filter, args.with_oracle)
             runs.append(run)
             print(format_run(run), flush=True)
     if args.json:
-        document = {"method": "own process per renderer per round, rounds alternated",
+        document = {"method": "own process per renderer per round, rounds alternated; "
+                              "llvmpipe is tests/gl_ordinary.py, the ratio the median of the "
+                              "per-round ratios",
                     "command": command, "machine": machine, "runs": runs}
         args.json.write_text(json.dumps(document, indent=2) + "\n")
     return 0

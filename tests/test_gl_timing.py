@@ -2,6 +2,7 @@
 
 import json
 import os
+import statistics
 
 import pytest
 from click.testing import CliRunner
@@ -24,7 +25,7 @@ def document(tmp_path_factory):
         pytest.skip(f"no OpenGL: {reason}")
     path = tmp_path_factory.mktemp("timing") / "gl.json"
     assert gl_timing.main(["default", str(TEXTURED), "--sizes", "16x12", "--frames", "3",
-                           "--warmup", "1", "--rounds", "2", "--threads", "1",
+                           "--warmup", "1", "--rounds", "2", "--threads", "1", "--with-oracle",
                            "--json", str(path)]) == 0
     return path
 
@@ -38,14 +39,18 @@ def test_each_renderer_runs_in_its_own_process_per_round_with_the_same_threads(d
         ("default", [16, 12]), (str(TEXTURED), [16, 12])]
     assert [run["triangles"] for run in data["runs"]][1] == 12096
     pids = [r[name]["pid"] for run in data["runs"] for r in run["rounds"]
-            for name in ("rastercli", "llvmpipe")]
-    assert len(set(pids)) == len(pids) == 8 and os.getpid() not in pids
+            for name in ("rastercli", "llvmpipe", "oracle")]
+    assert len(set(pids)) == len(pids) == 12 and os.getpid() not in pids
     for run in data["runs"]:
         assert run["threads"] == {"rastercli": 1, "llvmpipe": "1"}
+        assert run["gl"].startswith("tests/gl_ordinary.py on ")
+        assert run["oracle_gl"].startswith("tests/gl_oracle.py on ")
         assert len(run["rounds"]) == 2 and run["frames"] == 3
         medians = run["median_ms"]
-        assert run["ratio_rastercli_over_llvmpipe"] == medians["rastercli"] / medians["llvmpipe"]
-        for name in ("rastercli", "llvmpipe"):
+        ratios = [r["rastercli"]["median_ms"] / r["llvmpipe"]["median_ms"] for r in run["rounds"]]
+        assert run["round_ratios"] == ratios and run["ratio_range"] == [min(ratios), max(ratios)]
+        assert run["ratio_rastercli_over_llvmpipe"] == statistics.median(ratios)
+        for name in ("rastercli", "llvmpipe", "oracle"):
             rounds = [r[name]["median_ms"] for r in run["rounds"]]
             assert min(rounds) <= medians[name] <= max(rounds)
             assert all(0 < r[name]["min_ms"] <= r[name]["median_ms"] for r in run["rounds"])
