@@ -13,7 +13,7 @@ from rastercli.bench import (accepts, configurations_for, error_times, pareto_fr
                              subdivide, temporal_rmse)
 from rastercli.cli import main
 from rastercli.scene import override
-from tests.conftest import write_obj
+from tests.helpers import write_obj
 
 
 @pytest.fixture(scope="module")
@@ -27,8 +27,7 @@ def test_the_result_carries_every_measurement(small_result):
     names = [row["name"] for row in result["configurations"]]
     assert names == [c.name for c in configurations_for(load_scene())]
     assert names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
-                         "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"] or \
-        names[0] == "1spp-nearest-float32"
+                         "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"]
     for row in result["configurations"]:
         assert row["frames"] == 3 and 0 < row["min_ms"] <= row["median_ms"]
         assert row["rmse"] >= 0 and row["psnr_db"] > 0 and row["temporal_rmse"] > 0
@@ -53,10 +52,8 @@ def test_configurations_follow_what_the_scene_accepts():
     scene = load_scene()
     names = [c.name for c in configurations_for(scene)]
     for count in (2, 4, 8):
-        assert (f"msaa{count}-nearest" in names or f"msaa{count}-nearest-float64" in names) \
-            == accepts(scene, msaa=count)
-    assert any("trilinear" in n for n in names) == accepts(scene, filter="trilinear")
-    assert any(n.endswith("-float32") for n in names) == accepts(scene, precision="float32")
+        assert accepts(scene, msaa=count) and f"msaa{count}-nearest" in names
+    assert accepts(scene, filter="trilinear") and "1spp-trilinear" in names
     assert not accepts(scene, msaa=3) and not accepts(scene, filter="cubic")
     assert accepts(scene, filter="bilinear", samples=16)
 
