@@ -4,7 +4,7 @@
         [--rounds 5] [--threads 2] [--msaa K] [--filter F] [--with-oracle] [--json OUT]
 
 SCENE is a scene file or `default` (the embedded scene, also what no SCENE means); each scene is
-timed at each size. The issue's comparison is
+timed at each size. The README's comparison is
 `tests/gl_timing.py default scenes/textured/textured.toml --json gl.json`.
 
 The other side is the program a user would write instead (tests/gl_ordinary.py: GL's own texture

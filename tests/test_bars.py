@@ -19,7 +19,7 @@ from PIL import Image
 from rastercli import Renderer, load_scene
 from tests.bars import GL_DEFAULT, GOLDEN, REFERENCE
 from tests.golden_cases import GOLDEN_DIR
-from tests.test_against_reference import reference_of
+from tests.helpers import reference_of, require_gl
 
 
 def plus(image: np.ndarray, steps: int) -> np.ndarray:
@@ -77,9 +77,7 @@ def reference(scene):
 def gl_image(scene):
     from tests import gl_oracle
 
-    context, reason = gl_oracle.gl_context_or_reason()
-    if context is None:
-        pytest.skip(f"no OpenGL: {reason}")
+    require_gl("the OpenGL bar")
     renderer = gl_oracle.GLRenderer(scene)
     yield renderer.render(0.0)
     renderer.release()

@@ -11,7 +11,7 @@ from PIL import Image
 
 from rastercli import Renderer, load_scene
 from rastercli.scene import HANDOUT_MODES, override
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 
 def read(path):

@@ -12,7 +12,7 @@ from PIL import Image
 from rastercli.cli import main
 from rastercli.compare import mean_flip
 from rastercli.errors import RastercliError
-from tests.conftest import write_png
+from tests.helpers import write_png
 
 # A textured 32×24 picture (FLIP and PSNR have something to see) and a region to change in it.
 HEIGHT, WIDTH = 24, 32

@@ -3,7 +3,7 @@ code cites exist there, and no text points outside the repository or to a tracke
 
 import re
 
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 SPEC = REPO / "docs" / "render-spec.md"
 SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".sh", ""}

@@ -51,7 +51,7 @@ from rastercli.mesh import Mesh, compute_tangents, read_obj
 from rastercli.scene import (Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle,
                              load_scene, parse_scene)
 from rastercli.transforms import clip_from_view, view_from_world
-from tests.conftest import screen_to_view, tiny_scene, write_obj, write_png
+from tests.helpers import screen_to_view, tiny_scene, write_obj, write_png
 from tests.test_hard_cases import GEN, convex_coverage, snapped_screen
 
 _REQUESTED = os.environ.get("RASTERCLI_FUZZ_EXAMPLES")

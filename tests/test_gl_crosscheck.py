@@ -7,7 +7,7 @@ GL_BLOB (≥ 99.9 %, 54 dB, no bias) on a procedural blob from outside and with 
 to GL's own mipmaps (glGenerateMipmap, GL_LINEAR_MIPMAP_LINEAR) within GL_TRILINEAR_*, a bar the
 two oracles meet against each other (the reference follows the spec's analytic LOD, llvmpipe its
 per-quad one) and bilinear does not; observed area with the normal map is checked oracle against
-oracle as well, so both rules hold before rastercli's shading follows them.
+oracle as well, so both rules are held by two oracles written apart.
 
 What is left between the two, and why (each measured; see gl_oracle.py's docstring for the
 conventions): llvmpipe interpolates attributes and depth over the triangle as given, while
@@ -27,34 +27,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 
 import numpy as np
 import pytest
 
 from rastercli import Renderer, load_scene
-from rastercli.bench import accepts
 from rastercli.compare import difference
-from rastercli.scene import (Camera, Light, RenderSettings, Scene, Shading, Textures, Vehicle,
-                             override)
+from rastercli.scene import Camera, Light, Scene, Textures, override
 from tests.bars import GL_BLOB, GL_DEFAULT, GL_TRILINEAR_DEFAULT, GL_TRILINEAR_TEXTURED
-from tests.conftest import (screen_to_view, skip_unless_observed_area_reads_the_normal_map,
-                            tiny_scene, write_obj)
+from tests.helpers import (MODES, TEXTURED, blob_scene, reference_of, require_gl,
+                           screen_to_view, tiny_scene, with_mode, with_render, write_obj,
+                           write_png)
 from tests.models import write_blob, write_maps
-from tests.test_against_reference import TEXTURED, reference_of
-
-MODES = ["observed-area", "diffuse", "specular", "combined", "depth"]
 
 
 @pytest.fixture(scope="module")
 def gl():
     from tests import gl_oracle
 
-    context, reason = gl_oracle.gl_context_or_reason()
-    if context is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI must run the OpenGL cross-check, but: {reason}")
-        pytest.skip(f"no OpenGL: {reason}")
+    require_gl("the OpenGL cross-check")
     renderers: list = []
 
     def make(scene, **options):
@@ -67,29 +58,15 @@ def gl():
         renderer.release()
 
 
-def with_mode(scene: Scene, mode: str, normal_map: bool) -> Scene:
-    return dataclasses.replace(scene, shading=dataclasses.replace(scene.shading, mode=mode,
-                                                                  normal_map=normal_map))
-
-
-@pytest.fixture(scope="module")
-def default_scene():
-    scene = load_scene()
-    if not scene.vehicle.mesh.exists():
-        pytest.skip("the embedded vehicle is not generated yet")
-    return scene
-
-
 @pytest.mark.parametrize("t", [0.0, 1.0])
 @pytest.mark.parametrize("normal_map", [True, False], ids=["normal-map", "no-normal-map"])
 @pytest.mark.parametrize("mode", MODES)
 def test_the_default_scene_agrees_with_gl(gl, default_scene, mode, normal_map, t):
-    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     scene = with_mode(default_scene, mode, normal_map)
     GL_DEFAULT.check(gl(scene).render(t), Renderer(scene).render(t))
 
 
-# The two oracles against each other where rastercli may not follow yet: each was written apart
+# The two oracles against each other on the rules rastercli is held to: each was written apart
 # (the reference in numpy from the spec, GL's shading in GLSL, GL's own rasterizer and filtering).
 
 @pytest.mark.parametrize("t", [0.0, 1.0])
@@ -117,10 +94,7 @@ def test_the_oracles_agree_on_trilinear_and_the_bar_tells_it_from_bilinear(gl, n
 
 @pytest.mark.parametrize("name", sorted(TRILINEAR_BARS))
 def test_trilinear_agrees_with_gl_mipmaps(gl, name):
-    scene = trilinear_scene(name)
-    if not accepts(scene, filter="trilinear"):
-        pytest.skip("rastercli's render.filter does not take 'trilinear' yet")
-    scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, filter="trilinear"))
+    scene = with_render(trilinear_scene(name), filter="trilinear")
     TRILINEAR_BARS[name].check(gl(scene).render(0.5), Renderer(scene).render(0.5))
 
 
@@ -132,17 +106,6 @@ def blob(tmp_path_factory):
     return mesh, Textures(**write_maps(folder, "blob", 512, seed=11, suffix=".png"))
 
 
-def blob_scene(blob, camera: Camera, cull: str, mode: str, normal_map: bool) -> Scene:
-    mesh, textures = blob
-    return Scene(
-        render=RenderSettings(width=320, height=240, cull=cull),
-        camera=camera,
-        vehicle=Vehicle(mesh=mesh, position=(0.0, 0.0, 40.0), textures=textures, yaw=0.3),
-        light=Light(),
-        shading=Shading(mode=mode, normal_map=normal_map),
-    )
-
-
 BLOB_CASES = [(m, True) for m in MODES] + [(m, False) for m in MODES if m != "depth"]
 
 
@@ -151,9 +114,8 @@ def test_the_camera_inside_a_mesh_agrees_with_gl(gl, blob, mode, normal_map):
     # Close to the wall and looking along it, with a near plane that cuts through the wall: the
     # cut triangles cover a tenth of the frame and the background shows through the cut. From
     # inside only back faces face the camera, so culling is off.
-    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     camera = Camera(position=(0.0, 0.0, 31.5), target=(10.0, -2.0, 31.0), fov=70.0, near=2.0)
-    scene = blob_scene(blob, camera, "none", mode, normal_map)
+    scene = with_mode(blob_scene(*blob, camera, cull="none"), mode, normal_map)
     t = 0.4
     renderer = Renderer(scene)
     frame = renderer.render_frame(t)
@@ -167,9 +129,8 @@ def test_the_camera_inside_a_mesh_agrees_with_gl(gl, blob, mode, normal_map):
 
 @pytest.mark.parametrize("mode, normal_map", BLOB_CASES)
 def test_a_mesh_from_outside_agrees_with_gl(gl, blob, mode, normal_map):
-    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     camera = Camera(position=(4.0, 6.0, 0.0), target=(0.0, 0.0, 40.0))
-    scene = blob_scene(blob, camera, "back", mode, normal_map)
+    scene = with_mode(blob_scene(*blob, camera, cull="back"), mode, normal_map)
     GL_BLOB.check(gl(scene).render(0.7), Renderer(scene).render(0.7))
 
 
@@ -217,7 +178,6 @@ def test_gl_depth_is_the_spec_z_over_w(gl, default_scene, t):
 @pytest.mark.parametrize("mode", MODES)
 def test_with_snapped_attributes_gl_agrees_to_one_step(gl, default_scene, mode):
     # The one systematic difference, removed: GL then interpolates over the snapped triangle too.
-    skip_unless_observed_area_reads_the_normal_map(mode, True)
     scene = with_mode(default_scene, mode, True)
     result = difference(gl(scene, presnap=True).render(0.0), Renderer(scene).render(0.0),
                         tolerance=1)
@@ -294,8 +254,6 @@ def test_gl_rejects_what_lies_beyond_far(gl, tmp_path):
 
 def test_gl_samples_textures_as_the_spec_says(gl, tmp_path):
     # A 4×2 texture across a square with u in [-1, 1] and v in [0, 2]: repeat, row 0 at the top.
-    from tests.conftest import write_png
-
     texels = np.arange(4 * 2 * 3, dtype=np.uint8).reshape(2, 4, 3) * 10
     diffuse = write_png(tmp_path / "d.png", texels)
     positions = screen_to_view([(0, 0), (16, 0), (16, 16), (0, 16)], 16, 1.0)

@@ -5,7 +5,6 @@ context stays apart from the oracle's), one PNG per case.
 Skips, with the reason, where no EGL context can be made; under CI (CI set) that is a failure.
 """
 
-import os
 import subprocess
 import sys
 
@@ -16,9 +15,7 @@ from PIL import Image
 from rastercli import Renderer, load_scene
 from rastercli.scene import override
 from tests.bars import GL_ORDINARY, GL_ORDINARY_FILTERED
-from tests.conftest import REPO
-
-TEXTURED = REPO / "scenes" / "textured" / "textured.toml"
+from tests.helpers import REPO, TEXTURED, require_gl
 CASES = {  # the scene, its render settings (command-line overrides of both), the bar
     "default": ("default", {}, GL_ORDINARY),
     "textured": (str(TEXTURED), {}, GL_ORDINARY),
@@ -29,13 +26,7 @@ CASES = {  # the scene, its render settings (command-line overrides of both), th
 
 @pytest.fixture(scope="module")
 def gl_available():
-    from tests import gl_oracle
-
-    context, reason = gl_oracle.gl_context_or_reason()
-    if context is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI must run the ordinary OpenGL program, but: {reason}")
-        pytest.skip(f"no OpenGL: {reason}")
+    require_gl("the ordinary OpenGL program")
 
 
 def ordinary_frame(tmp_path, scene: str, settings: dict, t: float) -> np.ndarray:

@@ -9,20 +9,12 @@ from click.testing import CliRunner
 
 from rastercli.cli import main as rastercli_main
 from tests import gl_timing
-from tests.conftest import REPO
-
-TEXTURED = REPO / "scenes" / "textured" / "textured.toml"
+from tests.helpers import TEXTURED, require_gl
 
 
 @pytest.fixture(scope="module")
 def document(tmp_path_factory):
-    from tests import gl_oracle
-
-    context, reason = gl_oracle.gl_context_or_reason()
-    if context is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"CI must run the OpenGL timing check, but: {reason}")
-        pytest.skip(f"no OpenGL: {reason}")
+    require_gl("the OpenGL timing check")
     path = tmp_path_factory.mktemp("timing") / "gl.json"
     assert gl_timing.main(["default", str(TEXTURED), "--sizes", "16x12", "--frames", "3",
                            "--warmup", "1", "--rounds", "2", "--threads", "1", "--with-oracle",

@@ -20,9 +20,7 @@ from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Light, Textures
-from tests.conftest import REPO, load_module, skip_unless_observed_area_reads_the_normal_map, \
-    write_png
-from tests.test_against_reference import reference_of, with_mode
+from tests.helpers import REPO, load_module, reference_of, with_mode, write_png
 from tests.test_cli import render_in_subprocess
 
 HARD = REPO / "scenes" / "hard"
@@ -33,8 +31,6 @@ def _load_generator():
 
 
 GEN = _load_generator()
-needs_vehicle = pytest.mark.skipif(not (REPO / "rastercli" / "data" / "vehicle.obj").exists(),
-                                   reason="the embedded vehicle is not generated yet")
 
 
 def scene(name: str):
@@ -161,7 +157,6 @@ def test_from_inside_a_closed_box_every_pixel_sees_one_wall():
     assert_no_nan_anywhere(renderer, result)
 
 
-@needs_vehicle
 def test_from_inside_the_vehicle_no_float_buffer_has_nan_or_inf():
     s = scene("near_plane/inside_vehicle.toml")
     renderer = Renderer(s)
@@ -316,7 +311,6 @@ def moved_camera(s):
         s.camera, position=(14.0, 9.0, 22.0), target=(0.0, 0.0, 50.0)))
 
 
-@needs_vehicle
 @pytest.mark.parametrize("factor", ["1e-3", "1e3"])
 def test_the_scaled_scene_files_scale_every_length(factor):
     default = load_scene()
@@ -330,7 +324,6 @@ def test_the_scaled_scene_files_scale_every_length(factor):
                 np.testing.assert_allclose(getattr(got, key), getattr(want, key), rtol=1e-15)
 
 
-@needs_vehicle
 @pytest.mark.parametrize("factor", [1e-6, 1e-3, 1e3, 1e6])
 @pytest.mark.parametrize("view", ["default", "moved camera"])
 @pytest.mark.parametrize("mode", ["combined", "depth"])
@@ -344,7 +337,6 @@ def test_scaling_every_length_keeps_the_picture(factor, view, mode):
     assert diff.share_over_tolerance <= 0.001, diff.summary()
 
 
-@needs_vehicle
 @pytest.mark.parametrize("factor", ["1e-3", "1e3"])
 def test_the_scaled_scene_files_render_the_default_picture(factor):
     expected = Renderer(load_scene()).render(0.7)
@@ -518,7 +510,6 @@ def test_max_to_one_is_continuous_at_its_edge():
 
 # --- Precision --------------------------------------------------------------------------------
 
-@needs_vehicle
 @pytest.mark.parametrize("mode, normal_map", [("observed-area", True), ("diffuse", True),
                                               ("specular", True), ("combined", True),
                                               ("depth", True), ("combined", False)])
@@ -529,7 +520,6 @@ def test_precision_against_the_float64_reference(mode, normal_map):
     (tests/reference_renderer.py) at a tighter bar than test_against_reference: ≥ 99.9 % of
     pixels within 1/255, at a time that test does not use. When float32 arrives, run this with
     it against the float64 setting."""
-    skip_unless_observed_area_reads_the_normal_map(mode, normal_map)
     s = with_mode(load_scene(), mode, normal_map)
     diff = difference(reference_of(s, 0.5), Renderer(s).render(0.5), tolerance=1)
     assert diff.share_over_tolerance <= 0.001, diff.summary()
@@ -542,8 +532,6 @@ def test_precision_against_the_float64_reference(mode, normal_map):
     ("near_plane/inside_vehicle.toml", ["--time", "0.3"]),
 ])
 def test_one_and_two_threads_and_a_second_run_write_identical_files(tmp_path, name, args):
-    if "vehicle" in name and not (REPO / "rastercli" / "data" / "vehicle.obj").exists():
-        pytest.skip("the embedded vehicle is not generated yet")
     path = str(HARD / name)
     one = render_in_subprocess(tmp_path, 1, "one.png", path, *args)
     two = render_in_subprocess(tmp_path, 2, "two.png", path, *args)

@@ -5,7 +5,7 @@ import pytest
 
 from rastercli import MeshError
 from rastercli.mesh import compute_tangents, read_obj
-from tests.conftest import write_obj
+from tests.helpers import write_obj
 
 SQUARE = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
 UVN = SQUARE + "vt 0 0\nvn 0 0 1\n"

@@ -7,7 +7,7 @@ import pytest
 from rastercli import load_scene
 from rastercli.assets import load_vehicle, resolve_scene, scene_for_mesh
 from rastercli.pipeline import maps_needed
-from tests.conftest import REPO, load_module
+from tests.helpers import REPO, load_module
 
 MODELS = REPO / "scenes" / "models"
 

@@ -8,7 +8,7 @@ import pytest
 
 from rastercli import Renderer, SceneError
 from rastercli.scene import Light, RenderSettings, Textures
-from tests.conftest import REPO, screen_to_view, tiny_scene, write_obj, write_png
+from tests.helpers import REPO, screen_to_view, tiny_scene, with_render, write_obj, write_png
 
 
 def half_plane(tmp_path, edge_x):
@@ -16,10 +16,6 @@ def half_plane(tmp_path, edge_x):
     positions = screen_to_view([(0, 0), (edge_x, 0), (edge_x, 16), (0, 16)], 16, 1.0)
     return write_obj(tmp_path / "half.obj", positions, [[0, 1, 2], [0, 2, 3]],
                      normals=[[0, 0, -1]] * 4)
-
-
-def with_render(scene, **changes):
-    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **changes))
 
 
 @pytest.mark.parametrize("grid", ["regular", "rotated"])

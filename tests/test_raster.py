@@ -9,7 +9,7 @@ import pytest
 
 from rastercli import Renderer
 from rastercli.scene import Light, Textures
-from tests.conftest import screen_to_view, tiny_scene, write_obj, write_png
+from tests.helpers import screen_to_view, tiny_scene, write_obj, write_png
 
 
 def grid_mesh(tmp_path, xs, ys, depth_of=lambda x, y: 1.0, size=16, flip=()):

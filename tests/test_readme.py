@@ -7,7 +7,7 @@ import tomllib
 from pathlib import Path
 
 from rastercli.scene import Part, Scene, Textures
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 
 def table_rows():

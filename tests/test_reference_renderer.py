@@ -19,7 +19,7 @@ FLAT = dict(width=8, height=8, fov_deg=90.0, vehicle_position=(0, 0, 0), rotate=
 TOWARD_SCREEN = (0.0, 0.0, 1.0)  # light travelling +z: lights faces that look at the camera
 
 
-def write_obj(tmp_path, name, text):
+def write_obj_text(tmp_path, name, text):
     path = tmp_path / name
     path.write_text(text)
     return path
@@ -37,7 +37,7 @@ def covered(image):
 
 def test_screen_aligned_quad_covers_exactly_the_expected_pixels(tmp_path):
     # Screen x in [1.7, 5.2] → centres 2.5, 3.5, 4.5; screen y in [3.4, 5.4] → centres 3.5, 4.5.
-    obj = write_obj(tmp_path, "quad.obj", quad_obj(-2.3, 1.2, -1.4, 0.6))
+    obj = write_obj_text(tmp_path, "quad.obj", quad_obj(-2.3, 1.2, -1.4, 0.6))
     image = render_reference(obj, mode="observed-area", light_direction=TOWARD_SCREEN, **FLAT)
     expected = np.zeros((8, 8), dtype=bool)
     expected[3:5, 2:5] = True
@@ -52,7 +52,7 @@ def test_screen_aligned_quad_covers_exactly_the_expected_pixels(tmp_path):
 
 
 def test_background_is_rounded_spec_default(tmp_path):
-    obj = write_obj(tmp_path, "empty.obj", "v 0 0 0\n")
+    obj = write_obj_text(tmp_path, "empty.obj", "v 0 0 0\n")
     image = render_reference(obj, width=4, height=3, background=(100 / 255, 0.392, 1.7))
     assert image.shape == (3, 4, 3) and image.dtype == np.uint8
     assert np.all(image == (100, 100, 255))
@@ -60,7 +60,7 @@ def test_background_is_rounded_spec_default(tmp_path):
 
 def test_triangle_crossing_the_near_plane_renders_without_nan(tmp_path):
     # A floor at y = -1 from 5 units behind the camera to 20 in front (left-handed z), facing up.
-    obj = write_obj(tmp_path, "floor.obj",
+    obj = write_obj_text(tmp_path, "floor.obj",
                     "v -10 -1 5\nv 10 -1 5\nv 0 -1 -20\nvn 0 1 0\nf 1//1 2//1 3//1\n")
     width, height = 64, 48
     buffers = render_reference_buffers(obj, width=width, height=height, vehicle_position=(0, 0, 0),
@@ -82,7 +82,7 @@ def test_triangle_crossing_the_near_plane_renders_without_nan(tmp_path):
 
 def test_near_plane_cuts_at_z_view_equal_near(tmp_path):
     # A floor just below the eye (y = -0.01): rows whose floor point is nearer than 0.1 are clipped.
-    obj = write_obj(tmp_path, "low.obj",
+    obj = write_obj_text(tmp_path, "low.obj",
                     "v -10 -0.01 5\nv 10 -0.01 5\nv 0 -0.01 -20\nvn 0 1 0\nf 1//1 2//1 3//1\n")
     height = 48
     buffers = render_reference_buffers(obj, width=64, height=height, vehicle_position=(0, 0, 0),
@@ -98,7 +98,7 @@ def test_near_plane_cuts_at_z_view_equal_near(tmp_path):
 
 def test_guard_band_clipping_keeps_huge_triangles(tmp_path):
     # Vertices far beyond the guard band (screen x ≈ ±1e9 px) still cover every pixel, exactly lit.
-    obj = write_obj(tmp_path, "huge.obj",
+    obj = write_obj_text(tmp_path, "huge.obj",
                     "v -1e9 -1e9 -4\nv 1e9 -1e9 -4\nv 0 1e9 -4\nvn 0 0 1\nf 1//1 2//1 3//1\n")
     with np.errstate(all="raise"):
         image = render_reference(obj, mode="observed-area", light_direction=TOWARD_SCREEN, **FLAT)
@@ -140,8 +140,8 @@ def test_top_left_rule_through_the_pipeline(tmp_path):
     upper = "v -2.5 2.5 -4\nv 2.5 -2.5 -4\nv 2.5 2.5 -4\nvn 0 0 1\nf 1//1 2//1 3//1\n"
     lower = "v -2.5 2.5 -4\nv -2.5 -2.5 -4\nv 2.5 -2.5 -4\nvn 0 0 1\nf 1//1 2//1 3//1\n"
     options = dict(mode="observed-area", light_direction=TOWARD_SCREEN, **FLAT)
-    up = covered(render_reference(write_obj(tmp_path, "u.obj", upper), **options))
-    lo = covered(render_reference(write_obj(tmp_path, "l.obj", lower), **options))
+    up = covered(render_reference(write_obj_text(tmp_path, "u.obj", upper), **options))
+    lo = covered(render_reference(write_obj_text(tmp_path, "l.obj", lower), **options))
     j, i = np.mgrid[0:8, 0:8]
     square = (i >= 1) & (i <= 5) & (j >= 1) & (j <= 5)
     assert np.array_equal(up, square & (i >= j))
@@ -156,8 +156,8 @@ def uv_quad_obj(mirrored):
 
 
 def test_mirrored_uv_quad_has_negative_handedness(tmp_path):
-    plain = load_obj_reference(write_obj(tmp_path, "plain.obj", uv_quad_obj(False)))
-    mirrored = load_obj_reference(write_obj(tmp_path, "mirror.obj", uv_quad_obj(True)))
+    plain = load_obj_reference(write_obj_text(tmp_path, "plain.obj", uv_quad_obj(False)))
+    mirrored = load_obj_reference(write_obj_text(tmp_path, "mirror.obj", uv_quad_obj(True)))
     assert np.all(plain["handedness"] == 1.0)
     assert np.all(mirrored["handedness"] == -1.0)
     assert np.allclose(plain["tangents"], (1, 0, 0))
@@ -171,14 +171,14 @@ def test_binormal_uses_handedness_when_normal_mapping(tmp_path):
     s = 2 * np.array([128, 255, 128]) / 255 - 1
     oa = s[1] / np.linalg.norm(s)  # light from below: -L = (0, -1, 0)
     for mirrored in (False, True):
-        obj = write_obj(tmp_path, f"q{mirrored}.obj", uv_quad_obj(mirrored))
+        obj = write_obj_text(tmp_path, f"q{mirrored}.obj", uv_quad_obj(mirrored))
         image = render_reference(obj, **{**FLAT, "normal_map": True}, mode="observed-area",
                                  normal=tmp_path / "n.png", light_direction=(0, 1, 0))
         assert np.all(image == round(oa * 255))
 
 
 def test_observed_area_on_one_pixel(tmp_path):
-    obj = write_obj(tmp_path, "tilt.obj",
+    obj = write_obj_text(tmp_path, "tilt.obj",
                     "v 0.3 -0.7 -4\nv 0.7 -0.7 -4\nv 0.7 -0.3 -4\nv 0.3 -0.3 -4\n"
                     "vn 0.3 0.5 0.8\nf 1//1 2//1 3//1 4//1\n")
     image = render_reference(obj, mode="observed-area", **FLAT)  # default light (.577, -.577, .577)
@@ -195,7 +195,7 @@ def test_observed_area_on_one_pixel(tmp_path):
 def test_nearest_texture_row_zero_is_the_top(tmp_path):
     texels = np.array([[[255, 0, 0], [0, 255, 0]], [[0, 0, 255], [255, 255, 0]]], dtype=np.uint8)
     Image.fromarray(texels).save(tmp_path / "d.png")
-    obj = write_obj(tmp_path, "q.obj", uv_quad_obj(False))
+    obj = write_obj_text(tmp_path, "q.obj", uv_quad_obj(False))
     image = render_reference(obj, mode="diffuse", diffuse=tmp_path / "d.png",
                              light_direction=TOWARD_SCREEN, light_intensity=math.pi, **FLAT)
     assert np.all(image[:4, :4] == texels[0, 0]) and np.all(image[:4, 4:] == texels[0, 1])
@@ -206,7 +206,7 @@ def test_attributes_are_perspective_correct(tmp_path):
     # A floor from z = 1 to z = 21 with v' = (z - 1)/20; a 1×256 texture whose row k has gray k, so
     # a pixel's byte is the texture row it sampled. Affine interpolation would be far off.
     Image.fromarray(np.arange(256, dtype=np.uint8).reshape(256, 1)).save(tmp_path / "rows.png")
-    obj = write_obj(tmp_path, "floor.obj",
+    obj = write_obj_text(tmp_path, "floor.obj",
                     "v -10 -1 -1\nv 10 -1 -1\nv 10 -1 -21\nv -10 -1 -21\n"
                     "vt 0 1\nvt 1 1\nvt 1 0\nvt 0 0\nvn 0 1 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\n")
     height = 48
@@ -227,7 +227,7 @@ def test_attributes_are_perspective_correct(tmp_path):
 def test_specular_and_combined_with_max_to_one_on_one_pixel(tmp_path):
     # Light travelling +z onto a face looking -z reflects straight back: r = (0, 0, -1), so the
     # Phong base at pixel (4, 4) is the view vector's z. No maps: ks = 1, gloss = 1, albedo = 1.
-    obj = write_obj(tmp_path, "wall.obj", quad_obj(-4, 4, -4, 4))
+    obj = write_obj_text(tmp_path, "wall.obj", quad_obj(-4, 4, -4, 4))
     tan_half = math.tan(math.radians(45.0))
     x, y = 0.125 * 4 * tan_half, -0.125 * 4 * tan_half  # the pixel centre's point on z = 4
     base = 4 / math.sqrt(x * x + y * y + 16)
@@ -245,7 +245,7 @@ def test_equal_depth_keeps_the_earlier_triangle(tmp_path):
     # The same square twice, lit differently by its normals; the first one must win everywhere.
     text = ("v -2 -2 -4\nv 2 -2 -4\nv 2 2 -4\nv -2 2 -4\nvn 0 0 1\nvn 0.6 0 0.8\n"
             "f 1//2 2//2 3//2 4//2\nf 1//1 2//1 3//1 4//1\n")
-    image = render_reference(write_obj(tmp_path, "twice.obj", text), mode="observed-area",
+    image = render_reference(write_obj_text(tmp_path, "twice.obj", text), mode="observed-area",
                              light_direction=TOWARD_SCREEN, **FLAT)
     assert np.all(image[covered(image)] == round(0.8 * 255))
 
@@ -256,7 +256,7 @@ def test_obj_forms_negative_indices_fanning_and_dedup(tmp_path):
             "f -5/-3 -4/-2 -3/-1 -2/-1\n"  # quad, p/t, negative
             "f 1/1 2/2 5\n"  # mixed forms: corner 5 has no vt
             "f 3//1 4//1 5//1\n")
-    mesh = load_obj_reference(write_obj(tmp_path, "forms.obj", text))
+    mesh = load_obj_reference(write_obj_text(tmp_path, "forms.obj", text))
     # quad → (0,1,2), (0,2,3), each swapped to (0,2,1); then (0,1,4) swapped; then the p//n face.
     assert mesh["triangles"].tolist() == [[0, 2, 1], [0, 3, 2], [0, 4, 1], [5, 7, 6]]
     assert len(mesh["positions"]) == 8  # 1/1, 2/2 reused; 3/3 ≠ 3//1
@@ -268,7 +268,7 @@ def test_obj_forms_negative_indices_fanning_and_dedup(tmp_path):
 
 @pytest.mark.parametrize("line", ["f 1 2", "f 1 2 0", "f 1 2 9", "v 1 2", "f 1/ 2 3", "vn 1 x 2"])
 def test_malformed_obj_names_file_and_line(tmp_path, line):
-    path = write_obj(tmp_path, "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n" + line + "\n")
+    path = write_obj_text(tmp_path, "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n" + line + "\n")
     with pytest.raises(ValueError, match=r"bad\.obj:4:"):
         load_obj_reference(path)
 
@@ -302,7 +302,7 @@ def stripes_png(path, width=16):
 
 def albedo_image(tmp_path, obj_text, texture, **options):
     # Light head on and E = π: diffuse = albedo, so each byte is the filtered texel value.
-    return render_reference(write_obj(tmp_path, "strip.obj", obj_text), mode="diffuse",
+    return render_reference(write_obj_text(tmp_path, "strip.obj", obj_text), mode="diffuse",
                             diffuse=texture, light_direction=TOWARD_SCREEN,
                             light_intensity=math.pi, **FLAT, **options)
 
@@ -344,7 +344,7 @@ def test_trilinear_follows_perspective_to_the_average_far_away(tmp_path):
     # while nearest picks black or white texels.
     Image.fromarray(((np.indices((64, 64)).sum(axis=0) % 2) * 255).astype(np.uint8)
                     ).save(tmp_path / "checker.png")
-    obj = write_obj(tmp_path, "floor.obj",
+    obj = write_obj_text(tmp_path, "floor.obj",
                     "v -10 -1 -1\nv 10 -1 -1\nv 10 -1 -21\nv -10 -1 -21\n"
                     "vt 0 8\nvt 8 8\nvt 8 0\nvt 0 0\nvn 0 1 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\n")
     options = dict(width=64, height=48, vehicle_position=(0, 0, 0), rotate=False, mode="diffuse",
@@ -368,7 +368,7 @@ def test_multisampling_changes_nothing_inside_a_triangle(tmp_path, msaa):
 @pytest.mark.parametrize("msaa", [2, 4, 8])
 def test_an_edge_pixel_is_the_share_of_its_samples_covered(tmp_path, msaa):
     # A white quad to screen x = 3.6: column 3 (centre 3.5) has the samples with dx < 0.1.
-    image = render_reference(write_obj(tmp_path, "q.obj", quad_obj(-4, -0.4, -4, 4)),
+    image = render_reference(write_obj_text(tmp_path, "q.obj", quad_obj(-4, -0.4, -4, 4)),
                              mode="observed-area", light_direction=TOWARD_SCREEN, msaa=msaa,
                              **FLAT)
     inside = sum(1 for dx, _ in MSAA_OFFSETS[msaa] if dx < 0.1)
@@ -382,7 +382,7 @@ def test_multisampled_shared_edges_are_watertight(tmp_path, msaa):
     # Two triangles through pixel corners and sample positions alike: each sample covered once.
     text = ("v -4 -4 -4\nv 4 -4 -4\nv 4 4 -4\nv -4 4 -4\nv 0.3 0.7 -4\nvn 0 0 1\n"
             "f 1//1 2//1 5//1\nf 2//1 3//1 5//1\nf 3//1 4//1 5//1\nf 4//1 1//1 5//1\n")
-    buffers = render_reference_buffers(write_obj(tmp_path, "fan.obj", text),
+    buffers = render_reference_buffers(write_obj_text(tmp_path, "fan.obj", text),
                                        mode="observed-area", light_direction=TOWARD_SCREEN,
                                        msaa=msaa, **FLAT)
     assert np.all(buffers["samples_covered"] == msaa) and np.all(buffers["image"] == 255)
@@ -401,7 +401,7 @@ def test_a_multisampled_triangle_is_shaded_once_at_the_pixel_centre(tmp_path):
 
 
 def test_sample_offsets_must_match_the_count_and_the_grid(tmp_path):
-    obj = write_obj(tmp_path, "q.obj", quad_obj(-4, 4, -4, 4))
+    obj = write_obj_text(tmp_path, "q.obj", quad_obj(-4, 4, -4, 4))
     with pytest.raises(ValueError, match="4 samples need 4 offsets"):
         render_reference(obj, msaa=4, msaa_offsets=[(0, 0)], **FLAT)
     with pytest.raises(ValueError, match="1/256-pixel grid"):

@@ -9,7 +9,7 @@ import pytest
 from rastercli import Renderer, SceneError
 from rastercli.scene import Light, Textures
 from rastercli.textures import load_texture
-from tests.conftest import screen_to_view, tiny_scene, write_obj, write_png
+from tests.helpers import screen_to_view, tiny_scene, write_obj, write_png
 
 SIZE = 4
 DEPTH = 2.0

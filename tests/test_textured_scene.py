@@ -8,9 +8,7 @@ from PIL import Image
 
 from rastercli import Renderer, load_scene
 from rastercli.scene import TEXTURE_KINDS, override
-from tests.conftest import REPO
-
-SCENE = REPO / "scenes" / "textured" / "textured.toml"
+from tests.helpers import TEXTURED as SCENE
 
 
 def test_it_has_four_distinct_1024_maps():

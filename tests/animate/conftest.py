@@ -11,7 +11,7 @@ import pytest
 
 from rastercli import Renderer, load_scene
 from tests.animate.support import BIN, box_scene, run_cli
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 
 @pytest.fixture(scope="session")

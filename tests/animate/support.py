@@ -15,7 +15,7 @@ from click.testing import CliRunner
 from PIL import Image
 
 from rastercli.cli import main
-from tests.conftest import write_obj
+from tests.helpers import write_obj
 
 FPS = 30
 BIN = Path(sys.executable).parent

@@ -137,7 +137,7 @@ def test_the_making_follows_the_mtl_and_the_maps_it_names(tmp_path):
     edited map or .mtl makes other frames, the same bytes elsewhere the same ones."""
     import shutil
 
-    from tests.conftest import REPO
+    from tests.helpers import REPO
 
     def making_of(folder):
         (folder / "boxes.toml").write_text('[vehicle]\nmesh = "boxes.obj"\n')
