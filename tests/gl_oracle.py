@@ -108,18 +108,26 @@ class GLUnavailable(RuntimeError):
     """No OpenGL 3.3+ context could be made (no EGL, no Mesa drivers): tests skip, saying why."""
 
 
+def standalone_context():
+    """A new standalone EGL context (OpenGL 3.3+), current from its creation. Raises
+    GLUnavailable, saying why, when there is none."""
+    try:
+        import moderngl
+    except ImportError as exc:
+        raise GLUnavailable(f"moderngl is not installed ({exc})") from None
+    try:
+        return moderngl.create_standalone_context(backend="egl", require=330)
+    except Exception as exc:  # glcontext raises plain Exceptions naming the EGL failure
+        raise GLUnavailable(f"no standalone EGL context: {exc}") from None
+
+
 class _Context:
     """One standalone EGL context per process, shared by every GLRenderer."""
 
     def __init__(self):
-        try:
-            import moderngl
-        except ImportError as exc:
-            raise GLUnavailable(f"moderngl is not installed ({exc})") from None
-        try:
-            self.ctx = moderngl.create_standalone_context(backend="egl", require=330)
-        except Exception as exc:  # glcontext raises plain Exceptions naming the EGL failure
-            raise GLUnavailable(f"no standalone EGL context: {exc}") from None
+        import moderngl
+
+        self.ctx = standalone_context()
         self.moderngl = moderngl
         self.renderer = self.ctx.info.get("GL_RENDERER", "?")
         self.version = self.ctx.info.get("GL_VERSION", "?")

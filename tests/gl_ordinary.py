@@ -38,7 +38,7 @@ from rastercli.mesh import compute_tangents, read_obj
 from rastercli.scene import Scene
 from rastercli.textures import load_texture
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
-from tests.gl_oracle import GLUnavailable
+from tests.gl_oracle import standalone_context
 
 SHADED_MODES = {"observed-area": 0, "diffuse": 1, "specular": 2, "combined": 3}
 MAP_KINDS = ("diffuse", "normal", "specular", "gloss")
@@ -124,16 +124,8 @@ void main() {
 
 @functools.lru_cache(maxsize=1)
 def _context():
-    """The process's standalone EGL context (made current by its creation). Raises
-    GLUnavailable when there is none, as the oracle does."""
-    try:
-        import moderngl
-    except ImportError as exc:
-        raise GLUnavailable(f"moderngl is not installed ({exc})") from None
-    try:
-        return moderngl.create_standalone_context(backend="egl", require=330)
-    except Exception as exc:  # glcontext raises plain Exceptions naming the EGL failure
-        raise GLUnavailable(f"no standalone EGL context: {exc}") from None
+    """The process's own standalone EGL context (gl_oracle.GLUnavailable when there is none)."""
+    return standalone_context()
 
 
 def gl_clip_from_view(scene: Scene) -> np.ndarray:
