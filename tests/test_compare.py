@@ -17,7 +17,7 @@ from rastercli.compare import PRESETS, Thresholds, assert_matches_golden, compar
     heat_map, mean_flip
 from rastercli.compare.maps import BRIGHTER, DARKER, MARKER
 from rastercli.errors import RastercliError
-from tests.conftest import write_png
+from tests.helpers import write_png
 
 # A textured 32×24 picture (FLIP and PSNR have something to see) and a region to change in it.
 HEIGHT, WIDTH = 24, 32
