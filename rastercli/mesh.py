@@ -1,21 +1,23 @@
 """OBJ files to contiguous vertex arrays and int32 triangles (render spec, "OBJ, as read").
 
-Statements are grouped by kind and converted with numpy in one go; only the face tokens are split
-in Python. The result is left-handed (z negated, winding swapped, v replaced by 1 - v) and its
-vertices are unique (v, vt, vn) triples. Tangents are computed on request, because a render without
-the normal map needs none.
+A well-formed file is read from its bytes by a compiled scan (obj_scan); any other file, and any
+error, is read line by line by the careful pass here, which names the line of the error. The
+result is left-handed (z negated, winding swapped, v replaced by 1 - v) and its vertices are unique
+(v, vt, vn) triples. Tangents are computed on request, because a render without the normal map
+needs none.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from rastercli.errors import MeshError
+from rastercli.kernels.obj import unique_corners
+from rastercli.obj_scan import MATERIAL_STATEMENT, Scanned, scan_obj
 
 # Below this |det| a triangle's UVs are taken as degenerate: it adds nothing to the tangents.
 _UV_DET_EPSILON = 1e-12
@@ -145,69 +147,39 @@ def _face_indices_checked(path: str, faces: list[list[str]], line_numbers: list[
     return raw
 
 
-def _parse_faces(path: str, faces: list[list[str]], line_numbers: list[int],
-                 counts_before: np.ndarray, totals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Face tokens to corner index arrays.
+def _resolve_corners(path: str, raw: np.ndarray, sizes: np.ndarray, counts_before: np.ndarray,
+                     totals: np.ndarray, face_lines: list[int]) -> np.ndarray:
+    """(C, 3) int64 0-based (v, vt, vn) of every corner of raw (C, 3) int64 as written, -1
+    where absent.
 
-    Returns (corners (C, 3) int64 of 0-based (v, vt, vn) with -1 where absent, corner counts per
-    face). Positive indices may name any element of the file; negative ones count back from the
-    last one defined before the face.
+    Positive indices may name any element of the file; negative ones count back from the last
+    one defined before the face (counts_before (F, 3) int64: v, vt, vn before each face).
     """
-    sizes = np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces))
-    short = np.flatnonzero(sizes < 3)
-    if short.size:
-        i = int(short[0])
-        raise MeshError(path, f"a face needs at least 3 vertices, got {sizes[i]}", line_numbers[i])
-    raw = _face_indices_fast([token for face in faces for token in face])
-    if raw is None:
-        raw = _face_indices_checked(path, faces, line_numbers, int(sizes.sum()))
-    corner_lines = np.repeat(np.asarray(line_numbers, dtype=np.int64), sizes)
-    before = np.repeat(counts_before, sizes, axis=0)  # (C, 3): v, vt, vn defined before the face
-    # 1-based indices count from the start, negative ones back from the last defined so far.
+    before = np.repeat(counts_before, sizes, axis=0)  # (C, 3)
     resolved = np.where(raw > 0, raw - 1, before + raw)
     resolved[raw == 0] = -1
     limit = np.where(raw > 0, totals[None, :], before)
     out_of_range = (raw != 0) & ((resolved < 0) | (resolved >= limit))
     if out_of_range.any():
         c, k = (int(x) for x in np.argwhere(out_of_range)[0])
-        kind = ("v", "vt", "vn")[k]
+        corner_lines = np.repeat(np.asarray(face_lines, dtype=np.int64), sizes)
         scope = "in the file" if raw[c, k] > 0 else "before this face"
-        raise MeshError(path, f"{kind} index {raw[c, k]} is out of range ({limit[c, k]} defined "
-                              f"{scope})", int(corner_lines[c]))
-    return resolved, sizes
+        raise MeshError(path, f"{_KINDS[k]} index {raw[c, k]} is out of range ({limit[c, k]} "
+                              f"defined {scope})", int(corner_lines[c]))
+    return resolved
 
 
 _KINDS = ("v", "vt", "vn", "f")
-_STATEMENTS = {kind: re.compile(rf"^[ \t]*{kind}[ \t]+([^\n#]*)", re.MULTILINE) for kind in _KINDS}
-_ANY_STATEMENT = re.compile(r"^[ \t]*(?:v|vt|vn|f)(?=[ \t#]|$)", re.MULTILINE)
-
-Statements = tuple[dict[str, list[list[str]]], dict[str, list[int]], list[tuple[int, int, int]]]
 
 
-def _statements_fast(text: str) -> Statements | None:
-    """The v, vt, vn and f statements found by regular expressions, for well-formed files.
-
-    None where a careful line-by-line pass is needed: a statement without arguments, negative
-    indices (which count back from the face's own line). Line numbers are left as 0: an error
-    found later is reported by the careful pass instead.
-    """
-    rows = {kind: [rest.split() for rest in pattern.findall(text)]
-            for kind, pattern in _STATEMENTS.items()}
-    if sum(len(r) for r in rows.values()) != len(_ANY_STATEMENT.findall(text)):
-        return None
-    if any("-" in token for face in rows["f"] for token in face):
-        return None
-    lines = {kind: [0] * len(r) for kind, r in rows.items()}
-    return rows, lines, [(0, 0, 0)] * len(rows["f"])
-
-
-def _statements_careful(text: str) -> Statements:
+def _statements_careful(text: str) -> tuple[dict[str, list[list[str]]], dict[str, list[int]],
+                                            list[tuple[int, int, int]]]:
     """The v, vt, vn and f statements line by line, with line numbers and, for every face, how
     many of each were defined before it."""
     rows: dict[str, list[list[str]]] = {kind: [] for kind in _KINDS}
     lines: dict[str, list[int]] = {kind: [] for kind in _KINDS}
     counts_before: list[tuple[int, int, int]] = []
-    # Lines end at \n only (read_obj has turned \r\n and \r into \n): numbers as an editor,
+    # Lines end at \n only (parse_obj has turned \r\n and \r into \n): numbers as an editor,
     # grep -n and wc -l count them, where str.splitlines would also break at \v, \f and \x85.
     for number, line in enumerate(text.split("\n"), start=1):
         tokens = line.split("#", 1)[0].split()
@@ -223,7 +195,31 @@ def _statements_careful(text: str) -> Statements:
     return rows, lines, counts_before
 
 
-_MATERIAL_STATEMENTS = re.compile(r"^[ \t]*(f|usemtl|mtllib)(?=[ \t#]|$)([^\n#]*)", re.MULTILINE)
+def _scan_careful(path: str, data: bytes) -> Scanned:
+    """What obj_scan.scan_obj gives, from any file: line by line in Python, raising MeshError
+    with the line of the first malformed statement."""
+    rows, lines, counts_before = _statements_careful(data.decode("latin-1"))
+    positions = _parse_floats(path, rows["v"], lines["v"], "v", 3, 7, keep=3)
+    uvs = _parse_floats(path, rows["vt"], lines["vt"], "vt", 1, 3, keep=2)
+    normals = _parse_floats(path, rows["vn"], lines["vn"], "vn", 3, 3, keep=3)
+    faces, face_lines = rows["f"], lines["f"]
+    if not faces:
+        raise MeshError(path, "no faces")
+    sizes = np.fromiter((len(f) for f in faces), dtype=np.int64, count=len(faces))
+    short = np.flatnonzero(sizes < 3)
+    if short.size:
+        i = int(short[0])
+        raise MeshError(path, f"a face needs at least 3 vertices, got {sizes[i]}", face_lines[i])
+    raw = _face_indices_fast([token for face in faces for token in face])
+    if raw is None:
+        raw = _face_indices_checked(path, faces, face_lines, int(sizes.sum()))
+    totals = np.array([len(positions), len(uvs), len(normals)], dtype=np.int64)
+    corners = _resolve_corners(path, raw, sizes, np.asarray(counts_before, dtype=np.int64),
+                               totals, face_lines)
+    materials = _material_lines(data)
+    return Scanned(positions=positions, uvs=uvs, normals=normals, corners=corners,
+                   face_sizes=sizes, face_lines=np.asarray(face_lines, dtype=np.int64),
+                   materials=materials)
 
 
 @dataclass(frozen=True)
@@ -234,29 +230,33 @@ class _Materials:
     libraries: tuple[tuple[str, int], ...]
 
 
-def _material_statements(path: str, text: str, face_count: int) -> _Materials | None:
+def _material_lines(data: bytes) -> list[tuple[int, str, str]]:
+    """(line, keyword, the rest of the line up to a comment) of every usemtl and mtllib
+    statement (the keyword first on its line after spaces and tabs), in file order."""
+    statements, line, counted = [], 1, 0
+    for match in MATERIAL_STATEMENT.finditer(data):
+        line += data.count(b"\n", counted, match.start())
+        counted = match.start()
+        statements.append((line, match.group(1).decode(), match.group(2).decode("latin-1")))
+    return statements
+
+
+def _material_statements(path: str, statements: list[tuple[int, str, str]],
+                         face_lines: np.ndarray) -> _Materials | None:
     """Which usemtl name each face has, and the mtllib statements; None when there are neither.
 
     `mtllib` and `usemtl` take the rest of the line as one name (names with spaces are common in
     exported files). Faces before the first usemtl get the name "".
     """
-    if "usemtl" not in text and "mtllib" not in text:
+    if not statements:
         return None
     names: dict[str, int] = {}
     lines: list[int] = []
     libraries: list[tuple[str, int]] = []
-    starts: list[int] = []  # face index where each usemtl takes effect
+    usemtl_lines: list[int] = []
     chosen: list[int] = []
-    faces = 0
-    line, scanned = 1, 0
-    for match in _MATERIAL_STATEMENTS.finditer(text):
-        keyword = match.group(1)
-        if keyword == "f":
-            faces += 1
-            continue
-        line += text.count("\n", scanned, match.start())
-        scanned = match.start()
-        name = match.group(2).strip()
+    for line, keyword, rest in statements:
+        name = rest.strip()
         if not name:
             raise MeshError(path, f"'{keyword}' needs a name", line)
         if keyword == "mtllib":
@@ -265,14 +265,12 @@ def _material_statements(path: str, text: str, face_count: int) -> _Materials | 
         if name not in names:
             names[name] = len(names)
             lines.append(line)
-        starts.append(faces)
+        usemtl_lines.append(line)
         chosen.append(names[name])
-    if faces != face_count:
-        raise MeshError(path, "cannot tell which material each face uses: a face or usemtl "
-                              "statement starts with whitespace other than spaces and tabs")
+    face_count = len(face_lines)
     # Each face takes the last usemtl before it; faces before the first one get "".
-    last = np.searchsorted(np.asarray(starts, dtype=np.int64), np.arange(face_count),
-                           side="right") - 1
+    starts = np.searchsorted(face_lines, np.asarray(usemtl_lines, dtype=np.int64))
+    last = np.searchsorted(starts, np.arange(face_count), side="right") - 1
     ordered = list(names)
     if (last < 0).any():
         ordered, lines = [""] + ordered, [0] + lines
@@ -299,45 +297,76 @@ def read_obj(path: str | Path) -> Mesh:
 
 
 def parse_obj(data: bytes, shown: str) -> Mesh:
-    """An OBJ file's bytes to a Mesh; `shown` names the file in errors."""
-    text = data.decode("latin-1")
-    if "\r" in text:
-        text = text.replace("\r\n", "\n").replace("\r", "\n")
-    fast = _statements_fast(text)
-    if fast is not None:
+    """An OBJ file's bytes to a Mesh; `shown` names the file in errors.
+
+    The fast pass (obj_scan) reads well-formed files; anything it does not read, and any error
+    in what it read, is read again by the careful pass, which names the line.
+    """
+    if b"\r" in data:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    scanned = scan_obj(data)
+    if scanned is not None:
         try:
-            return _build_mesh(shown, text, *fast)
+            return _build_mesh(shown, scanned)
         except MeshError:
             pass  # the careful pass names the line
-    return _build_mesh(shown, text, *_statements_careful(text))
+    return _build_mesh(shown, _scan_careful(shown, data))
 
 
-def _build_mesh(shown: str, text: str, rows: dict[str, list[list[str]]],
-                lines: dict[str, list[int]], counts_before: list[tuple[int, int, int]]) -> Mesh:
-    positions = _parse_floats(shown, rows["v"], lines["v"], "v", 3, 7, keep=3)
-    uvs = _parse_floats(shown, rows["vt"], lines["vt"], "vt", 1, 3, keep=2)
-    normals = _parse_floats(shown, rows["vn"], lines["vn"], "vn", 3, 3, keep=3)
-    if not rows["f"]:
-        raise MeshError(shown, "no faces")
+def polygon_triangles(positions: np.ndarray, corner_positions: np.ndarray, starts: np.ndarray,
+                      sizes: np.ndarray) -> np.ndarray:
+    """The triangles of the faces with more than three corners (render spec: fanned from the
+    first corner).
 
-    totals = np.array([len(positions), len(uvs), len(normals)], dtype=np.int64)
-    corners, sizes = _parse_faces(shown, rows["f"], lines["f"],
-                                  np.asarray(counts_before, dtype=np.int64), totals)
-
-    # Fan each polygon (0, i, i+1), then swap the winding to (0, 2, 1) for left-handed space.
-    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    positions (P, 3) float64, the file's positions; corner_positions (C,) int64, each corner's
+    index into them; starts and sizes (G,) int64, each polygon's first corner and corner count.
+    Returns (sum(sizes - 2), 3) int64 corner indices, each polygon's triangles together and in
+    polygon order, wound as the file winds the polygon. The fan reads only the corner order;
+    the positions are each polygon's shape, for a triangulation that follows it.
+    """
     fan_sizes = sizes - 2
     first = np.repeat(starts, fan_sizes)
     step = np.arange(int(fan_sizes.sum())) - np.repeat(np.cumsum(fan_sizes) - fan_sizes, fan_sizes)
-    corner_triangles = np.stack([first, first + step + 2, first + step + 1], axis=1)
+    return np.stack([first, first + step + 1, first + step + 2], axis=1)
+
+
+def _corner_triangles(positions: np.ndarray, corners: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """(sum(sizes - 2), 3) int64 corner indices of every face's triangles in face order, with the
+    winding swapped to (0, 2, 1) for left-handed space."""
+    if (sizes == 3).all():
+        return np.arange(len(corners)).reshape(-1, 3)[:, [0, 2, 1]]
+    starts = np.cumsum(sizes) - sizes
+    triangle_counts = sizes - 2
+    first_triangle = np.cumsum(triangle_counts) - triangle_counts
+    triangles = np.empty((int(triangle_counts.sum()), 3), dtype=np.int64)
+    three = sizes == 3
+    triangles[first_triangle[three]] = starts[three, None] + np.arange(3)
+    polygons = np.flatnonzero(~three)
+    counts = triangle_counts[polygons]
+    rows = (np.repeat(first_triangle[polygons] - (np.cumsum(counts) - counts), counts)
+            + np.arange(int(counts.sum())))
+    triangles[rows] = polygon_triangles(positions, corners[:, 0], starts[polygons],
+                                        sizes[polygons])
+    return triangles[:, [0, 2, 1]]
+
+
+def _build_mesh(shown: str, scanned: Scanned) -> Mesh:
+    if not len(scanned.face_sizes):
+        raise MeshError(shown, "no faces")
+    positions, uvs, normals = scanned.positions, scanned.uvs, scanned.normals
+    sizes = scanned.face_sizes
 
     # Deduplicate corners by their (v, vt, vn) triple, keeping first-appearance order.
-    unique, first_index, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first_index, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    vertices = unique[order]
-    triangles = rank[inverse.reshape(-1)][corner_triangles]
+    corners = scanned.corners
+    vertex_of_corner = np.empty(len(corners), dtype=np.int64)
+    first_corner = np.empty(len(corners), dtype=np.int64)
+    vertices = corners[first_corner[:unique_corners(corners, vertex_of_corner, first_corner)]]
+    del first_corner
+    if (sizes == 3).all():  # triangles only: the corners in file order, winding swapped
+        triangles = vertex_of_corner.reshape(-1, 3)[:, [0, 2, 1]]
+    else:
+        triangles = vertex_of_corner[_corner_triangles(positions, corners, sizes)]
+    del vertex_of_corner
 
     # To left-handed: z negated, v replaced by 1 - v.
     lh_positions = positions[vertices[:, 0]] * (1.0, 1.0, -1.0)
@@ -362,12 +391,12 @@ def _build_mesh(shown: str, text: str, rows: dict[str, list[list[str]]],
         triangles=np.ascontiguousarray(triangles, dtype=np.int32),
         source=shown,
     )
-    materials = _material_statements(shown, text, len(rows["f"]))
+    materials = _material_statements(shown, scanned.materials, scanned.face_lines)
     if materials is None:
         return mesh
     return dataclasses.replace(
         mesh, triangle_materials=np.ascontiguousarray(
-            np.repeat(materials.face_materials, fan_sizes), dtype=np.int32),
+            np.repeat(materials.face_materials, sizes - 2), dtype=np.int32),
         material_names=materials.names, material_lines=materials.lines,
         material_libraries=materials.libraries)
 

@@ -179,16 +179,17 @@ def test_a_large_obj_reads_into_the_expected_counts(tmp_path):
 
 
 def test_the_fast_and_the_careful_pass_read_the_same_mesh(tmp_path):
-    from rastercli.mesh import _build_mesh, _statements_careful, _statements_fast
+    from rastercli.mesh import _build_mesh, _scan_careful
+    from rastercli.obj_scan import scan_obj
     from rastercli.scene import EMBEDDED_MESH
     from tests.models import write_blob
 
     for path in (EMBEDDED_MESH, write_blob(tmp_path / "blob.obj", rings=12, segments=16)):
-        text = path.read_text(encoding="latin-1")
-        fast = _statements_fast(text)
+        data = path.read_bytes()
+        fast = scan_obj(data)
         assert fast is not None
-        a = _build_mesh(str(path), text, *fast)
-        b = _build_mesh(str(path), text, *_statements_careful(text))
+        a = _build_mesh(str(path), fast)
+        b = _build_mesh(str(path), _scan_careful(str(path), data))
         for name in ("positions", "uvs", "normals", "triangles"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
 
