@@ -23,6 +23,7 @@ from typing import Callable
 
 import numpy as np
 
+from rastercli import file_reads
 from rastercli.errors import AssetError, MeshError, RastercliError, SceneError
 from rastercli.framing import framed_camera
 from rastercli.materials import Material, MapValue
@@ -37,6 +38,16 @@ MTL_STATEMENTS = {"diffuse": "Kd or map_Kd", "normal": "norm or map_Bump",
                   "specular": "Ks or map_Ks", "gloss": "Ns or map_Ns"}
 
 
+def content_key(*parts: bytes | memoryview) -> bytes:
+    """The SHA-256 of the parts, each preceded by its length (never joined: a copy of a big
+    mesh's bytes would cost as much memory as the mesh)."""
+    digest = hashlib.sha256()  # OpenSSL's: twice as fast as blake2b on x86 with SHA-NI
+    for part in parts:
+        digest.update(len(part).to_bytes(8, "little"))
+        digest.update(part)
+    return digest.digest()
+
+
 class ContentCache:
     """The last few values built from files, keyed by the files' contents (and, where the
     value holds paths resolved from the file's folder or its name, by that too)."""
@@ -45,8 +56,8 @@ class ContentCache:
         self._size = size
         self._items: collections.OrderedDict[bytes, object] = collections.OrderedDict()
 
-    def get(self, data: bytes, build: Callable[[], object]):
-        key = hashlib.blake2b(data, digest_size=16).digest()
+    def get(self, key: bytes, build: Callable[[], object]):
+        """The value under `key` (a content_key), built when missing."""
         if key not in self._items:
             self._items[key] = build()
             while len(self._items) > self._size:
@@ -54,18 +65,25 @@ class ContentCache:
         self._items.move_to_end(key)
         return self._items[key]
 
+    def of_file(self, path: Path, name: bytes, build: Callable[[bytes], object]):
+        """The value built from the file's bytes (and `name`); the file is not read again
+        when this command has read it and the value is here (file_reads). Raises OSError and
+        ValueError as reading does."""
+        known = file_reads.known_digest(path)
+        if known is not None and content_key(name, known) in self._items:
+            return self.get(content_key(name, known), lambda: None)
+        data, digest = file_reads.read(path)
+        return self.get(content_key(name, digest), lambda: build(data))
+
 
 _MESHES = ContentCache(8)
 _LIBRARIES = ContentCache(16)
 _IMAGES = ContentCache(32)
 
 
-def _read(key: str, path: Path, scene: Scene) -> bytes:
-    try:
-        return Path(path).read_bytes()
-    except (OSError, ValueError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise SceneError(key, f"cannot read {str(path)!r}: {reason}", scene.source) from None
+def _unreadable(key: str, path: Path, scene: Scene, exc: OSError | ValueError) -> SceneError:
+    reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    return SceneError(key, f"cannot read {str(path)!r}: {reason}", scene.source)
 
 
 def _part_key(vehicle: Vehicle, index: int) -> str:
@@ -96,9 +114,12 @@ def _with_normals(mesh: Mesh, source: str) -> Mesh:
 
 
 def _read_part(scene: Scene, index: int, part: Part) -> Mesh:
-    data = _read(f"{_part_key(scene.vehicle, index)}.mesh", part.mesh, scene)
     shown = str(part.mesh)
-    mesh = _MESHES.get(shown.encode() + b"\0" + data, lambda: parse_obj(data, shown))
+    try:
+        mesh = _MESHES.of_file(part.mesh, shown.encode(), lambda data: parse_obj(data, shown))
+    except (OSError, ValueError) as exc:
+        raise _unreadable(f"{_part_key(scene.vehicle, index)}.mesh", part.mesh, scene,
+                          exc) from None
     return _with_normals(mesh, scene.vehicle.normals)  # type: ignore[arg-type]
 
 
@@ -181,12 +202,11 @@ def _libraries(scene: Scene, index: int, part: Part, mesh: Mesh) -> dict[str, Mt
     for text, line in mesh.material_libraries:
         path = folder / text.replace("\\", "/")
         try:
-            data = path.read_bytes()
+            library = _LIBRARIES.of_file(path, str(path.resolve()).encode(),
+                                         lambda data: parse_mtl(data, path))
         except OSError as exc:
             raise MeshError(str(part.mesh), f"mtllib {text!r}: cannot read {str(path)!r}: "
                                             f"{exc.strerror or exc}", line) from None
-        library = _LIBRARIES.get(str(path.resolve()).encode() + b"\0" + data,
-                                 lambda: parse_mtl(data, path))
         for name, material in library.items():  # type: ignore[union-attr]
             found.setdefault(name, material)
     return found
@@ -217,11 +237,9 @@ def material_files(scene: Scene) -> list[Path]:
 
 def _image(value: Path, where: Callable[[str], Exception]) -> np.ndarray:
     try:
-        data = Path(value).read_bytes()
+        image = _IMAGES.of_file(value, b"", lambda data: decode_texture(data, value))
     except OSError as exc:
         raise where(f"cannot read {str(value)!r}: {exc.strerror or exc}") from None
-    try:
-        image = _IMAGES.get(data, lambda: decode_texture(data, value))
     except AssetError as exc:
         raise where(str(exc)) from None
     view = image.view()  # type: ignore[union-attr]

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Callable, Iterator
 import click
 
 from rastercli.errors import RastercliError
+from rastercli.file_reads import one_read_per_command
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
 
@@ -160,13 +161,15 @@ def _skip_numba_blas_probe() -> None:
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="rastercli")
-def main() -> None:
+@click.pass_context
+def main(ctx: click.Context) -> None:
     """rastercli: render TOML scenes with an exact software rasterizer.
 
     A scene names a camera, a vehicle mesh (OBJ) with its diffuse, normal, specular and gloss
     maps, a directional light and a shading mode; see the README for every key. Frames follow the
     render spec to the pixel and do not depend on the number of threads (NUMBA_NUM_THREADS).
     """
+    ctx.with_resource(one_read_per_command())
 
 
 @main.command()

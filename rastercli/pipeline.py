@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from rastercli import kernels
-from rastercli.assets import ContentCache, load_vehicle, resolve_scene
+from rastercli.assets import ContentCache, content_key, load_vehicle, resolve_scene
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
@@ -120,9 +120,9 @@ def _read_only_mesh(mesh: Mesh) -> Mesh:
 
 def _tangents_of(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """The mesh's tangents and handedness (read-only), from a cache keyed by its arrays."""
-    content = b"".join(np.ascontiguousarray(a).tobytes()
-                       for a in (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles))
-    return _TANGENTS.get(content, lambda: tuple(map(read_only, compute_tangents(mesh))))
+    key = content_key(*(memoryview(np.ascontiguousarray(a)).cast("B")
+                        for a in (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles)))
+    return _TANGENTS.get(key, lambda: tuple(map(read_only, compute_tangents(mesh))))
 
 
 def _available_memory() -> int | None:

@@ -23,6 +23,7 @@ from typing import Any
 
 from PIL import Image
 
+from rastercli import file_reads
 from rastercli.scene import Scene
 
 KEYWORD = "rastercli"
@@ -38,7 +39,7 @@ def _version() -> str:
 
 def _file_digest(path: Path) -> str:
     try:
-        return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        return "sha256:" + file_reads.digest(path).hex()
     except (OSError, ValueError):
         return "unreadable"  # the Renderer reports it when it needs the file
 
