@@ -6,9 +6,11 @@ line on stderr. The renderer is imported inside the commands so that `--help` st
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import importlib
 import math
+import os
 import shutil
 import sys
 import time
@@ -19,6 +21,7 @@ import click
 
 from rastercli.errors import RastercliError
 from rastercli.file_reads import one_read_per_command
+from rastercli.stages import CommandClock, process_started
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
 
@@ -128,7 +131,9 @@ def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | No
             overridden = {"mode": mode, "normal_map": normal_map}
             for what, note in notes.items():
                 if overridden[what] is None:
-                    click.echo(f"{scene_path}: {note}", err=True)
+                    # On a terminal, over the line of the loading stage (_Progress).
+                    erase = "\r\x1b[K" if sys.stderr.isatty() else ""
+                    click.echo(f"{erase}{scene_path}: {note}", err=True)
         else:
             scene = load_scene(scene_path)
         scene = override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
@@ -137,10 +142,36 @@ def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | No
         return resolve_scene(scene)
 
 
+# When the command is a process of its own (run), its clock starts with the process.
+_PROCESS_STARTED: float | None = None
+
+
 def run() -> None:
     """The `rastercli` command and `python -m rastercli`: main, in a process of its own."""
+    global _PROCESS_STARTED
+    _PROCESS_STARTED = process_started()
     _skip_numba_blas_probe()
-    main()
+    try:
+        main()
+    except SystemExit as exc:
+        status = exc.code
+    else:
+        status = 0
+    _exit_without_finalizing(status)
+
+
+def _exit_without_finalizing(status: int | str | None) -> None:
+    """End the process as SystemExit(status) would, but without Python's finalization: freeing
+    every module's objects (numba's and LLVM's among them) took 0.5-1 s after the summary line
+    on a busy 2-core host, time the summary could not count. Exit handlers still run."""
+    if status is not None and not isinstance(status, int):
+        click.echo(status, err=True)
+        status = 1
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(status or 0)
 
 
 def _skip_numba_blas_probe() -> None:
@@ -170,6 +201,13 @@ def main(ctx: click.Context) -> None:
     render spec to the pixel and do not depend on the number of threads (NUMBA_NUM_THREADS).
     """
     ctx.with_resource(one_read_per_command())
+    ctx.meta["rastercli.started"] = _PROCESS_STARTED or time.perf_counter()
+
+
+def command_clock() -> CommandClock:
+    """The clock of the command being run, started with its process (or with main)."""
+    meta = click.get_current_context().meta
+    return CommandClock(meta.get("rastercli.started", time.perf_counter()))
 
 
 @main.command()
@@ -193,6 +231,8 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     from rastercli.pipeline import Renderer, check_buffer_memory
     from rastercli.provenance import KEYWORD, frame_text, making_digest, scene_making
 
+    progress = _Progress(False, command_clock())
+    progress.stage("load", f"loading {scene_path or 'the default scene'}…")
     sheet = mode == "all"
     scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
                         texture_filter, msaa)
@@ -201,24 +241,28 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
                                  param_hint="'-o' / '--output'")
     check_output_path(out)
-    started = time.perf_counter()
     with library_errors():
         if sheet:
             check_buffer_memory(scene.render.width, scene.render.height, images=len(HANDOUT_MODES))
             renderers = [Renderer(override(scene, mode=m)) for m in HANDOUT_MODES]
+            progress.stage("render", "rendering (kernels compile on first use)…")
             image = contact_sheet([r.render(t) for r in renderers], list(HANDOUT_MODES))
             text = None
         else:
             renderers = [Renderer(scene)]
+            progress.stage("render", "rendering (kernels compile on first use)…")
             image = renderers[0].render(t)
             # As the frame at t of `animate` carries it (rastercli.provenance).
             text = {KEYWORD: frame_text(making_digest(scene_making(scene)), t)}
+        progress.stage("write", f"writing {out}…")
         write_png(out, image, text)
+    progress.close()
     height, width = image.shape[:2]
     what = "the four handout modes" if sheet else scene.shading.mode
     warn_if_never_in_view(renderers[0], [t], f"at t = {t:g} s: {out} shows only the background")
+    clock = progress.clock
     click.echo(f"wrote {out} ({width}×{height}, {what}, t = {t:g} s) "
-               f"in {time.perf_counter() - started:.2f} s")
+               f"in {clock.seconds():.2f} s ({clock.breakdown()})")
 
 
 _INIT_HEADER = """rastercli scene for {mesh}, written by `rastercli init --mesh`: every value
@@ -364,15 +408,39 @@ def positive_finite(ctx: click.Context | None, param: click.Parameter | None,
 
 
 class _Progress:
-    """click's progress bar on stderr when it is a terminal (and not --quiet): the frames this run
-    renders, the time left and frames per second; otherwise nothing."""
+    """What a terminal shows on stderr while a command runs (nothing on a pipe, nor with
+    --quiet), and the clock of the command's stages. Each stage's line replaces the one before;
+    click's bar shows the frames this run renders, the frames per second and the time left, and
+    once the last frame is in, what is still being finished."""
 
-    def __init__(self, quiet: bool):
+    def __init__(self, quiet: bool, clock: CommandClock):
         self.hidden = quiet or not sys.stderr.isatty()
+        self.clock = clock
         self.bar: click.progressbar | None = None
         self._started = 0.0
+        self._line = False  # a stage's line is on the terminal
+        self._finishing = ""
+        # An error ends the command anywhere: the terminal's line is cleared before its message.
+        click.get_current_context().call_on_close(self.close)
+
+    def _write(self, text: str) -> None:
+        sys.stderr.write(text)
+        sys.stderr.flush()
+
+    def stage(self, name: str, message: str) -> None:
+        """Begin a stage; on a terminal, its message replaces the previous stage's."""
+        self.clock.begin(name)
+        if not self.hidden:
+            # The first message starts where the cursor is, so that a bar's first \r returns
+            # to the start of that same line. \x1b[K erases what a longer message left.
+            self._write(("\r" if self._line else "") + message + "\x1b[K")
+            self._line = True
 
     def start(self, kept: int, total: int) -> None:
+        self.clock.begin("render")
+        if self._line and not self.hidden:
+            self._write("\x1b[2K")  # the bar's \r then draws on an empty line
+            self._line = False
         label = f"{kept} kept, rendering" if kept else "rendering"
         self._started = time.perf_counter()
         self.bar = click.progressbar(length=total - kept, label=label, show_pos=True,
@@ -382,21 +450,32 @@ class _Progress:
         self.bar.__enter__()
 
     def _info(self, _item: object) -> str:
-        """After the position: frames per second so far, and click's estimate of the time left."""
+        """After the position: frames per second so far, and click's estimate of the time left;
+        then what is being finished."""
         bar = self.bar
         elapsed = time.perf_counter() - self._started
         rate = bar.pos / elapsed if bar is not None and elapsed > 0 else 0.0
         left = bar.format_eta() if bar is not None and bar.eta_known else "--:--:--"
-        return f"frames  {rate:5.1f} fps  {left} left"
+        return f"frames  {rate:5.1f} fps  {left} left{self._finishing}"
 
     def frame(self, frame: int) -> None:
         if self.bar is not None:
             self.bar.update(1)
 
+    def finishing(self, what: object) -> None:
+        """Every frame is in; `what` (a file or folder) is being finished."""
+        self.clock.begin("finish")
+        if self.bar is not None:
+            self._finishing = f", finishing {what}…"
+            self.bar.render_progress()
+
     def close(self) -> None:
         if self.bar is not None:
             self.bar.__exit__(None, None, None)
             self.bar = None
+        if self._line and not self.hidden:
+            self._write("\r\x1b[K")
+            self._line = False
 
 
 @contextlib.contextmanager
@@ -493,6 +572,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         parse_output, plan_frames, video_fps
     from rastercli.animate.run import frame_channels
 
+    progress = _Progress(quiet, command_clock())
+    progress.stage("load", f"loading {scene_path or 'the default scene'}…")
     scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter, msaa)
     if turns is not None:
         scene = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
@@ -531,8 +612,6 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     except RastercliError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
 
-    progress = _Progress(quiet)
-
     def remains() -> str:
         if isinstance(target, VideoFile):
             return f"{target} was not written"
@@ -543,16 +622,20 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
     with _interruptible(progress, remains), library_errors():
         result = run_animation(scene, plan, target, resume=resume, crf=crf, scheduler=scheduler,
-                               on_start=progress.start, on_frame=progress.frame)
+                               on_start=progress.start, on_frame=progress.frame,
+                               on_finish=lambda: progress.finishing(target))
     count = len(plan.frames)
     from rastercli.pipeline import Renderer
 
+    progress.clock.begin("view check")
     with library_errors():  # the geometry alone: depth mode reads no map
         geometry = Renderer(override(result.scene, mode="depth"))
     warn_if_never_in_view(geometry, [plan.seconds_of(frame) for frame in plan.frames],
                           "in every frame: each shows only the background")
     kept = f", {result.kept} kept from before" if result.kept else ""
-    rate = f", {result.rendered / result.seconds:.1f} frames/s" if result.rendered else ""
+    clock = progress.clock
+    rendering = clock.stage_seconds("render")
+    rate = f", {result.rendered / rendering:.1f} frames/s" if result.rendered and rendering else ""
     where = f" on {scheduler}" if scheduler else ""
     vehicle = result.scene.vehicle
     turning = (f", {vehicle.turns} turn{'s' if abs(vehicle.turns) != 1 else ''} at "
@@ -562,7 +645,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         isinstance(target, VideoFile) and plan.frames.step > 1) else ""
     click.echo(f"wrote {target} ({count} frame{'s' if count != 1 else ''}{kept}, "
                f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps"
-               f"{played}{turning}) in {result.seconds:.2f} s{rate}{where}")
+               f"{played}{turning}) in {clock.seconds():.2f} s{rate}{where} ({clock.breakdown()})")
 
 
 @main.command()
@@ -616,12 +699,14 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
                                          f"have one: write .webm, .webp, .apng or .gif",
                                          param_hint="'-o' / '--output'")
     check_output_path(out)
-    progress = _Progress(quiet)
+    progress = _Progress(quiet, command_clock())
+    progress.stage("read", f"reading {frames}…")
     with _interruptible(progress, lambda: f"{out} was not written"), library_errors():
         result = encode_frames(files, out, fps, crf, on_start=progress.start,
-                               on_frame=progress.frame)
+                               on_frame=progress.frame, on_finish=lambda: progress.finishing(out))
+    clock = progress.clock
     click.echo(f"wrote {out} ({result.frames} frames, {result.width}×{result.height}, "
-               f"{result.fps:g} fps) in {result.seconds:.2f} s")
+               f"{result.fps:g} fps) in {clock.seconds():.2f} s ({clock.breakdown()})")
 
 
 DEFAULT_MAX_FLIP = 0.02

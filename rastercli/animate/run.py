@@ -46,7 +46,8 @@ def frame_channels(scene: Scene) -> int:
 def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
             resume: bool = False, crf: int | None = None, scheduler: str | None = None,
             on_start: Callable[[int, int], None] | None = None,
-            on_frame: Callable[[int], None] | None = None) -> AnimationResult:
+            on_frame: Callable[[int], None] | None = None,
+            on_finish: Callable[[], None] | None = None) -> AnimationResult:
     """Render the plan's frames of the scene (with_turns applied) into the target.
 
     Every frame file carries its provenance (rastercli.provenance). With `resume` (FrameFiles
@@ -54,7 +55,8 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     are kept; every other frame is rendered again. A video of a range with STEP k plays at
     fps / k (video_fps). `crf`: the quality of MP4 and WebM (None: the format's default).
     `scheduler`: the address of a Dask scheduler to render on. `on_start(kept, total)` is called
-    before the first frame renders, `on_frame(frame)` after each frame is written.
+    before the first frame renders, `on_frame(frame)` after each frame is written, `on_finish()`
+    after the last frame is handed to the writer, before the writer finishes the files.
     Raises RastercliError; KeyboardInterrupt leaves only complete frame files and no temporaries.
     """
     started = time.perf_counter()
@@ -98,6 +100,8 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
                 render_frames(renderer, plan, frames, writer)
             else:
                 render_frames_on_cluster(scene, making, plan, frames, writer, scheduler)
+            if on_finish is not None:
+                on_finish()
     return AnimationResult(len(frames), kept, time.perf_counter() - started, scene)
 
 
@@ -162,11 +166,13 @@ def find_sequence(files: FrameFiles) -> FrameSequence:
 def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
                   crf: int | None = None,
                   on_start: Callable[[int, int], None] | None = None,
-                  on_frame: Callable[[int], None] | None = None) -> EncodeResult:
+                  on_frame: Callable[[int], None] | None = None,
+                  on_finish: Callable[[], None] | None = None) -> EncodeResult:
     """Join a finished sequence of frame files (find_sequence) into a video at path.
 
     `fps`: the sequence's frame rate, None for the one the frames record (30 when they record
     none). A sequence of every k-th frame plays at fps / k, as `animate` writes its video.
+    The callbacks are animate's.
     """
     started = time.perf_counter()
     sequence = find_sequence(files)
@@ -198,4 +204,6 @@ def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
                                      f"{files.name_of(numbers[0])} is {width}×{height}×"
                                      f"{channels}")
             writer.add_image(frame, image)
+        if on_finish is not None:
+            on_finish()
     return EncodeResult(len(numbers), width, height, video_rate, time.perf_counter() - started)
