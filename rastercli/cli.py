@@ -645,7 +645,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         isinstance(target, VideoFile) and plan.frames.step > 1) else ""
     click.echo(f"wrote {target} ({count} frame{'s' if count != 1 else ''}{kept}, "
                f"{scene.render.width}×{scene.render.height}, {scene.shading.mode}, {fps:g} fps"
-               f"{played}{turning}) in {clock.seconds():.2f} s{rate}{where} ({clock.breakdown()})")
+               f"{played}{turning}) in {clock.seconds():.2f} s{rate} ({clock.breakdown()}){where}")
 
 
 @main.command()

@@ -9,11 +9,15 @@ from rastercli.animate.writers import Writer
 from rastercli.pipeline import Renderer
 
 
-
-def render_frames(renderer: Renderer, plan: FramePlan, frames: list[int], writer: Writer) -> None:
-    """Render frames in order on this machine; the writer encodes each while the next renders."""
+def render_frames(renderer: Renderer, plan: FramePlan, frames: list[int], writer: Writer,
+                  rendered: dict[int, np.ndarray] | None = None) -> None:
+    """Render frames in order on this machine; the writer encodes each while the next renders.
+    `rendered`: frames rendered already (a GIF's palette sample), handed over as they are."""
+    rendered = dict(rendered or {})
     for frame in frames:
-        writer.add_image(frame, render_one(renderer, plan.seconds_of(frame)))
+        image = rendered.pop(frame, None)
+        writer.add_image(frame, image if image is not None
+                         else render_one(renderer, plan.seconds_of(frame)))
 
 
 def render_one(renderer: Renderer, t: float) -> np.ndarray:

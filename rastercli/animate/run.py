@@ -13,11 +13,11 @@ import numpy as np
 
 from rastercli.animate.cluster import render_frames_on_cluster
 from rastercli.animate.plan import FramePlan, video_fps, with_turns
-from rastercli.animate.render import render_frames
+from rastercli.animate.render import render_frames, render_one
 from rastercli.animate.resume import is_made_as, remove_temporaries
 from rastercli.animate.targets import FrameFiles, VideoFile
 from rastercli.animate.writers.frames import FrameFileWriter
-from rastercli.animate.writers.video import VideoWriter, decode_png
+from rastercli.animate.writers.video import VideoWriter, decode_png, palette_sample
 from rastercli.errors import RastercliError
 from rastercli.pipeline import Renderer
 from rastercli.provenance import KEYWORD, frame_text, making_digest, parse_frame_text, \
@@ -93,16 +93,24 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     if on_start is not None:
         on_start(kept, len(plan.frames))
     if frames:
+        # A GIF's palette comes from a sample of its frames, rendered first (and not again).
+        sample = ({frame: render_one(renderer, plan.seconds_of(frame))
+                   for frame in palette_sample(frames)} if _is_gif(target) else {})
         with (FrameFileWriter(target, text_of, on_frame) if isinstance(target, FrameFiles) else
               VideoWriter(target.path, width, height, video_fps(plan), channels, crf,
-                          on_frame)) as writer:
+                          on_frame, list(sample.values()))) as writer:
             if scheduler is None:
-                render_frames(renderer, plan, frames, writer)
+                render_frames(renderer, plan, frames, writer, sample)
             else:
                 render_frames_on_cluster(scene, making, plan, frames, writer, scheduler)
             if on_finish is not None:
                 on_finish()
     return AnimationResult(len(frames), kept, time.perf_counter() - started, scene)
+
+
+def _is_gif(target: VideoFile | FrameFiles | Path) -> bool:
+    path = target.path if isinstance(target, VideoFile) else target
+    return isinstance(path, Path) and path.suffix.lower() == ".gif"
 
 
 @dataclass(frozen=True)
@@ -191,7 +199,9 @@ def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
     remove_temporaries(folder, [path.name])
     if on_start is not None:
         on_start(0, len(numbers))
-    with VideoWriter(path, width, height, video_rate, channels, crf, on_frame) as writer, \
+    sample = [load(frame) for frame in palette_sample(numbers)] if _is_gif(path) else None
+    with VideoWriter(path, width, height, video_rate, channels, crf, on_frame,
+                     sample) as writer, \
             ThreadPoolExecutor(1) as reader:
         upcoming = reader.submit(load, numbers[0])
         for index, frame in enumerate(numbers):

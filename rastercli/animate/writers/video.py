@@ -33,18 +33,29 @@ X264_PRESET = "veryfast"
 # would guess BT.601 for an untagged small video show the same colours as those that guess BT.709.
 _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
           "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
-# GIF: one palette for the whole sequence (palettegen sees every frame before paletteuse maps
-# the first), so colours do not flicker from frame to frame. Floyd–Steinberg error diffusion: it
-# only adds noise where a colour is not in the palette, so flat areas stay flat, and it hides the
-# banding of smooth shading. Measured on the default 6 s turntable at 640×480: Floyd–Steinberg
-# 1660 KiB, PSNR 55.0 dB against the frames, mean |change between frames − the frames' own|
-# 0.068; ordered (Bayer, scale 2) 2090 KiB, 34.3 dB, 0.101, with a visible
+# GIF: one palette for the whole sequence, so colours do not flicker from frame to frame, made by
+# palettegen from a sample of the frames (PALETTE_SAMPLE, spread over the sequence: all of them
+# when there are no more) before the first frame is encoded, so that paletteuse maps each frame
+# as it arrives instead of after the last. Floyd–Steinberg error diffusion: it only adds noise
+# where a colour is not in the palette, so flat areas stay flat, and it hides the banding of
+# smooth shading. Measured on the default 6 s turntable at 640×480 with a palette of every
+# frame: Floyd–Steinberg 1660 KiB, PSNR 55.0 dB against the frames, mean |change between frames
+# − the frames' own| 0.068; ordered (Bayer, scale 2) 2090 KiB, 34.3 dB, 0.101, with a visible
 # crosshatch on the flat background, since it dithers even the colours the palette holds; no
 # dithering 1568 KiB, 55.9 dB, 0.063, but bands on gradients a palette cannot cover. Pixels under
 # half opacity become the palette's transparent entry; each frame replaces the previous whole.
-_GIF_FILTERS = ("split[frames][copy];[copy]palettegen=stats_mode=full:"
-                "reserve_transparent={alpha}[palette];"
-                "[frames][palette]paletteuse=dither=floyd_steinberg:alpha_threshold=128")
+PALETTE_SAMPLE = 16
+_GIF_PALETTE = "palettegen=stats_mode=full:reserve_transparent={alpha}"
+_GIF_MAP = "paletteuse=dither=floyd_steinberg:alpha_threshold=128"
+
+
+def palette_sample(frames: list[int]) -> list[int]:
+    """The frames whose colours make a GIF's palette: PALETTE_SAMPLE of them spread evenly
+    over the sequence, first and last included (every frame of a shorter one)."""
+    if len(frames) <= PALETTE_SAMPLE:
+        return list(frames)
+    step = (len(frames) - 1) / (PALETTE_SAMPLE - 1)
+    return [frames[round(i * step)] for i in range(PALETTE_SAMPLE)]
 
 
 @dataclass(frozen=True)
@@ -71,9 +82,8 @@ class VideoFormat:
             quality = ["-lossless", "1"] if channels == 4 else ["-crf", str(crf), "-b:v", "0"]
             return ["-vf", _BT709.format(pix_fmt=pix_fmt), "-c:v", "libvpx-vp9", *quality,
                     "-row-mt", "1", "-deadline", "good", "-cpu-used", "4"]
-        if self.muxer == "gif":
-            return ["-filter_complex", _GIF_FILTERS.format(alpha=int(channels == 4)),
-                    "-c:v", "gif", "-loop", "0"]
+        if self.muxer == "gif":  # input 1 is the palette
+            return ["-filter_complex", f"[0:v][1:v]{_GIF_MAP}", "-c:v", "gif", "-loop", "0"]
         if self.muxer == "webp":
             # Lossy colour at quality 90, alpha kept exactly (libwebp's alpha is lossless).
             return ["-c:v", "libwebp_anim", "-lossless", "0", "-quality", "90", "-loop", "0"]
@@ -121,11 +131,12 @@ class VideoWriter(Writer):
     temporary, so an earlier file at `path` survives a failed run. Frames are (height, width,
     channels) uint8; in formats that need even sides, odd widths and heights are padded by
     repeating the last column or row. `on_frame(frame)` is called once a frame is handed to the
-    encoder.
+    encoder. A GIF needs `sample`, the frames of palette_sample, for its palette.
     """
 
     def __init__(self, path: Path, width: int, height: int, fps: float, channels: int = 3,
-                 crf: int | None = None, on_frame: Callable[[int], None] | None = None):
+                 crf: int | None = None, on_frame: Callable[[int], None] | None = None,
+                 sample: list[np.ndarray] | None = None):
         self.path = path
         self.width, self.height, self.channels = width, height, channels
         self._on_frame = on_frame
@@ -143,11 +154,20 @@ class VideoWriter(Writer):
                                      else (width, height))
         self._pad = ((0, video_height - height), (0, video_width - width), (0, 0))
         crf = video_format.default_crf if crf is None else crf
+        raw = ["-f", "rawvideo", "-pix_fmt", "rgba" if channels == 4 else "rgb24",
+               "-s", f"{video_width}x{video_height}"]
+        self._palette: Path | None = None
+        if video_format.muxer == "gif":
+            try:
+                self._palette = _make_palette(executable, raw, sample or [], channels, path)
+            except BaseException:
+                self._temporary.unlink(missing_ok=True)
+                raise
         command = [
             executable, "-hide_banner", "-loglevel", "error", "-y",
-            "-f", "rawvideo", "-pix_fmt", "rgba" if channels == 4 else "rgb24",
-            "-s", f"{video_width}x{video_height}", "-framerate", repr(float(fps)),
-            "-i", "pipe:0", "-an", *video_format.output_options(channels, crf),
+            *raw, "-framerate", repr(float(fps)), "-i", "pipe:0",
+            *(["-i", str(self._palette)] if self._palette is not None else []),
+            "-an", *video_format.output_options(channels, crf),
             "-f", video_format.muxer, str(self._temporary),
         ]
         # ffmpeg's messages go to an unnamed file (nothing to clean up after a crash); its own
@@ -169,6 +189,8 @@ class VideoWriter(Writer):
                 self._process.wait()
             self._log.close()
             self._temporary.unlink(missing_ok=True)
+            if self._palette is not None:
+                self._palette.unlink(missing_ok=True)
             if isinstance(exc, OSError):
                 raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
             raise
@@ -227,6 +249,8 @@ class VideoWriter(Writer):
             self.abort()
             raise
         self._log.close()
+        if self._palette is not None:
+            self._palette.unlink(missing_ok=True)
 
     def abort(self) -> None:
         """Stop ffmpeg and delete the unfinished video."""
@@ -244,5 +268,35 @@ class VideoWriter(Writer):
         except OSError:
             pass
         self._temporary.unlink(missing_ok=True)
+        if self._palette is not None:
+            self._palette.unlink(missing_ok=True)
         self._log.close()
 
+
+def _make_palette(executable: str, raw: list[str], sample: list[np.ndarray], channels: int,
+                  path: Path) -> Path:
+    """A GIF palette (a 16×16 PNG in the temporary folder) made by palettegen from the sample
+    frames, (H, W, channels) uint8 each, given to ffmpeg as `raw` says."""
+    if not sample:
+        raise ValueError("a GIF needs a sample of its frames for the palette")
+    fd, name = tempfile.mkstemp(prefix="rastercli-palette-", suffix=".png")
+    os.close(fd)
+    palette = Path(name)
+    command = [executable, "-hide_banner", "-loglevel", "error", "-y", *raw, "-i", "pipe:0",
+               "-vf", _GIF_PALETTE.format(alpha=int(channels == 4)), "-frames:v", "1",
+               str(palette)]
+    frames = b"".join(np.ascontiguousarray(frame, dtype=np.uint8).tobytes() for frame in sample)
+    try:
+        made = subprocess.run(command, input=frames, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, start_new_session=True)
+    except BaseException as exc:
+        palette.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
+        raise
+    if made.returncode != 0:
+        palette.unlink(missing_ok=True)
+        lines = made.stderr.decode("utf-8", "replace").strip().splitlines()
+        why = lines[-1] if lines else f"exit status {made.returncode}"
+        raise RastercliError(f"ffmpeg could not make the palette of {str(path)!r}: {why}")
+    return palette
