@@ -21,9 +21,9 @@ import click
 
 from rastercli.errors import RastercliError
 from rastercli.file_reads import one_read_per_command
-from rastercli.stages import CommandClock, process_started
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
+from rastercli.stages import CommandClock, process_started
 
 if TYPE_CHECKING:
     from rastercli.pipeline import Renderer
