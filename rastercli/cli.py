@@ -413,9 +413,10 @@ class _Progress:
     click's bar shows the frames this run renders, the frames per second and the time left, and
     once the last frame is in, what is still being finished."""
 
-    def __init__(self, quiet: bool, clock: CommandClock):
+    def __init__(self, quiet: bool, clock: CommandClock, frames_stage: str = "render"):
         self.hidden = quiet or not sys.stderr.isatty()
         self.clock = clock
+        self._frames_stage = frames_stage  # what the frames' bar times
         self.bar: click.progressbar | None = None
         self._started = 0.0
         self._line = False  # a stage's line is on the terminal
@@ -437,7 +438,7 @@ class _Progress:
             self._line = True
 
     def start(self, kept: int, total: int) -> None:
-        self.clock.begin("render")
+        self.clock.begin(self._frames_stage)
         if self._line and not self.hidden:
             self._write("\x1b[2K")  # the bar's \r then draws on an empty line
             self._line = False
@@ -699,7 +700,7 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
                                          f"have one: write .webm, .webp, .apng or .gif",
                                          param_hint="'-o' / '--output'")
     check_output_path(out)
-    progress = _Progress(quiet, command_clock())
+    progress = _Progress(quiet, command_clock(), frames_stage="encode")
     progress.stage("read", f"reading {frames}…")
     with _interruptible(progress, lambda: f"{out} was not written"), library_errors():
         result = encode_frames(files, out, fps, crf, on_start=progress.start,
