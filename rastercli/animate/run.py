@@ -13,11 +13,11 @@ import numpy as np
 
 from rastercli.animate.cluster import render_frames_on_cluster
 from rastercli.animate.plan import FramePlan, video_fps, with_turns
-from rastercli.animate.render import render_frames
+from rastercli.animate.render import render_frames, render_one
 from rastercli.animate.resume import is_made_as, remove_temporaries
 from rastercli.animate.targets import FrameFiles, VideoFile
 from rastercli.animate.writers.frames import FrameFileWriter
-from rastercli.animate.writers.video import VideoWriter, decode_png
+from rastercli.animate.writers.video import VideoWriter, decode_png, palette_sample
 from rastercli.errors import RastercliError
 from rastercli.pipeline import Renderer
 from rastercli.provenance import KEYWORD, frame_text, making_digest, parse_frame_text, \
@@ -46,7 +46,8 @@ def frame_channels(scene: Scene) -> int:
 def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
             resume: bool = False, crf: int | None = None, scheduler: str | None = None,
             on_start: Callable[[int, int], None] | None = None,
-            on_frame: Callable[[int], None] | None = None) -> AnimationResult:
+            on_frame: Callable[[int], None] | None = None,
+            on_finish: Callable[[], None] | None = None) -> AnimationResult:
     """Render the plan's frames of the scene (with_turns applied) into the target.
 
     Every frame file carries its provenance (rastercli.provenance). With `resume` (FrameFiles
@@ -54,7 +55,8 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     are kept; every other frame is rendered again. A video of a range with STEP k plays at
     fps / k (video_fps). `crf`: the quality of MP4 and WebM (None: the format's default).
     `scheduler`: the address of a Dask scheduler to render on. `on_start(kept, total)` is called
-    before the first frame renders, `on_frame(frame)` after each frame is written.
+    before the first frame renders, `on_frame(frame)` after each frame is written, `on_finish()`
+    after the last frame is handed to the writer, before the writer finishes the files.
     Raises RastercliError; KeyboardInterrupt leaves only complete frame files and no temporaries.
     """
     started = time.perf_counter()
@@ -91,14 +93,24 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
     if on_start is not None:
         on_start(kept, len(plan.frames))
     if frames:
+        # A GIF's palette comes from a sample of its frames, rendered first (and not again).
+        sample = ({frame: render_one(renderer, plan.seconds_of(frame))
+                   for frame in palette_sample(frames)} if _is_gif(target) else {})
         with (FrameFileWriter(target, text_of, on_frame) if isinstance(target, FrameFiles) else
               VideoWriter(target.path, width, height, video_fps(plan), channels, crf,
-                          on_frame)) as writer:
+                          on_frame, list(sample.values()))) as writer:
             if scheduler is None:
-                render_frames(renderer, plan, frames, writer)
+                render_frames(renderer, plan, frames, writer, sample)
             else:
                 render_frames_on_cluster(scene, making, plan, frames, writer, scheduler)
+            if on_finish is not None:
+                on_finish()
     return AnimationResult(len(frames), kept, time.perf_counter() - started, scene)
+
+
+def _is_gif(target: VideoFile | FrameFiles | Path) -> bool:
+    path = target.path if isinstance(target, VideoFile) else target
+    return isinstance(path, Path) and path.suffix.lower() == ".gif"
 
 
 @dataclass(frozen=True)
@@ -162,11 +174,13 @@ def find_sequence(files: FrameFiles) -> FrameSequence:
 def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
                   crf: int | None = None,
                   on_start: Callable[[int, int], None] | None = None,
-                  on_frame: Callable[[int], None] | None = None) -> EncodeResult:
+                  on_frame: Callable[[int], None] | None = None,
+                  on_finish: Callable[[], None] | None = None) -> EncodeResult:
     """Join a finished sequence of frame files (find_sequence) into a video at path.
 
     `fps`: the sequence's frame rate, None for the one the frames record (30 when they record
     none). A sequence of every k-th frame plays at fps / k, as `animate` writes its video.
+    The callbacks are animate's.
     """
     started = time.perf_counter()
     sequence = find_sequence(files)
@@ -185,7 +199,9 @@ def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
     remove_temporaries(folder, [path.name])
     if on_start is not None:
         on_start(0, len(numbers))
-    with VideoWriter(path, width, height, video_rate, channels, crf, on_frame) as writer, \
+    sample = [load(frame) for frame in palette_sample(numbers)] if _is_gif(path) else None
+    with VideoWriter(path, width, height, video_rate, channels, crf, on_frame,
+                     sample) as writer, \
             ThreadPoolExecutor(1) as reader:
         upcoming = reader.submit(load, numbers[0])
         for index, frame in enumerate(numbers):
@@ -198,4 +214,6 @@ def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
                                      f"{files.name_of(numbers[0])} is {width}×{height}×"
                                      f"{channels}")
             writer.add_image(frame, image)
+        if on_finish is not None:
+            on_finish()
     return EncodeResult(len(numbers), width, height, video_rate, time.perf_counter() - started)
