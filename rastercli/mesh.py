@@ -19,6 +19,12 @@ from rastercli.errors import MeshError
 from rastercli.kernels.obj import unique_corners
 from rastercli.obj_scan import MATERIAL_STATEMENT, Scanned, scan_obj
 
+# Files from this size on are read by the compiled scan, meshes from this many corners on are
+# deduplicated by the compiled hash table: below, numpy and the careful pass take well under a
+# second, and the first run after an install does not wait for their compile (several seconds).
+COMPILED_SCAN_BYTES = 8 * 2**20
+COMPILED_DEDUP_CORNERS = 500_000
+
 # Below this |det| a triangle's UVs are taken as degenerate: it adds nothing to the tangents.
 _UV_DET_EPSILON = 1e-12
 _LENGTH_EPSILON = 1e-12
@@ -304,7 +310,7 @@ def parse_obj(data: bytes, shown: str) -> Mesh:
     """
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
-    scanned = scan_obj(data)
+    scanned = scan_obj(data) if len(data) >= COMPILED_SCAN_BYTES else None
     if scanned is not None:
         try:
             return _build_mesh(shown, scanned)
@@ -350,6 +356,21 @@ def _corner_triangles(positions: np.ndarray, corners: np.ndarray, sizes: np.ndar
     return triangles[:, [0, 2, 1]]
 
 
+def _distinct_corners(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of corners (C, 3) int64 in order of first appearance (V, 3), and each
+    corner's row number (C,) int64."""
+    if len(corners) >= COMPILED_DEDUP_CORNERS:
+        vertex_of_corner = np.empty(len(corners), dtype=np.int64)
+        first_corner = np.empty(len(corners), dtype=np.int64)
+        count = unique_corners(corners, vertex_of_corner, first_corner)
+        return corners[first_corner[:count]], vertex_of_corner
+    _, first, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")  # sorted rows, renumbered by first appearance
+    number = np.empty(len(order), dtype=np.int64)
+    number[order] = np.arange(len(order))
+    return corners[first[order]], number[inverse.reshape(-1)]
+
+
 def _build_mesh(shown: str, scanned: Scanned) -> Mesh:
     if not len(scanned.face_sizes):
         raise MeshError(shown, "no faces")
@@ -358,10 +379,7 @@ def _build_mesh(shown: str, scanned: Scanned) -> Mesh:
 
     # Deduplicate corners by their (v, vt, vn) triple, keeping first-appearance order.
     corners = scanned.corners
-    vertex_of_corner = np.empty(len(corners), dtype=np.int64)
-    first_corner = np.empty(len(corners), dtype=np.int64)
-    vertices = corners[first_corner[:unique_corners(corners, vertex_of_corner, first_corner)]]
-    del first_corner
+    vertices, vertex_of_corner = _distinct_corners(corners)
     if (sizes == 3).all():  # triangles only: the corners in file order, winding swapped
         triangles = vertex_of_corner.reshape(-1, 3)[:, [0, 2, 1]]
     else:
