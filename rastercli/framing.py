@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from rastercli.errors import SceneError
-from rastercli.scene import Camera, Vehicle
+from rastercli.scene import Camera, Vec3, Vehicle
 
 # near and far leave this factor of room around the closest and farthest depth of the turn.
 _DEPTH_ROOM = 2.0
@@ -70,3 +70,22 @@ def framed_camera(camera: Camera, vehicle: Vehicle, positions: np.ndarray, pivot
         camera, frame=False, position=tuple(float(v) for v in position),
         target=tuple(float(v) for v in target), near=closest / _DEPTH_ROOM,
         far=farthest * _DEPTH_ROOM)
+
+
+def orbiting_camera(camera: Camera, angle: float, center: Vec3) -> Camera:
+    """The camera turned by `angle` radians about the vertical through `center`: its position
+    and the point it looks at, relative to `center`, multiplied by RotationY(angle) (render spec
+    "Spaces and matrices").
+
+    The vertical through a model's `position` is the axis the model turns about; turning the
+    camera by -a about it shows the model as turning the model by a would, except for the
+    light, which stays where it is in the world (camera.orbit)."""
+    c, s = math.cos(angle), math.sin(angle)
+    origin = np.asarray(center, dtype=np.float64)
+
+    def turned(point: Vec3) -> tuple[float, float, float]:
+        x, y, z = np.asarray(point, dtype=np.float64) - origin
+        return tuple(float(v) for v in origin + (x * c + z * s, y, -x * s + z * c))
+
+    return dataclasses.replace(camera, position=turned(camera.position),
+                               target=turned(camera.look_at))

@@ -20,6 +20,7 @@ from rastercli.assets import ContentCache, load_vehicle, resolve_scene
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
+from rastercli.framing import orbiting_camera
 from rastercli.kernels.raster import rasterize
 from rastercli.kernels.setup import ScreenTriangles, setup_triangles
 from rastercli.kernels.shade import SHADER_VARIANT, Attributes, Lighting, WorldMesh, \
@@ -221,6 +222,8 @@ class Renderer:
         camera = scene.camera
         self._view_projection = view_from_world(camera) @ clip_from_view(
             camera, self.width / self.height)
+        # camera.orbit: the model stands at its yaw, and the camera moves instead (_placement).
+        self._still = dataclasses.replace(scene.vehicle, rotate=False)
         self._guard_x = guard_band_ndc(self._screen_width)
         self._guard_y = guard_band_ndc(self._screen_height)
         self._lighting = Lighting(
@@ -287,11 +290,28 @@ class Renderer:
         beyond one and the same plane of the view volume (all nearer than the near plane, which
         includes behind the camera; all past far; all beyond one image edge): then so does every
         triangle, and the frame is the background alone."""
-        clip_from_object = world_from_object(self.scene.vehicle, t) @ self._view_projection
+        world, view_projection, _ = self._placement(t)
+        clip_from_object = world @ view_projection
         x, y, z, w = (self.mesh.positions.astype(np.float64) @ clip_from_object[:3]
                       + clip_from_object[3]).T
         return not ((z < 0).all() or (z > w).all() or (x > w).all() or (x < -w).all()
                     or (y > w).all() or (y < -w).all())
+
+    def _placement(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World (4, 4), View · Projection (4, 4) and the camera position (3,), float64, at
+        time t: with camera.orbit, the model still and the camera turned the other way about
+        the vertical through the model's position (framing.orbiting_camera), else the turning
+        model and the scene's camera."""
+        scene = self.scene
+        if not scene.camera.orbit:
+            return (world_from_object(scene.vehicle, t), self._view_projection,
+                    self._lighting.camera_position)
+        vehicle = scene.vehicle
+        camera = orbiting_camera(scene.camera, vehicle.yaw - vehicle.yaw_at(t), vehicle.position)
+        view_projection = view_from_world(camera) @ clip_from_view(camera,
+                                                                  self.width / self.height)
+        return (world_from_object(self._still, t), view_projection,
+                read_only(np.asarray(camera.position, dtype=np.float64)))
 
     def _run(self, t: float, count_coverage: bool):
         """Run every stage, once per sample; returns the image, the last pass's screen
@@ -299,8 +319,9 @@ class Renderer:
         clock = time.perf_counter
         spent = dict.fromkeys(STAGES, 0.0)
         start = clock()
-        world = world_from_object(self.scene.vehicle, t)
-        clip_from_object = world @ self._view_projection
+        world, view_projection, camera_position = self._placement(t)
+        clip_from_object = world @ view_projection
+        lighting = self._lighting._replace(camera_position=camera_position)
         mesh = self.mesh
         tangents = self._tangents if self._tangents is not None else _NO_TANGENTS
         transform_vertices(mesh.positions, mesh.normals, tangents, clip_from_object, world,
@@ -332,7 +353,7 @@ class Renderer:
                       screen.zw, BAND_ROWS, self._msaa_offsets, self._depth, self._triangle_ids,
                       coverage, visible, self._band_spans)
             after_raster = clock()
-            self._shade(order, screen, visible, image, accumulator, z_range)
+            self._shade(order, screen, visible, lighting, image, accumulator, z_range)
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
@@ -360,7 +381,7 @@ class Renderer:
             world=planes(3, self._needs_world), material=np.empty(count, np.int32),
             origin=np.empty((count, 2)))
 
-    def _shade(self, order, screen, visible, image, accumulator, z_range) -> None:
+    def _shade(self, order, screen, visible, lighting, image, accumulator, z_range) -> None:
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             if covered.any():
@@ -376,7 +397,7 @@ class Renderer:
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, attributes)
         args = (order, BAND_ROWS, self._band_spans, self._triangle_ids, attributes,
-                self._texels, self._maps, self._constants, self._lighting, self.mode,
+                self._texels, self._maps, self._constants, lighting, self.mode,
                 self._normal_map, self._filter, self.scene.render.msaa > 1, self._background,
                 self._transparent, image, accumulator)
         if self._shader is None:  # this variant's shader, for these arguments' types

@@ -193,9 +193,13 @@ class Camera:
     frame: bool = False  # true: position, target, near and far are placed to frame the vehicle
     elevation: float = 15.0  # degrees above the vehicle's centre, when framing
     margin: float = 0.1  # share of each half of the frame left free, when framing
+    # true: the model stays still and the camera goes round it, about the vertical through
+    # vehicle.position, by -rotation_speed × t (the light stays where it is in the world)
+    orbit: bool = False
 
     def __post_init__(self) -> None:
         _set(self, "frame", _boolean("camera.frame", self.frame))
+        _set(self, "orbit", _boolean("camera.orbit", self.orbit))
         elevation = _number("camera.elevation", self.elevation)
         if not -90.0 < elevation < 90.0:
             raise SceneError("camera.elevation", f"must be in (-90, 90), got {_show(elevation)}")
