@@ -4,8 +4,9 @@ A vehicle is one OBJ (`vehicle.mesh`) or several (`[[vehicle.parts]]`, each move
 Every `usemtl` name of every part is one material, in order of part and first use. A material's
 map of each kind comes from, in this order: the part's `textures`, the scene's
 `[vehicle.textures]`, the .mtl's map, the .mtl's constant (Kd, Ks, and Ns as a gloss of
-Ns / shading.shininess). Only the kinds the mode needs are looked up, and only then are .mtl files
-and images read. Whatever a needed kind lacks, for every material, is one error.
+Ns / shading.shininess), else the default of materials.DEFAULTS. Only the kinds the mode needs are
+looked up, and only then are .mtl files and images read; `material_notes` says, in one line,
+which defaults a mode takes.
 
 Also here: the scene keys that need the mesh before a frame can be set up (vehicle.pivot =
 "center", camera.frame = true) are turned into plain values by `resolve_scene`, and a bare OBJ
@@ -25,7 +26,7 @@ import numpy as np
 
 from rastercli.errors import AssetError, MeshError, RastercliError, SceneError
 from rastercli.framing import framed_camera
-from rastercli.materials import Material, MapValue
+from rastercli.materials import DEFAULTS, Material, MapValue
 from rastercli.mesh import Mesh, parse_obj, smooth_normals
 from rastercli.mtl import MtlMaterial, parse_mtl
 from rastercli.scene import TEXTURE_KINDS, Camera, Part, Scene, Textures, Vehicle, Vec3
@@ -256,18 +257,18 @@ def _label(part: Part, name: str, definition: MtlMaterial | None) -> str:
 
 def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Material]]:
     """The vehicle's merged mesh (triangle_materials set) and one Material per material slot,
-    each with an image or a constant for every kind in `kinds` and None for the others. A
-    material without a normal map has normal None, even when asked for: it is flat.
+    each with an image or a constant for every kind in `kinds` (materials.DEFAULTS where it
+    gives none) and None for the others. A material without a normal map has normal None, even
+    when asked for: it is flat.
 
-    Raises SceneError listing, per material, every other needed kind it lacks; MeshError for a bad
-    OBJ or .mtl (file and line); SceneError naming the key or .mtl line of an unreadable map.
+    Raises MeshError for a bad OBJ or .mtl (file and line); SceneError naming the key or .mtl
+    line of an unreadable map.
     """
     geometry = load_geometry(scene)
     vehicle = scene.vehicle
     pieces = vehicle.pieces()
     libraries: dict[int, dict[str, MtlMaterial]] = {}
     result: list[Material] = []
-    missing: list[tuple[str, list[str]]] = []
     for index, name in geometry.slots:
         part, mesh = pieces[index], geometry.parts[index]
         given = {**vehicle.textures.given(), **part.textures.given()}
@@ -282,16 +283,11 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
                 raise MeshError(str(part.mesh), f"usemtl {name!r}: no such material in {shown}",
                                 line)
         values: dict[str, MapValue] = {}
-        lacking = []
         for kind in kinds:
             values[kind] = _value(scene, index, part, kind, given, definition)
-            if values[kind] is None and kind != "normal":  # without a normal map: flat
-                lacking.append(kind)
-        if lacking:
-            missing.append((_label(part, name, definition), lacking))
+            if values[kind] is None:  # without a normal map: flat
+                values[kind] = DEFAULTS.get(kind)
         result.append(Material(name=name, **values))
-    if missing:
-        raise _missing_error(scene, kinds, missing)
     return geometry.mesh, result
 
 
@@ -325,19 +321,6 @@ def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Pat
     return None
 
 
-def _missing_error(scene: Scene, kinds: tuple[str, ...],
-                   missing: list[tuple[str, list[str]]]) -> SceneError:
-    mode = f"shading.mode = {scene.shading.mode!r}"
-    listed = "; ".join(f"{label} lacks {', '.join(lacking)}" for label, lacking in missing)
-    kinds_lacking = [k for k in TEXTURE_KINDS if any(k in lacking for _, lacking in missing)]
-    in_mtl = ", ".join(f"{MTL_STATEMENTS[k]}" for k in kinds_lacking)
-    how = (f"give each in the material's .mtl ({in_mtl}) or for every material in "
-           f"[vehicle.textures] as an image file or a constant (such as "
-           f"{kinds_lacking[0]} = [0.5, 0.5, 0.5])")
-    return SceneError("vehicle.textures", f"{mode} needs maps the materials lack: {listed}; "
-                                          f"{how}", scene.source)
-
-
 def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
     """Per material slot, its label and the kinds it would have in any mode (reads the OBJ
     files and .mtl files, no images). A .mtl that cannot be read gives its materials nothing,
@@ -365,9 +348,40 @@ def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
     return found
 
 
-def scene_for_mesh(path: str | Path) -> tuple[Scene, dict[str, str]]:
-    """A scene that shows one OBJ as it is: its materials, the default light, the model turning
-    about its centre, the camera framing the whole turn from 15° above.
+def material_notes(scene: Scene, kinds: tuple[str, ...]) -> list[str]:
+    """One line for the defaults (materials.DEFAULTS) that materials take for the kinds a mode
+    reads, and one when the normal map is asked for and some material has none; [] when every
+    material gives every kind. Reads the OBJ and .mtl files, no images; raises MeshError for a
+    .mtl that cannot be read when `kinds` needs one (as the Renderer would)."""
+    if not kinds:
+        return []
+    geometry = load_geometry(scene)
+    for index, (part, mesh) in enumerate(zip(scene.vehicle.pieces(), geometry.parts)):
+        _libraries(scene, index, part, mesh)
+    found = material_kinds(scene)
+    lacking = {kind: [label for label, has in found if kind not in has] for kind in kinds}
+
+    def first(kind: str) -> str:
+        more = len(lacking[kind]) - 1
+        return lacking[kind][0] + (f" and {more} more" if more else "")
+
+    effects = {"diffuse": "diffuse 0.8", "specular": "specular 0, no highlight",
+               "gloss": f"gloss 1, the exponent is shading.shininess "
+                        f"({scene.shading.shininess:g})"}
+    defaults = [f"no {MTL_STATEMENTS[kind]} in {first(kind)}: {effects[kind]}"
+                for kind in kinds if kind in effects and lacking[kind]]
+    notes = ["defaults: " + "; ".join(defaults)] if defaults else []
+    if "normal" in kinds and lacking["normal"]:
+        notes.append(f"shading.normal_map is on, but {first('normal')} has no norm or map_Bump: "
+                     f"shaded with its interpolated normals")
+    return notes
+
+
+def scene_for_mesh(path: str | Path,
+                   textures: Textures | None = None) -> tuple[Scene, dict[str, str]]:
+    """A scene that shows one OBJ as it is: its materials (under `textures`, which the command
+    line's map flags give), the default light, the model turning about its centre, the camera
+    framing the whole turn from 15° above.
 
     The mode is the richest every material can give: combined with specular and gloss, else
     diffuse, else observed area; the normal map is on when every material has one. Returns the
@@ -377,7 +391,7 @@ def scene_for_mesh(path: str | Path) -> tuple[Scene, dict[str, str]]:
     mesh_path = Path(path)
     scene = Scene(camera=Camera(frame=True),
                   vehicle=Vehicle(mesh=mesh_path, position=(0.0, 0.0, 0.0), pivot="center",
-                                  textures=Textures()),
+                                  textures=textures or Textures()),
                   name=mesh_path.stem)
     kinds = material_kinds(scene)
     lacking = {kind: [label for label, has in kinds if kind not in has] for kind in TEXTURE_KINDS}

@@ -6,8 +6,13 @@ kind an image, a constant or nothing:
   - a constant: an (r, g, b) tuple of floats, the value every sample of that map would give, in
     the map's own units (a diffuse albedo in [0, 1], a specular colour, a gloss factor that
     multiplies shading.shininess in its first component);
-  - None: the material does not give that kind; a mode that needs it is a scene error.
+  - None: the material does not give that kind.
 The normal map is an image or None (a constant normal map is the unmapped normal).
+
+A kind the mode needs that a material does not give is DEFAULTS' constant: the diffuse albedo
+and the specular colour of OpenGL's default material (0.8 grey, no highlight) and a gloss of 1,
+so that the exponent is shading.shininess. Without a normal map a material is shaded with its
+interpolated normal.
 """
 
 from __future__ import annotations
@@ -19,6 +24,9 @@ import numpy as np
 MAP_KINDS = ("diffuse", "normal", "specular", "gloss")
 
 MapValue = np.ndarray | tuple[float, float, float] | None
+
+DEFAULTS: dict[str, tuple[float, float, float]] = {
+    "diffuse": (0.8, 0.8, 0.8), "specular": (0.0, 0.0, 0.0), "gloss": (1.0, 1.0, 1.0)}
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from rastercli import SceneError, load_scene
-from rastercli.assets import load_vehicle, resolve_scene, scene_for_mesh
+from rastercli.assets import load_vehicle, material_notes, resolve_scene, scene_for_mesh
 from rastercli.errors import MeshError
+from rastercli.materials import DEFAULTS
 from rastercli.mesh import read_obj
 from rastercli.mtl import parse_mtl
 from rastercli.scene import DATA_DIR, EMBEDDED_MESH, Scene, Textures, Vehicle
@@ -121,24 +122,25 @@ def test_scene_textures_override_the_mtl_and_may_be_constants(tmp_path):
     np.testing.assert_array_equal(materials[0].diffuse, load_texture(tmp_path / "red.png"))
 
 
-def test_one_error_lists_every_kind_every_material_lacks(tmp_path):
+def test_what_a_material_lacks_takes_the_default_said_in_one_line(tmp_path):
     (tmp_path / "d.png").write_bytes((DATA_DIR / "vehicle_diffuse.png").read_bytes())
     (tmp_path / "m.mtl").write_text("newmtl a\nmap_Kd d.png\n\nnewmtl b\nKd 1 0 0\nKs 1 1 1\n")
     (tmp_path / "m.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\n"
                                     "f 1 2 3\nusemtl b\nf 1 3 2\n")
     (tmp_path / "scene.toml").write_text('vehicle.mesh = "m.obj"\n')
-    with pytest.raises(SceneError) as caught:
-        load_vehicle(load_scene(tmp_path / "scene.toml"), ("diffuse", "specular", "gloss",
-                                                           "normal"))
-    message = str(caught.value)
-    assert "\n" not in message
-    # A material without a normal map is flat, not lacking: only the other kinds are listed.
-    assert message.startswith(f"{tmp_path / 'scene.toml'}: vehicle.textures: shading.mode = "
-                              f"'combined' needs maps the materials lack: 'a' "
-                              f"({tmp_path / 'm.mtl'}:1) lacks specular, gloss; 'b' "
-                              f"({tmp_path / 'm.mtl'}:4) lacks gloss; ")
-    for hint in ("Ks or map_Ks", "Ns or map_Ns", "[vehicle.textures]"):
-        assert hint in message
+    scene = load_scene(tmp_path / "scene.toml")
+    kinds = ("diffuse", "specular", "gloss", "normal")
+    _, materials = load_vehicle(scene, kinds)
+    assert materials[0].specular == DEFAULTS["specular"] == (0.0, 0.0, 0.0)
+    assert materials[0].gloss == materials[1].gloss == DEFAULTS["gloss"] == (1.0, 1.0, 1.0)
+    assert materials[1].specular == (1.0, 1.0, 1.0) and materials[1].diffuse == (1.0, 0.0, 0.0)
+    defaults, flat = material_notes(scene, kinds)
+    # A material without a normal map is flat, not lacking: the normal map has its own line.
+    assert defaults == (f"defaults: no Ks or map_Ks in 'a' ({tmp_path / 'm.mtl'}:1): specular 0, "
+                        f"no highlight; no Ns or map_Ns in 'a' ({tmp_path / 'm.mtl'}:1) and 1 "
+                        f"more: gloss 1, the exponent is shading.shininess (25)")
+    assert flat.startswith("shading.normal_map is on, but 'a'")
+    assert material_notes(scene, ("diffuse",)) == []
 
 
 def test_a_material_without_a_normal_map_is_flat(tmp_path):
@@ -151,12 +153,13 @@ def test_a_material_without_a_normal_map_is_flat(tmp_path):
     assert materials[0].normal is None and materials[0].diffuse == (1.0, 0.0, 0.0)
 
 
-def test_a_mesh_without_mtl_lists_what_the_scene_does_not_name(tmp_path):
+def test_a_mesh_without_mtl_takes_every_default(tmp_path):
     shutil.copy(EMBEDDED_MESH, tmp_path / "car.obj")
     scene = dataclasses.replace(Scene(), vehicle=Vehicle(mesh=tmp_path / "car.obj",
                                                          textures=Textures()))
-    with pytest.raises(SceneError, match=r"car.obj lacks diffuse, specular, gloss; give each"):
-        load_vehicle(scene, ("diffuse", "specular", "gloss"))
+    _, materials = load_vehicle(scene, ("diffuse", "specular", "gloss"))
+    assert [(m.diffuse, m.specular, m.gloss) for m in materials] == \
+        [((0.8, 0.8, 0.8), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0))]
 
 
 def test_usemtl_of_a_material_no_library_defines(tmp_path):

@@ -163,18 +163,21 @@ def no_work(monkeypatch):
     monkeypatch.setattr(rastercli.bench, "measure_configurations", measured)
 
 
-def test_a_scene_without_a_map_a_mode_needs_fails_before_any_work(tmp_path, monkeypatch, no_work):
+def test_a_map_a_mode_needs_that_cannot_be_read_fails_before_any_work(tmp_path, monkeypatch,
+                                                                    no_work):
     # Observed area with the normal map off reads no map: the bench's own runs would pass, and
-    # its diffuse mode row needs a diffuse map the scene does not have.
+    # its diffuse mode row needs the diffuse map, which is no image.
     monkeypatch.chdir(tmp_path)
     write_obj(tmp_path / "tri.obj", [(-1, -1, 4), (1, -1, 4), (0, 1, 4)], [[0, 2, 1]])
+    (tmp_path / "fake.png").write_text("not a png")
     (tmp_path / "s.toml").write_text('version = 1\n[vehicle]\nmesh = "tri.obj"\n'
+                                     '[vehicle.textures]\ndiffuse = "fake.png"\n'
                                      '[shading]\nmode = "observed-area"\nnormal_map = false\n')
     result = CliRunner().invoke(main, ["bench", "s.toml", "--frames", "2", "--size", "16x16"])
     assert result.exit_code == 1, result.output
     lines = result.output.strip().splitlines()
-    assert len(lines) == 1 and "vehicle.textures: shading.mode = 'diffuse'" in lines[0] \
-        and "tri.obj lacks diffuse" in lines[0], result.output
+    assert len(lines) == 1 and "vehicle.textures.diffuse" in lines[0] \
+        and "fake.png" in lines[0], result.output
 
 
 def test_plot_without_matplotlib_fails_before_any_work(tmp_path, monkeypatch, no_work):

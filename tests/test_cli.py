@@ -81,8 +81,8 @@ def scene_file(tmp_path, text, name="scene.toml"):
      "car.obj:3: face vertex 'x' is not of the form v, v/vt, v//vn or v/vt/vn"),
     ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 3\n",
      "car.obj:3: v index 3 is out of range (2 defined in the file)"),
-    ('[vehicle]\nmesh = "car.obj"\n', "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-     "car.obj lacks diffuse, specular, gloss; give each in the material's .mtl"),
+    ('[vehicle]\nmesh = "car.obj"\n', "mtllib gone.mtl\nusemtl a\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
+     "f 1 2 3\n", "car.obj:1: mtllib 'gone.mtl': cannot read"),
     ('[vehicle.textures]\ndiffuse = "fake.png"\n', None, "not an image Pillow can read"),
 ])
 def test_bad_input_is_one_line_exit_1_and_leaves_the_output_alone(run, tmp_path, scene_text,
@@ -188,7 +188,7 @@ def square_scene(folder: Path, camera: str) -> Path:
     return scene_file(folder, '[render]\nwidth = 8\nheight = 8\ncull = "none"\n'
                               f'[camera]\n{camera}'
                               '[vehicle]\nmesh = "square.obj"\nposition = [0.0, 0.0, 0.0]\n'
-                              '[shading]\nmode = "observed-area"\n')
+                              '[shading]\nmode = "observed-area"\nnormal_map = false\n')
 
 
 @pytest.mark.parametrize("camera", OUT_OF_VIEW.values(), ids=OUT_OF_VIEW.keys())

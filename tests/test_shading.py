@@ -132,12 +132,14 @@ def test_depth_mode_spans_near_dark_to_far_white(tmp_path):
     assert (np.diff(row.astype(int)) >= 0).all()
 
 
-def test_a_map_the_mode_needs_but_the_scene_lacks_is_a_scene_error(plate):
+def test_a_map_the_mode_needs_but_the_scene_lacks_takes_its_default(plate):
     mesh, textures = plate
-    scene = tiny_scene(mesh, mode="combined", textures=dataclasses.replace(textures, gloss=None))
-    with pytest.raises(SceneError, match=r"vehicle.textures: shading.mode = 'combined' needs maps "
-                                         r"the materials lack: .*plate.obj lacks gloss; give"):
-        Renderer(scene)
+    lacking = tiny_scene(mesh, mode="combined", textures=dataclasses.replace(textures, gloss=None))
+    default = tiny_scene(mesh, mode="combined", textures=dataclasses.replace(textures,
+                                                                             gloss=(1.0, 1.0, 1.0)))
+    image = Renderer(lacking).render()
+    assert (image != 0).any()
+    np.testing.assert_array_equal(image, Renderer(default).render())
 
 
 def test_maps_the_mode_does_not_use_are_not_read(tmp_path, plate):
