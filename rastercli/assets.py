@@ -197,23 +197,49 @@ def material_files(scene: Scene) -> list[Path]:
     """Every .mtl file the vehicle's OBJs name and every map those files name, in order of part
     and statement: the files besides the scene's own whose bytes can change a frame. What cannot
     be read is left out here: the Renderer reports it, when and if the mode needs it."""
+    return [path for path, _ in _material_files(scene)]
+
+
+def _material_files(scene: Scene) -> list[tuple[Path, str]]:
+    """material_files, each with what names it ("the mtllib of car.obj:1", "a map of
+    car.mtl:4")."""
     try:
         geometry = load_geometry(scene)
     except RastercliError:
         return []
-    files: list[Path] = []
+    files: list[tuple[Path, str]] = []
     for index, (part, mesh) in enumerate(zip(scene.vehicle.pieces(), geometry.parts)):
         if not mesh.material_libraries:
             continue
         folder = Path(part.mesh).parent
-        files.extend(folder / text.replace("\\", "/") for text, _ in mesh.material_libraries)
+        files.extend((folder / text.replace("\\", "/"), f"the mtllib of {part.mesh}:{line}")
+                     for text, line in mesh.material_libraries)
         try:
             libraries = _libraries(scene, index, part, mesh)
         except RastercliError:
             continue
         for material in libraries.values():
-            files.extend(material.maps[kind] for kind in sorted(material.maps))
+            files.extend((material.maps[kind], f"a map of {material.file}:"
+                                               f"{material.map_lines[kind]}")
+                         for kind in sorted(material.maps))
     return files
+
+
+def input_files(scene: Scene) -> list[tuple[Path, str]]:
+    """Every file a render of the scene may read, each with what it is to the scene: the scene
+    file, each part's mesh, each map the scene names, the .mtl files and their maps."""
+    files: list[tuple[Path, str]] = []
+    if scene.source is not None:
+        files.append((Path(scene.source), "the scene"))
+    vehicle = scene.vehicle
+    for index, part in enumerate(vehicle.pieces()):
+        files.append((Path(part.mesh), f"the mesh of {_part_key(vehicle, index)}"
+                      if vehicle.parts else "the mesh"))
+        files.extend((value, f"the {kind} map ({_part_key(vehicle, index)}.textures.{kind})")
+                     for kind, value in part.textures.given().items() if isinstance(value, Path))
+    files.extend((value, f"the {kind} map (vehicle.textures.{kind}, or --{kind})")
+                 for kind, value in vehicle.textures.given().items() if isinstance(value, Path))
+    return files + _material_files(scene)
 
 
 def _image(value: Path, where: Callable[[str], Exception]) -> np.ndarray:

@@ -81,12 +81,63 @@ MSAA_OPTION = click.option(
          "shaded once per pixel (not with --samples > 1). Default: the scene's.")
 
 
+def parse_map(ctx: click.Context, param: click.Parameter,
+              value: str | None) -> Path | tuple[float, float, float] | None:
+    """--diffuse/--normal/--specular/--gloss: an image file, or R,G,B (or one number for all
+    three) in the map's own units, as [vehicle.textures] takes them."""
+    from rastercli.scene import Textures
+
+    if value is None:
+        return None
+    kind = param.name
+    try:
+        numbers = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        numbers = None
+    if numbers is None:
+        path = Path(value)
+        if not path.is_file():
+            raise click.BadParameter(f"{value!r} is not a file" + (
+                "" if kind == "normal" else ", nor R,G,B such as 0.8,0.2,0.2"))
+        return path
+    if kind == "normal" or len(numbers) not in (1, 3):
+        raise click.BadParameter("must be an image file" + (
+            "" if kind == "normal" else f" or R,G,B (or one number), got {value!r}"))
+    try:
+        return getattr(Textures(**{kind: numbers if len(numbers) == 3 else numbers[0]}), kind)
+    except RastercliError as exc:
+        raise click.BadParameter(str(exc).split(": ", 1)[-1]) from None
+
+
+def parse_background(ctx: click.Context, param: click.Parameter,
+                     value: str | None) -> str | tuple[float, float, float] | None:
+    """--background R,G,B (each in [0, 1]) or transparent."""
+    if value is None or value == "transparent":
+        return value
+    try:
+        rgb = tuple(float(v) for v in value.split(","))
+    except ValueError:
+        rgb = ()
+    if len(rgb) != 3 or not all(0.0 <= c <= 1.0 for c in rgb):
+        raise click.BadParameter(f"must be R,G,B with each in [0, 1], such as 0,0,1, or "
+                                 f"transparent, got {value!r}")
+    return rgb
+
+
 def scene_options(allow_all: bool) -> Callable:
     """The options every rendering command shares: the scene and the flags that override it."""
     modes = MODES + (("all",) if allow_all else ())
-    mode_help = ("Shading mode (the handout's F7)"
-                 + ("; 'all' writes the four handout modes as one labelled 2×2 sheet" if allow_all
-                    else "") + ". Default: the scene's.")
+    mode_help = ("Shading mode" + ("; 'all' writes the four modes observed-area, diffuse, "
+                                   "specular and combined as one labelled 2×2 sheet"
+                                   if allow_all else "") + ". Default: the scene's.")
+
+    def map_option(kind: str, what: str) -> Callable:
+        constant = "" if kind == "normal" else " or R,G,B (one number: all three)"
+        return click.option(f"--{kind}", kind, metavar="FILE" + ("" if kind == "normal"
+                                                                 else "|R,G,B"),
+                            callback=parse_map,
+                            help=f"The {what} of every material: an image file{constant}, "
+                                 f"before the scene's and the .mtl's.")
 
     def decorate(command: Callable) -> Callable:
         options = [
@@ -94,9 +145,10 @@ def scene_options(allow_all: bool) -> Callable:
                            type=click.Path(exists=True, dir_okay=False, path_type=Path)),
             click.option("--mode", type=click.Choice(modes), help=mode_help),
             click.option("--normal-map/--no-normal-map", default=None,
-                         help="Turn the normal map on or off (the handout's F6)."),
+                         help="Turn the normal map on or off."),
             click.option("--rotate/--no-rotate", default=None,
-                         help="Turn the vehicle's rotation on or off (the handout's F5)."),
+                         help="Turn the model's rotation (or, with --orbit, the camera's) on "
+                              "or off."),
             click.option("--size", metavar="WxH", callback=parse_size,
                          help="Image size in pixels, e.g. 1920x1080. Default: the scene's."),
             click.option("--samples", type=click.Choice(["1", "4", "16", "64"]),
@@ -106,6 +158,23 @@ def scene_options(allow_all: bool) -> Callable:
                          type=click.Choice(["nearest", "bilinear", "trilinear"]),
                          help="Texture filtering. Default: the scene's."),
             MSAA_OPTION,
+            map_option("diffuse", "diffuse map (albedo)"),
+            map_option("normal", "tangent-space normal map"),
+            map_option("specular", "specular map (colour)"),
+            map_option("gloss", "gloss map (a factor of shading.shininess)"),
+            click.option("--background", metavar="R,G,B|transparent",
+                         callback=parse_background,
+                         help="Background colour, each channel in [0, 1] as in the scene, or "
+                              "transparent (RGBA frames). Default: the scene's."),
+            click.option("--elevation", metavar="DEG", callback=finite_float,
+                         type=click.FloatRange(-90.0, 90.0, min_open=True, max_open=True),
+                         help="Frame the model's whole turn from DEG degrees above its centre "
+                              "(camera.frame = true with this camera.elevation), whatever "
+                              "camera the scene has."),
+            click.option("--orbit/--no-orbit", default=None,
+                         help="The camera goes round the still model instead of the model "
+                              "turning (camera.orbit): once per turn, at rotation_speed; the "
+                              "light stays in the world. Default: the scene's."),
         ]
         for option in reversed(options):
             command = option(command)
@@ -116,23 +185,32 @@ def scene_options(allow_all: bool) -> Callable:
 
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
-                texture_filter: str | None = None, msaa: str | None = None) -> Scene:
+                texture_filter: str | None = None, msaa: str | None = None,
+                sheet: bool = False, **model_options) -> Scene:
     """Load the scene (or the default, or a scene made for a bare .obj), apply the command-line
-    overrides, and resolve what needs the mesh (a "center" pivot, a framed camera)."""
+    overrides, resolve what needs the mesh (a "center" pivot, a framed camera), and say once on
+    stderr what the materials lack and what lies beside a bare model. `sheet`: for the four
+    modes of --mode all; model_options: the map flags, background, elevation and orbit."""
     from rastercli.assets import resolve_scene, scene_for_mesh
+    from rastercli.model_files import beside_hints, material_notes_for
+    from rastercli.scene import TEXTURE_KINDS, Textures
 
+    textures = {kind: value for kind in TEXTURE_KINDS
+                if (value := model_options.pop(kind, None)) is not None}
     with library_errors():
         if scene_path is not None and scene_path.suffix.lower() == ".obj":
-            scene, notes = scene_for_mesh(scene_path)
-            overridden = {"mode": mode, "normal_map": normal_map}
-            for what, note in notes.items():
-                if overridden[what] is None:
-                    click.echo(f"{scene_path}: {note}", err=True)
+            scene, notes = scene_for_mesh(scene_path, Textures(**textures))
+            overridden = {"mode": mode if not sheet else "all", "normal_map": normal_map}
+            said = [note for what, note in notes.items() if overridden[what] is None]
+            said += beside_hints(scene_path, scene)
         else:
-            scene = load_scene(scene_path)
+            scene, said = load_scene(scene_path), []
         scene = override(scene, mode=mode, normal_map=normal_map, rotate=rotate, size=size,
-                          samples=int(samples) if samples else None, filter=texture_filter,
-                          msaa=int(msaa) if msaa else None)
+                         samples=int(samples) if samples else None, filter=texture_filter,
+                         msaa=int(msaa) if msaa else None, textures=textures, **model_options)
+        said += material_notes_for(scene, HANDOUT_MODES if sheet else (scene.shading.mode,))
+        for note in said:
+            click.echo(f"{scene_path or 'default scene'}: {note}", err=True)
         return resolve_scene(scene)
 
 
@@ -175,36 +253,50 @@ def main() -> None:
               help="PNG file to write; missing folders are created. Default: <scene name>.png "
                    "in the current folder.")
 @click.option("--time", "t", type=float, default=0.0, show_default=True, callback=finite_float,
-              help="Time in seconds: the vehicle has turned by rotation_speed × time.")
+              help="Time in seconds: the model (or, with --orbit, the camera) has turned by "
+                   "rotation_speed × time.")
 def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
            rotate: bool | None, size: tuple[int, int] | None, samples: str | None,
-           texture_filter: str | None, msaa: str | None, output: Path | None, t: float) -> None:
+           texture_filter: str | None, msaa: str | None, output: Path | None, t: float,
+           **model_options) -> None:
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
     be a model (.obj) instead: it is shown with its .mtl materials, framed at every angle of its
     turn, in the richest mode its materials allow (`rastercli init DIR --mesh MODEL.obj` writes
-    that scene out to edit).
+    that scene out to edit). A render never replaces a file it reads, and the default output
+    name never replaces a file that rastercli did not make.
     """
-    from rastercli.output import PNG_SUFFIX, contact_sheet, write_png
+    from rastercli.assets import input_files
+    from rastercli.output import PNG_SUFFIX, check_default_replaceable, check_not_an_input, \
+        contact_sheet, write_png
     from rastercli.pipeline import Renderer, check_buffer_memory
     from rastercli.provenance import KEYWORD, frame_text, making_digest, scene_making
 
     sheet = mode == "all"
     scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
-                        texture_filter, msaa)
+                        texture_filter, msaa, sheet=sheet, **model_options)
     out = output if output is not None else Path(f"{scene.name}{PNG_SUFFIX}")
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
                                  param_hint="'-o' / '--output'")
     check_output_path(out)
+    try:
+        check_not_an_input([out], input_files(scene))
+        if output is None:
+            check_default_replaceable(out)
+    except RastercliError as exc:
+        raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
     started = time.perf_counter()
     with library_errors():
         if sheet:
             check_buffer_memory(scene.render.width, scene.render.height, images=len(HANDOUT_MODES))
-            renderers = [Renderer(override(scene, mode=m)) for m in HANDOUT_MODES]
+            scenes = [override(scene, mode=m) for m in HANDOUT_MODES]
+            renderers = [Renderer(s) for s in scenes]
             image = contact_sheet([r.render(t) for r in renderers], list(HANDOUT_MODES))
-            text = None
+            # What made the sheet: the making of each of its four frames.
+            making = {"sheet": [scene_making(s) for s in scenes]}
+            text = {KEYWORD: frame_text(making_digest(making), t)}
         else:
             renderers = [Renderer(scene)]
             image = renderers[0].render(t)
@@ -212,17 +304,10 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             text = {KEYWORD: frame_text(making_digest(scene_making(scene)), t)}
         write_png(out, image, text)
     height, width = image.shape[:2]
-    what = "the four handout modes" if sheet else scene.shading.mode
+    what = "observed-area, diffuse, specular and combined" if sheet else scene.shading.mode
     warn_if_never_in_view(renderers[0], [t], f"at t = {t:g} s: {out} shows only the background")
     click.echo(f"wrote {out} ({width}×{height}, {what}, t = {t:g} s) "
                f"in {time.perf_counter() - started:.2f} s")
-
-
-_INIT_HEADER = """rastercli scene for {mesh}, written by `rastercli init --mesh`: every value
-it decided is a key below, to pin or change. The camera frames the model's whole turn (set
-camera.frame = true and remove position, target, near and far to place it again from elevation
-and margin); pivot is the centre of the mesh's bounding box, in the OBJ file's coordinates;
-shading.mode and normal_map are the richest that every material of the .mtl can give."""
 
 
 @main.command()
@@ -250,14 +335,11 @@ def init(folder: Path, mesh_path: Path | None, force: bool) -> None:
         files = {scene_file: DEFAULT_SCENE_PATH.read_bytes()}
         files.update({folder / p.name: p.read_bytes() for p in assets})
     else:
-        from rastercli.assets import resolve_scene, scene_for_mesh
-        from rastercli.scene import scene_to_toml
+        from rastercli.model_files import init_scene_text
 
         with library_errors():
-            scene = resolve_scene(scene_for_mesh(mesh_path)[0])
-        header = _INIT_HEADER.format(mesh=mesh_path.name)
-        text = scene_to_toml(scene, folder.resolve() if folder.exists() else
-                             Path.cwd() / folder, header)
+            text = init_scene_text(mesh_path, folder.resolve() if folder.exists() else
+                                   Path.cwd() / folder)
         files = {scene_file: text.encode()}
     # The template's own files already there are left as they are; anything else of theirs is
     # the user's, and is never replaced.
@@ -438,7 +520,7 @@ _VIDEO_HELP = ("a video: .mp4 (H.264, yuv420p, no alpha), .webm (VP9, with alpha
 @click.option("--fps", type=float, default=30.0, show_default=True, callback=positive_finite,
               help="Frames per second.")
 @click.option("--turns", type=click.IntRange(-10000, 10000),
-              help="Whole turns of the vehicle over the sequence, for a seamless loop: the "
+              help="Whole turns of the model (or, with --orbit, of the camera) over the sequence, for a seamless loop: the "
                    "rotation speed becomes 2π·N·fps / frames, so the frame after the last would "
                    "be the first (negative: the other way). Replaces rotation_speed; with "
                    "--no-rotate (rotate = false) nothing turns. 0: use rotation_speed. "
@@ -472,7 +554,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             texture_filter: str | None, msaa: str | None, seconds: float, fps: float,
             turns: int | None,
             output: str | None, frame_range: str | None, resume: bool, crf: int | None,
-            scheduler: str | None, quiet: bool) -> None:
+            scheduler: str | None, quiet: bool, **model_options) -> None:
     """Render SCENE over time into a video or a sequence of PNG frames.
 
     Frame i is exactly `rastercli render --time i/fps` (with --turns or vehicle.turns, of the
@@ -490,7 +572,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         parse_output, plan_frames, video_fps
     from rastercli.animate.run import frame_channels
 
-    scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter, msaa)
+    scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter, msaa,
+                        **model_options)
     if turns is not None:
         scene = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
                                                                        turns=turns))
@@ -523,8 +606,13 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     if scheduler is not None and not scheduler.strip():
         raise click.BadParameter("must be a scheduler address like tcp://host:8786",
                                  param_hint="'--scheduler'")
+    from rastercli.assets import input_files
+    from rastercli.output import check_not_an_input
+
     try:
         check_output(target)
+        check_not_an_input([target.path] if isinstance(target, VideoFile)
+                           else [target.path_of(f) for f in plan.frames], input_files(scene))
     except RastercliError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
 
@@ -588,6 +676,10 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
     from rastercli.animate import FrameFiles, encode_frames, parse_output
     from rastercli.animate.writers.video import VIDEO_FORMATS
 
+    if any(c in frames for c in "*?["):
+        raise click.BadParameter(f"wildcards are not read, got {frames!r}: give the folder of "
+                                 f"the frames, or a pattern with #### for the frame number "
+                                 f"such as renders/car_####.png", param_hint="FRAMES")
     try:
         files = parse_output(frames, "frames")
     except ValueError as exc:
@@ -671,10 +763,9 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
     import json
 
     from rastercli.compare import FLIP_MISSING, Thresholds, compare_images, flip_available, \
-        heat_map
+        heat_map, load_still
     from rastercli.errors import AssetError
-    from rastercli.output import PNG_SUFFIX, check_writable, write_png
-    from rastercli.textures import load_texture
+    from rastercli.output import PNG_SUFFIX, check_not_an_input, check_writable, write_png
 
     flip = flip_available()
     if max_flip is not None and not flip:
@@ -683,6 +774,11 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
         max_flip = DEFAULT_MAX_FLIP
     flip_path = None
     if diff_path is not None:
+        try:
+            check_not_an_input([diff_path], [(expected_path, "EXPECTED"), (actual_path, "ACTUAL")],
+                               flag="--diff")
+        except RastercliError as exc:
+            raise click.BadParameter(str(exc), param_hint="'--diff'") from None
         if diff_path.suffix.lower() != PNG_SUFFIX:
             raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(diff_path)!r}",
                                      param_hint="'--diff'")
@@ -695,7 +791,7 @@ def compare(expected_path: Path, actual_path: Path, diff_path: Path | None, tole
     images = []
     for path, hint in ((expected_path, "'EXPECTED'"), (actual_path, "'ACTUAL'")):
         try:
-            images.append(load_texture(path))
+            images.append(load_still(path))
         except AssetError as exc:
             raise click.BadParameter(str(exc), param_hint=hint) from None
     expected, actual = images

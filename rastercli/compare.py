@@ -11,10 +11,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
-from rastercli.errors import RastercliError
+from rastercli.errors import AssetError, RastercliError
+from rastercli.textures import load_texture
+
+
+def load_still(path: Path) -> np.ndarray:
+    """An image to compare, (H, W, 3) uint8; raises AssetError for an image of several frames
+    (an animated GIF, WebP or APNG), whose first frame alone would be compared."""
+    image = load_texture(path)
+    try:
+        with Image.open(path) as opened:
+            frames = getattr(opened, "n_frames", 1)
+    except (OSError, SyntaxError, ValueError):
+        frames = 1
+    if frames > 1:
+        raise AssetError(f"{str(path)!r} is an animated image of {frames} frames: compare takes "
+                         f"one frame (save the frame to compare as a PNG)")
+    return image
 
 
 @dataclass(frozen=True)

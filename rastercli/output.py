@@ -12,6 +12,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from rastercli.errors import RastercliError
+from rastercli.provenance import has_making_record
 
 PNG_SUFFIX = ".png"
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -40,6 +41,40 @@ def check_writable(path: Path) -> None:
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise RastercliError(f"cannot write {str(path)!r}: folder {str(ancestor)!r} is not "
                              f"writable")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist: only the same name is the same file
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def other_name(path: Path) -> Path:
+    """A name to suggest instead of path: <stem>_render<suffix> beside it."""
+    return path.with_name(f"{path.stem}_render{path.suffix}")
+
+
+def check_not_an_input(outputs: list[Path], inputs: list[tuple[Path, str]],
+                       flag: str = "-o") -> None:
+    """Raise RastercliError when an output is a file the command reads (inputs: each file with
+    what it is, as assets.input_files gives them), naming both: a render never replaces its
+    own scene, mesh, .mtl or map."""
+    for path, what in inputs:
+        for output in outputs:
+            if _same_file(output, path):
+                instead = f" such as {flag} {other_name(output)}" if len(outputs) == 1 else ""
+                raise RastercliError(f"{str(output)!r} is {what}, which this command reads: "
+                                     f"write elsewhere with {flag}{instead}")
+
+
+def check_default_replaceable(path: Path) -> None:
+    """Raise RastercliError when a default output name would replace a file that rastercli did
+    not make (one without a making record): an explicit -o may, a default never does."""
+    if path.exists() and not has_making_record(path):
+        raise RastercliError(f"{str(path)!r} exists, and rastercli did not make it: pass "
+                             f"-o {other_name(path)} to write elsewhere, or -o {path} to "
+                             f"replace it")
 
 
 def temporary_file(path: Path) -> tuple[int, Path]:

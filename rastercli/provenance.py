@@ -98,6 +98,15 @@ def read_frame_text(path: Path) -> str | None:
     return text if isinstance(text, str) else None
 
 
+def has_making_record(path: Path) -> bool:
+    """Whether the file is an image that records what made it: one that rastercli wrote."""
+    try:
+        text = read_frame_text(path)
+    except (OSError, SyntaxError, ValueError):  # not an image Pillow reads: not one of ours
+        return False
+    return text is not None and parse_frame_text(text) is not None
+
+
 def parse_frame_text(text: str) -> tuple[str, float] | None:
     """(digest, t) from a chunk's text; None when it is not one that frame_text writes."""
     try:

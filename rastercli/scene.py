@@ -513,6 +513,10 @@ def parse_scene(document: dict[str, Any], base: Path, name: str) -> Scene:
             parts[table_name] = _build_camera(table)
         else:
             _check_keys(table, _keys_of(cls), table_name)
+            if table_name == "render" and table.get("background") == "transparent" \
+                    and table.get("transparent") is False:
+                raise SceneError("render.transparent", 'is false, but render.background = '
+                                                       '"transparent": remove one of the two')
             parts[table_name] = cls(**table)
     return Scene(**parts, name=name)
 
@@ -557,9 +561,12 @@ def _toml_value(value: Any, folder: Path) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
-def scene_to_toml(scene: Scene, folder: Path, header: str = "") -> str:
+def scene_to_toml(scene: Scene, folder: Path, header: str = "",
+                  commented: dict[str, dict[str, Any]] | None = None) -> str:
     """The scene as a TOML file in `folder` that loads back to the same scene: every key with its
-    value, paths relative to the folder. `header` goes first, as comment lines."""
+    value (a framing camera without the keys it places), paths relative to the folder. `header`
+    goes first, as comment lines; `commented` gives keys by table to write, after the table's
+    own, as commented-out lines."""
     lines = [f"# {line}".rstrip() for line in header.splitlines()] + [f"version = {SCENE_VERSION}"]
 
     def table(name: str, obj: Any, skip: tuple[str, ...] = ()) -> None:
@@ -568,9 +575,14 @@ def scene_to_toml(scene: Scene, folder: Path, header: str = "") -> str:
             value = getattr(obj, f.name)
             if f.name not in skip and value is not None:
                 lines.append(f"{f.name} = {_toml_value(value, folder)}")
+        lines.extend(f"# {key} = {_toml_value(value, folder)}"
+                     for key, value in (commented or {}).get(name, {}).items())
 
     for name in _TABLES:
         part = getattr(scene, name)
+        if name == "camera" and part.frame:
+            table(name, part, skip=_FRAMED_KEYS)
+            continue
         if name != "vehicle":
             table(name, part)
             continue
@@ -591,20 +603,40 @@ def scene_to_toml(scene: Scene, folder: Path, header: str = "") -> str:
 def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None = None,
              rotate: bool | None = None, size: tuple[int, int] | None = None,
              samples: int | None = None, filter: str | None = None,
-             msaa: int | None = None) -> Scene:
-    """The scene with command-line overrides applied; None leaves a value as the scene has it."""
-    shading, vehicle, render = scene.shading, scene.vehicle, scene.render
+             msaa: int | None = None, background: Vec3 | str | None = None,
+             elevation: float | None = None, orbit: bool | None = None,
+             textures: dict[str, Path | Vec3] | None = None) -> Scene:
+    """The scene with command-line overrides applied; None leaves a value as the scene has it.
+
+    background: (r, g, b) or "transparent"; elevation frames the camera from that many degrees
+    (camera.frame = true); textures: maps or constants by kind for every material of every part,
+    before anything the scene or the .mtl files give.
+    """
+    shading, vehicle, render, camera = scene.shading, scene.vehicle, scene.render, scene.camera
     if samples is not None or msaa is not None:
         render = dataclasses.replace(render, samples=render.samples if samples is None else samples,
                                      msaa=render.msaa if msaa is None else msaa)
     if filter is not None:
         render = dataclasses.replace(render, filter=filter)
+    if background is not None:
+        render = dataclasses.replace(render, background=background,
+                                     transparent=background == "transparent")
     if mode is not None:
         shading = dataclasses.replace(shading, mode=mode)
     if normal_map is not None:
         shading = dataclasses.replace(shading, normal_map=normal_map)
     if rotate is not None:
         vehicle = dataclasses.replace(vehicle, rotate=rotate)
+    if textures:
+        vehicle = dataclasses.replace(
+            vehicle, textures=dataclasses.replace(vehicle.textures, **textures),
+            parts=tuple(dataclasses.replace(part, textures=dataclasses.replace(
+                part.textures, **dict.fromkeys(textures))) for part in vehicle.parts))
     if size is not None:
         render = dataclasses.replace(render, width=size[0], height=size[1])
-    return dataclasses.replace(scene, shading=shading, vehicle=vehicle, render=render)
+    if elevation is not None:
+        camera = dataclasses.replace(camera, frame=True, elevation=elevation)
+    if orbit is not None:
+        camera = dataclasses.replace(camera, orbit=orbit)
+    return dataclasses.replace(scene, shading=shading, vehicle=vehicle, render=render,
+                               camera=camera)

@@ -46,6 +46,8 @@ def load_texture(path: str | Path) -> np.ndarray:
 
 def decode_texture(data: bytes, path: str | Path) -> np.ndarray:
     """An image file's bytes as load_texture returns them; `path` names it in errors."""
+    if not data:
+        raise AssetError(f"cannot read {str(path)!r}: the file is empty")
     try:
         with Image.open(io.BytesIO(data)) as image:
             image.load()

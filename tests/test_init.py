@@ -64,7 +64,7 @@ def test_help_says_what_force_may_overwrite(run):
     assert "never" in result.output
 
 
-def test_init_mesh_references_the_users_files_and_pins_every_decision(run, tmp_path):
+def test_init_mesh_references_the_users_files_and_writes_every_decision(run, tmp_path):
     model = write_offset_box(tmp_path / "models" / "box.obj")
     before = contents(model.parent)
     result = run("init", "work", "--mesh", model)
@@ -74,12 +74,14 @@ def test_init_mesh_references_the_users_files_and_pins_every_decision(run, tmp_p
     text = (tmp_path / "work" / "scene.toml").read_text()
     assert '"../models/box.obj"' in text
     written = load_scene(tmp_path / "work" / "scene.toml")
-    # Every decision is a plain key: nothing is left to work out from the mesh again.
-    assert resolve_scene(written) == written
+    # Every decision is a key: the pivot a point, the camera framing from its elevation and
+    # margin, which place the same camera as `render MODEL` does.
+    assert written.camera.frame and isinstance(written.vehicle.pivot, tuple)
     assert written.vehicle.mesh.resolve() == model
     direct = resolve_scene(scene_for_mesh(model)[0])
     vehicle = dataclasses.replace(written.vehicle, mesh=model)
-    assert dataclasses.replace(written, vehicle=vehicle, source=None, name=direct.name) == direct
+    assert resolve_scene(dataclasses.replace(written, vehicle=vehicle, source=None,
+                                             name=direct.name)) == direct
 
 
 def test_init_mesh_refuses_a_missing_mesh_and_an_existing_scene(run, tmp_path):

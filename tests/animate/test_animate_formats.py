@@ -180,6 +180,7 @@ def test_a_transparent_scene_has_alpha_zero_exactly_outside_the_model(scenes, tm
 
     scene_file = tmp_path / "clear.toml"
     text = scenes["vehicle"].read_text()
+    text = re.sub(r"(?m)^transparent = .*$", "", text)  # false beside it would contradict it
     scene_file.write_text(re.sub(r"(?m)^background = .*$", 'background = "transparent"', text))
     out = f"{tmp_path}/frames/" if suffix == "/" else tmp_path / f"turn{suffix}"
     result = run_cli("animate", scene_file, "--seconds", "0.2", "--fps", "20", "-o", out)
