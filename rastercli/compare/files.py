@@ -37,6 +37,11 @@ def read_image(path: Path) -> np.ndarray:
     try:
         data = Path(path).read_bytes()
         with Image.open(io.BytesIO(data)) as image:
+            frames = getattr(image, "n_frames", 1)
+            if frames > 1:
+                raise CannotCompare(f"{str(path)!r} is an animated image of {frames} frames: "
+                                    f"compare takes one frame (save the frame to compare as a "
+                                    f"PNG)")
             image.load()
             if image.mode in ("RGBA", "LA", "PA", "La", "RGBa") or "transparency" in image.info:
                 return np.ascontiguousarray(np.asarray(image.convert("RGBA"), dtype=np.uint8))
