@@ -362,5 +362,5 @@ def test_compare_never_writes_its_diff_over_an_image_it_compares(run, tmp_path):
     solid(tmp_path / "b.png", (9, 9, 9))
     before = snapshot(tmp_path)
     result = run("compare", "a.png", "b.png", "--diff", "a.png")
-    assert result.exit_code == 2 and "EXPECTED" in result.stderr, result.output
+    assert result.exit_code == 2 and "GOLDEN" in result.stderr, result.output
     assert snapshot(tmp_path) == before
