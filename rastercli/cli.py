@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Callable, Iterator
 
 import click
 
+from rastercli import kernel_cache
 from rastercli.errors import RastercliError
 from rastercli.file_reads import one_read_per_command
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
@@ -515,6 +516,11 @@ def positive_finite(ctx: click.Context | None, param: click.Parameter | None,
     return value
 
 
+# A terminal's line while the kernels compile: the first render after an install, and after a
+# change of rastercli or numba; numba's cache has them for every later run.
+COMPILING = "compiling the kernels for this machine (once: numba's cache keeps them)…"
+
+
 class _Progress:
     """What a terminal shows on stderr while a command runs (nothing on a pipe, nor with
     --quiet), and the clock of the command's stages. Each stage's line replaces the one before;
@@ -531,6 +537,7 @@ class _Progress:
         self._finishing = ""
         # An error ends the command anywhere: the terminal's line is cleared before its message.
         click.get_current_context().call_on_close(self.close)
+        kernel_cache.when_compiling(self.compiling)
 
     def _write(self, text: str) -> None:
         sys.stderr.write(text)
@@ -543,6 +550,12 @@ class _Progress:
             # The first message starts where the cursor is, so that a bar's first \r returns
             # to the start of that same line. \x1b[K erases what a longer message left.
             self._write(("\r" if self._line else "") + message + "\x1b[K")
+            self._line = True
+
+    def compiling(self) -> None:
+        """On a terminal, while the kernels compile (the first run on a machine), say so."""
+        if not self.hidden:
+            self._write(("\r" if self._line else "") + COMPILING + "\x1b[K")
             self._line = True
 
     def start(self, kept: int, total: int) -> None:
@@ -579,6 +592,7 @@ class _Progress:
             self.bar.render_progress()
 
     def close(self) -> None:
+        kernel_cache.when_compiling(None)
         if self.bar is not None:
             self.bar.__exit__(None, None, None)
             self.bar = None

@@ -45,6 +45,26 @@ LOCK_NAME = ".rastercli.lock"  # in the cache folder, beside numba's .nbi and .n
 _numba_enable_caching = Dispatcher.enable_caching
 _said: set[tuple[str, str]] = set()  # (what, folder) already said in this run
 _saving_stopped = False  # a save failed: this run saves nothing more
+_compiled = False  # a kernel was compiled in this run, not loaded from the cache
+_compile_listener: Callable[[], None] | None = None
+
+
+def when_compiling(listener: Callable[[], None] | None) -> None:
+    """Call listener (from whichever thread compiles) before the first kernel this process
+    compiles instead of loading it from the cache, or at once when one was compiled already;
+    None: no more calls. One listener at a time: the running command's."""
+    global _compile_listener
+    _compile_listener = listener
+    if _compiled and listener is not None:
+        listener()
+
+
+def _compiling() -> None:
+    global _compiled
+    if not _compiled:
+        _compiled = True
+        if _compile_listener is not None:
+            _compile_listener()
 
 
 def install() -> None:
@@ -71,13 +91,21 @@ def cache_for(py_func: Callable) -> _Cache:
         error = _write_error(wanted)
         if error is not None:
             _cannot_write(wanted.get_cache_path(), error)
-            return NullCache()
+            return _NoCache()
     try:
         return KernelCache(py_func)
     except RuntimeError as exc:  # numba found no folder it can write (caching.CacheImpl)
         in_tree = InTreeCacheLocator(py_func, source)
         _cannot_write(in_tree.get_cache_path(), _write_error(in_tree) or exc)
-        return NullCache()
+        return _NoCache()
+
+
+class _NoCache(NullCache):
+    """No cache: every kernel compiles (and says so, as a miss of KernelCache does)."""
+
+    def load_overload(self, sig, target_context):
+        _compiling()
+        return None
 
 
 class KernelCache(FunctionCache):
@@ -90,14 +118,17 @@ class KernelCache(FunctionCache):
 
     def load_overload(self, sig, target_context):
         try:
-            return super().load_overload(sig, target_context)
+            loaded = super().load_overload(sig, target_context)
         except Exception as exc:
             with contextlib.suppress(OSError):  # a folder that cannot be written says so on save
                 self._cache_file.discard(self._index_key(sig, target_context.codegen()))
             _say("damaged", self._cache_path,
                  f"the kernel cache in {self._cache_path} is damaged ({_reason(exc)}); "
                  f"rebuilding the damaged entries")
-            return None
+            loaded = None
+        if loaded is None:
+            _compiling()
+        return loaded
 
     def _load_overload(self, sig, target_context):
         """numba's, with the entry checked before its code is loaded into the process."""

@@ -172,7 +172,7 @@ def test_no_writable_folder_at_all_is_one_line_and_no_cache(monkeypatch, capsys)
     monkeypatch.setattr(numba.core.config, "CACHE_LOCATOR_CLASSES", "UserProvidedCacheLocator")
     monkeypatch.setattr(kernel_cache, "_said", set())
     for _ in range(2):
-        assert type(kernel_cache.cache_for(rasterize.py_func)).__name__ == "NullCache"
+        assert type(kernel_cache.cache_for(rasterize.py_func)).__name__ == "_NoCache"
     (line,) = capsys.readouterr().err.splitlines()
     folder = Path(rasterize.py_func.__code__.co_filename).parent / "__pycache__"
     assert line.startswith(f"warning: cannot write the kernel cache in {folder} (")

@@ -1,5 +1,6 @@
 """What a command shows while it runs and the time its summary gives (rastercli.stages, cli)."""
 
+import os
 import re
 import subprocess
 import time
@@ -7,6 +8,7 @@ import time
 import pytest
 
 from rastercli import stages
+from rastercli.cli import COMPILING
 from rastercli.stages import CommandClock
 from tests.animate.support import BIN, box_scene, run_on_a_terminal
 from tests.conftest import write_obj
@@ -91,3 +93,16 @@ def test_animate_shows_loading_then_frames_then_what_it_finishes(tmp_path):
     total, parts = parts_of(result.stdout)
     assert list(parts) == ["start-up", "load", "render", "finish", "view check"]
     assert abs(sum(parts.values()) - total) <= 0.05
+
+
+def test_a_terminal_says_when_the_kernels_compile_and_not_when_they_load(grid, tmp_path):
+    """The first run with an empty kernel cache compiles, and a terminal is told; the next run
+    loads the kernels, and is not. (On a pipe nothing is said either way: the kernel cache
+    tests check a cold render's stderr is empty.)"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "kernels"))
+    args = ["render", grid, "--size", "32x24", "-o", "g.png"]
+    cold, cold_terminal = run_on_a_terminal(args, tmp_path, env)
+    warm, warm_terminal = run_on_a_terminal(args, tmp_path, env)
+    assert cold.returncode == warm.returncode == 0
+    assert COMPILING in cold_terminal
+    assert COMPILING not in warm_terminal

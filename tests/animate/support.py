@@ -82,15 +82,17 @@ mode = "observed-area"
 
 
 
-def run_on_a_terminal(args: list, cwd: Path) -> tuple[subprocess.CompletedProcess, str]:
-    """Run rastercli with stderr on a pseudo-terminal: its result, and what the terminal got."""
+def run_on_a_terminal(args: list, cwd: Path, env: dict | None = None
+                      ) -> tuple[subprocess.CompletedProcess, str]:
+    """Run rastercli with stderr on a pseudo-terminal: its result, and what the terminal got.
+    A cold compile can keep the terminal quiet for minutes on a busy machine."""
     leader, follower = pty.openpty()
-    process = subprocess.Popen([BIN / "rastercli", *map(str, args)], cwd=cwd,
+    process = subprocess.Popen([BIN / "rastercli", *map(str, args)], cwd=cwd, env=env,
                                stdout=subprocess.PIPE, stderr=follower, text=True)
     os.close(follower)
     terminal = b""
     while True:
-        ready, _, _ = select.select([leader], [], [], 120)
+        ready, _, _ = select.select([leader], [], [], 900)
         try:
             chunk = os.read(leader, 4096) if ready else b""
         except OSError:  # EIO: the other end is closed
