@@ -265,7 +265,7 @@ class Renderer:
             materials = np.zeros(self.mesh.triangles.shape[0], np.int32)
         # Writable float64 copies of the read-only float32 uv and handedness, for the attribute
         # setup: the planes are float64 either way, and with the world positions' and normals'
-        # type they compile _set_planes once instead of twice (0.3 s of cold compile).
+        # type they compile _set_planes once instead of twice.
         handedness = (self._handedness.reshape(-1, 1).astype(np.float64)
                       if self._handedness is not None else _NO_HANDEDNESS)
         self._world_mesh = WorldMesh(

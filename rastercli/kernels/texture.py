@@ -7,8 +7,8 @@ top, and follows level k - 1 in the pool. A map of width 0 is the constant of th
 and kind.
 
 The shader reads every texel through texel_of, inlined with the address, weight and gather
-helpers into its one sampling pass: called as functions of their own, a fragment's texel took
-several calls per map, which doubled the time of the shading stage.
+helpers into its one sampling pass, so that a fragment's texel costs no call (LLVM does not
+inline them across numba's compile units).
 """
 
 import math
