@@ -29,7 +29,7 @@ from tests.conftest import REPO
 SIZE = (32, 24)
 # The kernels a render dispatches from Python (pipeline.Renderer): a warm run loads these five
 # from the cache, and a damaged one of them is found at the first call.
-DISPATCHED = ("vertex.transform_vertices", "setup.setup_triangles", "raster.rasterize",
+DISPATCHED = ("vertex.transform_vertices", "setup.setup_chunks", "raster.rasterize",
               "shade.setup_attributes", "shade.shade")
 
 

@@ -26,7 +26,6 @@ MAX_POLYGON = 9
 MAX_FAN = 6
 PLANE_ORDER = (NEAR, RIGHT, LEFT, TOP, BOTTOM)
 
-# The screen triangles, as setup_triangles returns them (shapes there).
 # The screen triangles, as setup_chunks writes them: S slots, R of them for clipped triangles.
 ScreenTriangles = namedtuple("ScreenTriangles", [
     "edges",  # (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the

@@ -77,6 +77,7 @@ yaw = 0.4
 rotation_speed = 1.3
 [shading]
 mode = "observed-area"
+normal_map = false
 """)
     return scene
 
