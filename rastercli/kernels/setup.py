@@ -235,17 +235,16 @@ def bin_triangles(screen, slots, used, height, band_rows):
     return band_start, band_triangles
 
 
-@helper(nogil=True)
+@helper(nogil=True, _nrt=False)
 def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
                  sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot,
-                 first_clip_slot, screen):
+                 first_clip_slot, screen, corners, polygon, polygon_weights, scratch,
+                 scratch_weights):
     """setup_chunks for mesh triangles first…last - 1, into the slots from first_slot on
-    (and the clip weights from first_clip_slot on); returns the first slot left unused."""
-    corners = np.empty((3, 4), np.float64)
-    polygon = np.empty((MAX_POLYGON, 4), np.float64)
-    polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
-    scratch = np.empty((MAX_POLYGON, 4), np.float64)
-    scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
+    (and the clip weights from first_clip_slot on); returns the first slot left unused. The
+    caller's scratch (corners (3, 4), polygons (MAX_POLYGON, 4) and their weights
+    (MAX_POLYGON, 3)) lets it run without reference counting: numba counted references to each
+    of screen's arrays for every triangle."""
     count = first_slot
     clip_count = first_clip_slot
     for f in range(first, last):
@@ -328,8 +327,14 @@ def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     box and bands include every pixel with a sample it may cover. Writes the slots of screen
     (ScreenTriangles) the chunks own.
     """
+    corners = np.empty((3, 4), np.float64)
+    polygon = np.empty((MAX_POLYGON, 4), np.float64)
+    polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
+    scratch = np.empty((MAX_POLYGON, 4), np.float64)
+    scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
     for k in range(share.shape[0]):
         c = share[k]
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
                                scale, sample_reach, guard_x, guard_y, cull_mode, bounds[c],
-                               bounds[c + 1], slots[c], clip_slots[c], screen) - slots[c]
+                               bounds[c + 1], slots[c], clip_slots[c], screen, corners,
+                               polygon, polygon_weights, scratch, scratch_weights) - slots[c]

@@ -640,6 +640,12 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
         color[0, i] = min(max(r / top if over else r, 0.0), 1.0)
         color[1, i] = min(max(g / top if over else g, 0.0), 1.0)
         color[2, i] = min(max(b / top if over else b, 0.0), 1.0)
+    if samples == 1:  # a pixel's one fragment is the pixel (as _store_mix would give it)
+        transparent = options.transparent
+        for i in range(count):
+            _store(image, accumulator, y, fragments.x[i], color[0, i], color[1, i], color[2, i],
+                   options, transparent)
+        return
     red = green = blue = 0.0
     covered = 0
     for i in range(count):
