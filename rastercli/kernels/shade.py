@@ -11,9 +11,10 @@ import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, \
-    KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, helper
-from rastercli.kernels.texture import texel_of
+from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, \
+    KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
+    helper
+from rastercli.kernels.texture import sample_nearest, texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -499,6 +500,10 @@ def _interpolate(y, attributes, textures, options, fragments, count):
 @helper(nogil=True, _nrt=False)
 def _sample_maps(attributes, textures, options, fragments, count):
     """Each map kind the options read (options.reads), for every fragment (texel_of)."""
+    if options.filter_mode == FILTER_NEAREST:
+        sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
+                       fragments.uv[1], fragments.texel, count)
+        return
     for kind in range(options.reads.shape[0]):
         if options.reads[kind]:
             _sample_kind(textures, kind, options.filter_mode, fragments, count)

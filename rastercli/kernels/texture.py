@@ -18,7 +18,7 @@ import numpy as np
 
 from numba import njit
 
-from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR
+from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR, helper
 
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
 Textures = namedtuple("Textures", [
@@ -174,3 +174,32 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
 
 # One texel outside the shader, from compiled code (tests): texel_of itself.
 sample_map = texel_of
+
+
+@helper(nogil=True, _nrt=False)
+def sample_nearest(textures, reads, materials, u, v, out, count):
+    """texel_of with the nearest filter for each map kind in reads (4,) bool at (u[i], v[i]),
+    i < count, of material materials[i], into out (4, 3, n) float64: the maps of a material
+    that have one size share one texel address, found once (the same texels as one by one)."""
+    texels, maps, constants = textures
+    for i in range(count):
+        material = materials[i]
+        width_found = height_found = -1
+        at = 0
+        for kind in range(4):
+            if not reads[kind]:
+                continue
+            width = maps[material, kind, MAP_WIDTH]
+            height = maps[material, kind, MAP_HEIGHT]
+            if width == 0:
+                out[kind, 0, i] = constants[material, kind, 0]
+                out[kind, 1, i] = constants[material, kind, 1]
+                out[kind, 2, i] = constants[material, kind, 2]
+                continue
+            if width != width_found or height != height_found:
+                at = _nearest_texel(width, height, u[i], v[i])
+                width_found, height_found = width, height
+            t = maps[material, kind, MAP_OFFSET] + at
+            out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]
+            out[kind, 1, i] = _UNIT_OF_BYTE[texels[t, 1]]
+            out[kind, 2, i] = _UNIT_OF_BYTE[texels[t, 2]]
