@@ -68,14 +68,34 @@ def run_parts(work: Callable[[Part], object], parts: Sequence[Part]) -> None:
         for part in parts:
             work(part)
         return
-    futures = [_executor().submit(work, part) for part in parts[1:]]
+    futures = []
     try:
+        for part in parts[1:]:
+            futures.append(_executor().submit(work, part))
         work(parts[0])
     finally:
-        errors = [future.exception() for future in futures]
+        errors = _outcomes(futures)
     for error in errors:
         if error is not None:
             raise error
+
+
+def _outcomes(futures: list) -> list[BaseException | None]:
+    """Each future's exception (None for success), once every one is done. A Ctrl-C while
+    waiting is held until then: the other threads' kernels write into this frame's arrays, and
+    leaving before they end would free the arrays under them (a crash, not an exit)."""
+    interrupted = False
+    outcomes = []
+    for future in futures:
+        while True:
+            try:
+                outcomes.append(future.exception())
+                break
+            except KeyboardInterrupt:
+                interrupted = True
+    if interrupted:
+        raise KeyboardInterrupt
+    return outcomes
 
 
 def interleaved(count: int, threads: int) -> list[np.ndarray]:

@@ -1,0 +1,40 @@
+"""The render's threads (rastercli.threads): shares, and what a Ctrl-C waits for."""
+
+import os
+import signal
+import time
+
+import pytest
+
+from rastercli.threads import run_parts
+
+
+def test_a_ctrl_c_while_waiting_ends_the_frame_only_once_every_thread_is_done():
+    """The other threads' kernels write into the frame's arrays: a KeyboardInterrupt that
+    left before they end would free the arrays under them (a crash instead of an exit)."""
+    done = []
+
+    def work(part: int) -> None:
+        if part == 1:
+            time.sleep(0.1)  # the calling thread is waiting for this part by now
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.3)
+            done.append(part)
+
+    with pytest.raises(KeyboardInterrupt):
+        run_parts(work, [0, 1])
+    assert done == [1]
+
+
+def test_an_error_in_any_part_is_raised_after_all_are_done():
+    done = []
+
+    def work(part: int) -> None:
+        if part == 0:
+            raise ValueError("part 0")
+        time.sleep(0.1)
+        done.append(part)
+
+    with pytest.raises(ValueError, match="part 0"):
+        run_parts(work, [0, 1, 2])
+    assert sorted(done) == [1, 2]
