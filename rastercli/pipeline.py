@@ -29,7 +29,7 @@ from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mesh import Mesh, compute_tangents
 from rastercli.scene import MAX_IMAGE_SIDE, RenderSettings, Scene
-from rastercli.threads import contiguous, interleaved, run_parts, thread_count
+from rastercli.threads import contiguous, ctrl_c_held, interleaved, run_parts, thread_count
 from rastercli.texture_pool import build_texture_pool
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
 
@@ -326,6 +326,11 @@ class Renderer:
                 read_only(np.asarray(camera.position, dtype=np.float64)))
 
     def _run(self, t: float, count_coverage: bool, float_color: bool = False):
+        """_run_frame, with a Ctrl-C held until the frame is done (threads.ctrl_c_held)."""
+        with ctrl_c_held():
+            return self._run_frame(t, count_coverage, float_color)
+
+    def _run_frame(self, t: float, count_coverage: bool, float_color: bool = False):
         """Run every stage, once per sample; returns the image, the mesh triangle of each of
         the last pass's screen triangles, the coverage of the last pass and the float colour
         (None unless asked for).

@@ -10,7 +10,9 @@ so no two threads write the same pixel and the output does not depend on the thr
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -96,6 +98,27 @@ def _outcomes(futures: list) -> list[BaseException | None]:
     if interrupted:
         raise KeyboardInterrupt
     return outcomes
+
+
+@contextlib.contextmanager
+def ctrl_c_held():
+    """Hold a Ctrl-C that comes while the block runs (a frame: its kernels write into arrays on
+    every thread) and raise KeyboardInterrupt once the block is done. A KeyboardInterrupt raised
+    in the middle, in a handoff to a thread or in numba's unboxing of arguments, could leave a
+    thread writing into arrays that the unwinding frees. Only in the main thread, and only when
+    SIGINT has Python's own handler."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda number, frame: caught.append(number))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def interleaved(count: int, threads: int) -> list[np.ndarray]:

@@ -4,11 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-# Test modules import these from tests.helpers; they stay importable from here for modules
-# written against the older layout.
-from tests.helpers import (REPO, load_module, screen_to_view, tiny_scene,  # noqa: F401
-                           write_obj, write_png)
-
 
 @pytest.fixture(scope="session")
 def default_scene():

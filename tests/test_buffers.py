@@ -13,7 +13,7 @@ from rastercli.buffers import interpolated
 from rastercli.cli import main
 from rastercli.scene import override
 from rastercli.transforms import clip_from_view, view_from_world, world_from_object
-from tests.conftest import tiny_scene, write_obj
+from tests.helpers import tiny_scene, write_obj
 from tests.reference_renderer import render_reference_buffers
 
 SIZE = (160, 120)

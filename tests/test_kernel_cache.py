@@ -24,7 +24,7 @@ from PIL import Image
 from rastercli import Renderer, kernel_cache, load_scene
 from rastercli.kernels.raster import rasterize
 from rastercli.scene import override
-from tests.conftest import REPO
+from tests.helpers import REPO
 
 SIZE = (32, 24)
 # The kernels a render dispatches from Python (pipeline.Renderer): a warm run loads these five

@@ -11,7 +11,7 @@ from rastercli import stages
 from rastercli.cli import COMPILING
 from rastercli.stages import CommandClock
 from tests.animate.support import BIN, box_scene, run_on_a_terminal
-from tests.conftest import write_obj
+from tests.helpers import write_obj
 
 SUMMARY_PARTS = re.compile(r" in (\d+\.\d\d) s.* \(((?:[a-z -]+ \d+\.\d\d(?:, )?)+)\)")
 

@@ -6,7 +6,7 @@ The output is a pure function of this file (fixed seeds, no clock), so a second 
 byte-identical files; tests/test_hard_cases.py checks that the committed files are what it writes,
 and reads the few facts a test needs (texel truths, horizon geometry) from here.
 
-Most scenes use the 90° camera of tests/conftest.py at the origin looking +z on a square image, so
+Most scenes use the 90° camera of tests/helpers.py at the origin looking +z on a square image, so
 a vertex is placed in screen pixels: every such vertex lies on the 1/256-pixel grid (many exactly on
 pixel centres or pixel edges) at a dyadic depth, where its float32 position projects to exactly
 that sub-pixel point. The watertight meshes are checked here to be partitions of a convex region
@@ -30,7 +30,7 @@ REPO = HERE.parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from tests.conftest import screen_to_view, write_obj  # noqa: E402
+from tests.helpers import screen_to_view, write_obj  # noqa: E402
 
 SUBPIXEL = 256  # the renderer's sub-pixel grid (rastercli.fixedpoint); here only to place vertices
 SIZE = 64  # the square image of the screen-placed scenes
