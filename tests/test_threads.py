@@ -38,3 +38,16 @@ def test_an_error_in_any_part_is_raised_after_all_are_done():
     with pytest.raises(ValueError, match="part 0"):
         run_parts(work, [0, 1, 2])
     assert sorted(done) == [1, 2]
+
+
+def test_a_ctrl_c_during_a_frame_is_raised_when_the_frame_is_done():
+    from rastercli.threads import ctrl_c_held
+
+    reached = []
+    with pytest.raises(KeyboardInterrupt):
+        with ctrl_c_held():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # without the hold, the interrupt is raised here
+            reached.append(True)
+    assert reached == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
