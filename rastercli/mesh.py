@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from rastercli.errors import MeshError
+from rastercli.polygons import triangulate_faces
 
 # Below this |det| a triangle's UVs are taken as degenerate: it adds nothing to the tangents.
 _UV_DET_EPSILON = 1e-12
@@ -324,12 +325,9 @@ def _build_mesh(shown: str, text: str, rows: dict[str, list[list[str]]],
     corners, sizes = _parse_faces(shown, rows["f"], lines["f"],
                                   np.asarray(counts_before, dtype=np.int64), totals)
 
-    # Fan each polygon (0, i, i+1), then swap the winding to (0, 2, 1) for left-handed space.
-    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
+    # Ear-clip each polygon, then swap the winding to (0, 2, 1) for left-handed space.
+    corner_triangles = triangulate_faces(positions[corners[:, 0]], sizes, shown)[:, [0, 2, 1]]
     fan_sizes = sizes - 2
-    first = np.repeat(starts, fan_sizes)
-    step = np.arange(int(fan_sizes.sum())) - np.repeat(np.cumsum(fan_sizes) - fan_sizes, fan_sizes)
-    corner_triangles = np.stack([first, first + step + 2, first + step + 1], axis=1)
 
     # Deduplicate corners by their (v, vt, vn) triple, keeping first-appearance order.
     unique, first_index, inverse = np.unique(corners, axis=0, return_index=True, return_inverse=True)
