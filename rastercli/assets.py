@@ -1,9 +1,10 @@
 """The vehicle's files to what the renderer draws: one merged Mesh and its list of Materials.
 
-A vehicle is one OBJ (`vehicle.mesh`) or several (`[[vehicle.parts]]`, each moved by its offset).
-Every `usemtl` name of every part is one material, in order of part and first use. A material's
-map of each kind comes from, in this order: the part's `textures`, the scene's
-`[vehicle.textures]`, the .mtl's map, the .mtl's constant (Kd, Ks, and Ns as a gloss of
+A vehicle is one model file (`vehicle.mesh`: OBJ, glTF, STL or PLY, by extension) or several
+(`[[vehicle.parts]]`, each moved by its offset). Every `usemtl` name of every OBJ part, and every
+material a glTF part uses, is one material, in order of part and first use. A material's map of
+each kind comes from, in this order: the part's `textures`, the scene's `[vehicle.textures]`, the
+glTF material, the .mtl's map, the .mtl's constant (Kd, Ks, and Ns as a gloss of
 Ns / shading.shininess). Only the kinds the mode needs are looked up, and only then are .mtl files
 and images read. Whatever a needed kind lacks, for every material, is one error.
 
@@ -25,9 +26,11 @@ import numpy as np
 
 from rastercli.errors import AssetError, MeshError, RastercliError, SceneError
 from rastercli.framing import framed_camera
-from rastercli.materials import Material, MapValue
-from rastercli.mesh import Mesh, parse_obj, smooth_normals
+from rastercli.materials import MAP_KINDS, Material, MapValue
+from rastercli.mesh import Mesh, smooth_normals
+from rastercli.model_files import Model, parse_model
 from rastercli.mtl import MtlMaterial, parse_mtl
+from rastercli.notices import say_once
 from rastercli.scene import TEXTURE_KINDS, Camera, Part, Scene, Textures, Vehicle, Vec3
 from rastercli.textures import decode_texture
 from rastercli.transforms import pivot_in_object
@@ -72,49 +75,60 @@ def _part_key(vehicle: Vehicle, index: int) -> str:
     return f"vehicle.parts[{index}]" if vehicle.parts else "vehicle"
 
 
-def _with_normals(mesh: Mesh, source: str) -> Mesh:
-    """The mesh with its normals as vehicle.normals asks: "file" keeps them; "smooth" recomputes
+def _with_normals(model: Model, source: str) -> Model:
+    """The model with its normals as vehicle.normals asks: "file" keeps them; "smooth" recomputes
     them area-weighted per distinct position (welding any seams the file has); "flat" gives each
-    triangle its own three vertices and its face normal."""
+    triangle its own three vertices and its face normal (and their tangents and colours)."""
+    mesh = model.mesh
     if source == "file":
-        return mesh
+        return model
     positions = mesh.positions.astype(np.float64)
     if source == "smooth":
         unique, index = np.unique(positions, axis=0, return_inverse=True)
         normals = smooth_normals(positions, mesh.triangles, index.reshape(-1), len(unique))
-        return dataclasses.replace(mesh, normals=np.ascontiguousarray(normals, dtype=np.float32))
+        return dataclasses.replace(model, mesh=dataclasses.replace(
+            mesh, normals=np.ascontiguousarray(normals, dtype=np.float32)))
     corners = mesh.triangles.reshape(-1)
     p0, p1, p2 = (positions[mesh.triangles[:, k]] for k in range(3))
     face = np.cross(p1 - p0, p2 - p0)
     length = np.linalg.norm(face, axis=1, keepdims=True)
     face = np.where(length > 0.0, face / np.where(length > 0.0, length, 1.0), 0.0)
-    return dataclasses.replace(
+    flat = dataclasses.replace(
         mesh, positions=np.ascontiguousarray(mesh.positions[corners]),
         uvs=np.ascontiguousarray(mesh.uvs[corners]),
         normals=np.ascontiguousarray(np.repeat(face, 3, axis=0), dtype=np.float32),
         triangles=np.arange(len(corners), dtype=np.int32).reshape(-1, 3))
+    return dataclasses.replace(
+        model, mesh=flat,
+        tangents=None if model.tangents is None else np.ascontiguousarray(model.tangents[corners]),
+        colors=None if model.colors is None else np.ascontiguousarray(model.colors[corners]))
 
 
-def _read_part(scene: Scene, index: int, part: Part) -> Mesh:
+def _read_model(scene: Scene, index: int, part: Part) -> Model:
     data = _read(f"{_part_key(scene.vehicle, index)}.mesh", part.mesh, scene)
     shown = str(part.mesh)
-    mesh = _MESHES.get(shown.encode() + b"\0" + data, lambda: parse_obj(data, shown))
-    return _with_normals(mesh, scene.vehicle.normals)  # type: ignore[arg-type]
+    # The folder is in the key: a .gltf's buffers and images are found beside it.
+    key = str(Path(part.mesh).resolve()).encode() + b"\0" + shown.encode() + b"\0" + data
+    model = _MESHES.get(key, lambda: parse_model(data, part.mesh, shown))
+    return _with_normals(model, scene.vehicle.normals)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
 class Geometry:
     """The merged mesh of every part, with triangle_materials indexing `slots`: one
-    (part index, usemtl name) per material, in order of part and first use."""
+    (part index, material name) per material, in order of part and first use; `models` holds
+    what each part's file gives beyond its mesh (a glTF file's materials)."""
 
     mesh: Mesh
     slots: list[tuple[int, str]]
     parts: list[Mesh]
+    models: list[Model]
 
 
 def load_geometry(scene: Scene) -> Geometry:
-    """Read every part's OBJ, apply vehicle.normals and each part's offset, and merge them."""
-    meshes = [_read_part(scene, i, part) for i, part in enumerate(scene.vehicle.pieces())]
+    """Read every part's model, apply vehicle.normals and each part's offset, and merge them."""
+    models = [_read_model(scene, i, part) for i, part in enumerate(scene.vehicle.pieces())]
+    meshes = [model.mesh for model in models]
     slots: list[tuple[int, str]] = []
     positions, uvs, normals, triangles, materials = [], [], [], [], []
     vertex_base = 0
@@ -136,7 +150,7 @@ def load_geometry(scene: Scene) -> Geometry:
         # One mesh where it stands: its own arrays, as the file gave them.
         return Geometry(dataclasses.replace(
             first, triangle_materials=np.ascontiguousarray(materials[0], dtype=np.int32),
-            material_names=tuple(name for _, name in slots)), slots, meshes)
+            material_names=tuple(name for _, name in slots)), slots, meshes, models)
     merged = Mesh(
         positions=np.ascontiguousarray(np.concatenate(positions), dtype=np.float32),
         uvs=np.ascontiguousarray(np.concatenate(uvs), dtype=np.float32),
@@ -145,7 +159,7 @@ def load_geometry(scene: Scene) -> Geometry:
         source=", ".join(m.source for m in meshes),
         triangle_materials=np.ascontiguousarray(np.concatenate(materials), dtype=np.int32),
         material_names=tuple(name for _, name in slots))
-    return Geometry(merged, slots, meshes)
+    return Geometry(merged, slots, meshes, models)
 
 
 def mesh_center(mesh: Mesh) -> np.ndarray:
@@ -202,6 +216,7 @@ def material_files(scene: Scene) -> list[Path]:
         return []
     files: list[Path] = []
     for index, (part, mesh) in enumerate(zip(scene.vehicle.pieces(), geometry.parts)):
+        files.extend(geometry.models[index].files)
         if not mesh.material_libraries:
             continue
         folder = Path(part.mesh).parent
@@ -233,15 +248,16 @@ def _is_gray(image: np.ndarray) -> bool:
     return bool((image == image[:, :, :1]).all())
 
 
-def _gloss_of_exponent(scene: Scene, exponent: float, material: MtlMaterial) -> Vec3:
-    """Ns is the Phong exponent itself; the renderer's exponent is gloss × shininess."""
+def _gloss_of_exponent(scene: Scene, exponent: float, name: str, where: object) -> Vec3:
+    """Ns (or a glTF roughness's exponent) is the Phong exponent itself; the renderer's exponent
+    is gloss × shininess."""
     shininess = scene.shading.shininess
     if shininess == 0.0:
         if exponent == 0.0:
             return (0.0, 0.0, 0.0)
-        raise SceneError("shading.shininess", f"is 0, so the Ns {exponent:g} of material "
-                                              f"{material.name!r} ({material.file}:"
-                                              f"{material.line}) cannot be reached", scene.source)
+        raise SceneError("shading.shininess", f"is 0, so the exponent {exponent:g} of material "
+                                              f"{name!r} ({where}) cannot be reached",
+                         scene.source)
     gloss = exponent / shininess
     return (gloss, gloss, gloss)
 
@@ -268,9 +284,13 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
     libraries: dict[int, dict[str, MtlMaterial]] = {}
     result: list[Material] = []
     missing: list[tuple[str, list[str]]] = []
-    for index, name in geometry.slots:
+    for slot, (index, name) in enumerate(geometry.slots):
         part, mesh = pieces[index], geometry.parts[index]
         given = {**vehicle.textures.given(), **part.textures.given()}
+        embedded = _embedded(geometry, slot)
+        if embedded is not None:
+            result.append(_embedded_material(scene, index, part, kinds, given, embedded))
+            continue
         definition = None
         if any(kind not in given for kind in kinds) and mesh.material_libraries:
             if index not in libraries:
@@ -289,10 +309,86 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
                 lacking.append(kind)
         if lacking:
             missing.append((_label(part, name, definition), lacking))
-        result.append(Material(name=name, **values))
+        result.append(Material(name=name, **values, **_mtl_alpha(definition)))
     if missing:
         raise _missing_error(scene, kinds, missing)
+    _say_what_is_not_applied(result, geometry)
     return geometry.mesh, result
+
+
+def _embedded(geometry: Geometry, slot: int) -> Material | None:
+    """The file's own material (glTF) of a material slot, or None (an OBJ's usemtl name)."""
+    index = geometry.slots[slot][0]
+    materials = geometry.models[index].materials
+    if materials is None:
+        return None
+    first = next(i for i, (part, _) in enumerate(geometry.slots) if part == index)
+    return materials[slot - first]
+
+
+def _embedded_material(scene: Scene, index: int, part: Part, kinds: tuple[str, ...],
+                       given: dict[str, Path | Vec3], material: Material) -> Material:
+    """A glTF material with the scene's textures in place of its own, and only `kinds` kept.
+    Its gloss is its exponent over shading.shininess (render spec: the scene's shininess does
+    not apply to glTF materials); a per-texel exponent stands as its median for now."""
+    values: dict[str, MapValue] = {}
+    for kind in MAP_KINDS:
+        if kind not in kinds:
+            values[kind] = None
+        elif kind in given:
+            values[kind] = _value(scene, index, part, kind, given, None)
+        elif kind == "gloss":
+            exponent = material.exponent
+            typical = float(np.median(exponent)) if isinstance(exponent, np.ndarray) else exponent
+            values[kind] = _gloss_of_exponent(scene, float(typical or 0.0), material.name,
+                                              part.mesh)
+        else:
+            values[kind] = material.map_of(kind)
+    return dataclasses.replace(material, **values)
+
+
+def _mtl_alpha(definition: MtlMaterial | None) -> dict[str, object]:
+    """MTL d < 1 or map_d as the render spec reads them: BLEND with that alpha."""
+    if definition is None or (definition.alpha_map is None and
+                              (definition.alpha is None or definition.alpha >= 1.0)):
+        return {}
+    if definition.alpha_map is not None:
+        line = definition.map_lines["alpha"]
+        image = _image(definition.alpha_map, lambda message: MeshError(definition.file,
+                                                                       message, line))
+        scale = 1.0 if definition.alpha is None else definition.alpha
+        alpha = np.rint(image[:, :, 0] * scale).astype(np.uint8)
+        return {"alpha_mode": "BLEND", "alpha": alpha}
+    return {"alpha_mode": "BLEND", "alpha": float(definition.alpha)}  # type: ignore[arg-type]
+
+
+def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> None:
+    """One line on stderr per model file for what its materials give that frames do not show
+    yet (render spec, "glTF 2.0, STL and PLY, as read")."""
+    by_source: dict[str, set[str]] = {}
+    for material, (index, _) in zip(materials, geometry.slots):
+        found = by_source.setdefault(geometry.parts[index].source, set())
+        if material.alpha_mode != "OPAQUE":
+            found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
+                      is not None else "MTL d/map_d transparency")
+        if material.double_sided:
+            found.add("doubleSided")
+        if material.emissive is not None:
+            found.add("emissive")
+        if isinstance(material.exponent, np.ndarray) and material.gloss is not None:
+            found.add("per-texel roughness (its median is used)")
+        if material.normal_scale != 1.0 and material.normal is not None:
+            found.add("normal texture scale")
+    for index, model in enumerate(geometry.models):
+        if model.colors is not None:
+            by_source.setdefault(geometry.parts[index].source, set()).add("vertex colours")
+        if model.tangents is not None:
+            by_source.setdefault(geometry.parts[index].source, set()).add(
+                "the file's tangents (the render spec's are computed)")
+    for source, found in by_source.items():
+        if found:
+            say_once(f"{source}: not applied yet, drawn opaque and single-sided: "
+                     f"{', '.join(sorted(found))}")
 
 
 def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Path | Vec3],
@@ -321,7 +417,8 @@ def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Pat
     if kind in definition.colours:
         return definition.colours[kind]
     if kind == "gloss" and definition.exponent is not None:
-        return _gloss_of_exponent(scene, definition.exponent, definition)
+        return _gloss_of_exponent(scene, definition.exponent, definition.name,
+                                  f"{definition.file}:{definition.line}")
     return None
 
 
@@ -347,8 +444,15 @@ def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
     libraries: dict[int, dict[str, MtlMaterial]] = {}
     unreadable: dict[int, str] = {}
     found = []
-    for index, name in geometry.slots:
+    for slot, (index, name) in enumerate(geometry.slots):
         part, mesh = pieces[index], geometry.parts[index]
+        embedded = _embedded(geometry, slot)
+        if embedded is not None:
+            kinds = {"diffuse", "specular", "gloss"} | ({"normal"} if embedded.normal is not None
+                                                        else set())
+            given = set(scene.vehicle.textures.given()) | set(part.textures.given())
+            found.append((f"{name!r} of {part.mesh}", kinds | given))
+            continue
         if index not in libraries:
             try:
                 libraries[index] = _libraries(scene, index, part, mesh)
@@ -399,6 +503,8 @@ def scene_for_mesh(path: str | Path) -> tuple[Scene, dict[str, str]]:
         notes["mode"] = f"observed-area mode: no Kd or map_Kd in {first('diffuse')}"
     normal_map = not lacking["normal"]
     if not normal_map:
-        notes["normal_map"] = f"normal map off: no norm or map_Bump in {first('normal')}"
+        how = "normalTexture" if mesh_path.suffix.lower() in (".gltf", ".glb") else \
+            "norm or map_Bump"
+        notes["normal_map"] = f"normal map off: no {how} in {first('normal')}"
     shading = dataclasses.replace(scene.shading, mode=mode, normal_map=normal_map)
     return dataclasses.replace(scene, shading=shading), notes

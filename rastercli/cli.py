@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Callable, Iterator
 
 import click
 
-from rastercli.errors import RastercliError
+from rastercli.errors import RastercliError, SceneError
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
 
@@ -117,12 +117,16 @@ def scene_options(allow_all: bool) -> Callable:
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
                 texture_filter: str | None = None, msaa: str | None = None) -> Scene:
-    """Load the scene (or the default, or a scene made for a bare .obj), apply the command-line
-    overrides, and resolve what needs the mesh (a "center" pivot, a framed camera)."""
+    """Load the scene (or the default, or a scene made for a bare model file), apply the
+    command-line overrides, and resolve what needs the mesh (a "center" pivot, a framed camera)."""
     from rastercli.assets import resolve_scene, scene_for_mesh
+    from rastercli.model_files import is_model_file, unsupported
 
     with library_errors():
-        if scene_path is not None and scene_path.suffix.lower() == ".obj":
+        if scene_path is not None and not is_model_file(scene_path) \
+                and scene_path.suffix.lower() not in ("", ".toml"):
+            raise SceneError(None, unsupported(scene_path), scene_path)
+        if scene_path is not None and is_model_file(scene_path):
             scene, notes = scene_for_mesh(scene_path)
             overridden = {"mode": mode, "normal_map": normal_map}
             for what, note in notes.items():
@@ -163,9 +167,10 @@ def _skip_numba_blas_probe() -> None:
 def main() -> None:
     """rastercli: render TOML scenes with an exact software rasterizer.
 
-    A scene names a camera, a vehicle mesh (OBJ) with its diffuse, normal, specular and gloss
-    maps, a directional light and a shading mode; see the README for every key. Frames follow the
-    render spec to the pixel and do not depend on the number of threads (NUMBA_NUM_THREADS).
+    A scene names a camera, a vehicle mesh (OBJ, glTF, STL or PLY) with its diffuse, normal,
+    specular and gloss maps, a directional light and a shading mode; see the README for every
+    key. Frames follow the render spec to the pixel and do not depend on the number of threads
+    (NUMBA_NUM_THREADS).
     """
 
 
@@ -182,9 +187,9 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
-    be a model (.obj) instead: it is shown with its .mtl materials, framed at every angle of its
-    turn, in the richest mode its materials allow (`rastercli init DIR --mesh MODEL.obj` writes
-    that scene out to edit).
+    be a model (.obj, .gltf, .glb, .stl, .ply) instead: it is shown with its materials, framed at
+    every angle of its turn, in the richest mode its materials allow (`rastercli init DIR --mesh
+    MODEL` writes that scene out to edit).
     """
     from rastercli.output import PNG_SUFFIX, contact_sheet, write_png
     from rastercli.pipeline import Renderer, check_buffer_memory
@@ -227,9 +232,10 @@ shading.mode and normal_map are the richest that every material of the .mtl can 
 
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--mesh", "mesh_path", metavar="MODEL.obj",
+@click.option("--mesh", "mesh_path", metavar="MODEL",
               type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Write a scene.toml for this OBJ (and its .mtl and maps, where they are) "
+              help="Write a scene.toml for this model (.obj with its .mtl and maps, .gltf, "
+                   ".glb, .stl or .ply, where they are) "
                    "instead of the default scene and vehicle; no file of the model is copied.")
 @click.option("--force", is_flag=True,
               help="Replace FOLDER/scene.toml if it exists. init never replaces any other "
@@ -237,7 +243,7 @@ shading.mode and normal_map are the richest that every material of the .mtl can 
                    "the template's is refused, with or without --force.")
 def init(folder: Path, mesh_path: Path | None, force: bool) -> None:
     """Write a scene to edit into FOLDER: the default scene (scene.toml) with a copy of its
-    vehicle, or with --mesh a scene.toml that shows MODEL.obj framed.
+    vehicle, or with --mesh a scene.toml that shows MODEL framed.
 
     Every file is checked before any is written, and all are written or none.
     """
@@ -482,7 +488,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     A progress bar shows on a terminal; a one-line summary ends every run.
 
     Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
-    SCENE may be a model (.obj), shown as `rastercli render MODEL.obj` shows it.
+    SCENE may be a model (.obj, .gltf, .glb, .stl, .ply), shown as `rastercli render MODEL`
+    shows it.
     """
     import dataclasses
 

@@ -8,6 +8,9 @@ kind an image, a constant or nothing:
     multiplies shading.shininess in its first component);
   - None: the material does not give that kind; a mode that needs it is a scene error.
 The normal map is an image or None (a constant normal map is the unmapped normal).
+
+A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
+four maps (see `Material`); the shading stage does not apply those yet, and the readers say so.
 """
 
 from __future__ import annotations
@@ -23,13 +26,34 @@ MapValue = np.ndarray | tuple[float, float, float] | None
 
 @dataclass(frozen=True)
 class Material:
-    """One material's maps; `name` is as the file or the scene calls it."""
+    """One material's maps; `name` is as the file or the scene calls it.
+
+    Beyond the maps (render spec, "glTF 2.0, STL and PLY, as read"), not applied by the shading
+    stage yet:
+      - alpha_mode "OPAQUE", "MASK" or "BLEND", with `alpha` (an (h, w) uint8 image, row 0 at the
+        top, /255, or a float constant; None: 1) and alpha_cutoff for MASK;
+      - double_sided: no culling, the normal flipped on back faces;
+      - emissive: an (h, w, 3) uint8 image (/255, times emissive_scale) or an (r, g, b)
+        constant, added before MaxToOne in combined mode;
+      - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32
+        array per texel; None: gloss × shading.shininess, as for OBJ. Where it varies per texel
+        the gloss map is a constant that stands in for it;
+      - normal_scale: the glTF normal texture's scale on s.x and s.y.
+    """
 
     name: str = ""
     diffuse: MapValue = None
     normal: np.ndarray | None = None
     specular: MapValue = None
     gloss: MapValue = None
+    alpha_mode: str = "OPAQUE"
+    alpha: np.ndarray | float | None = None
+    alpha_cutoff: float = 0.5
+    double_sided: bool = False
+    emissive: MapValue = None
+    emissive_scale: float = 1.0
+    exponent: np.ndarray | float | None = None
+    normal_scale: float = 1.0
 
     def map_of(self, kind: str) -> MapValue:
         return getattr(self, kind)

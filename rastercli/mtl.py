@@ -2,12 +2,15 @@
 
 What is read, per `newmtl`: the constants `Kd` (diffuse albedo), `Ks` (specular colour) and `Ns`
 (the Phong exponent), and the maps `map_Kd`, `map_Ks`, `map_Ns` (gloss) and a tangent-space normal
-map given by `norm`, `map_Bump`, `map_bump` or `bump`. Where a kind is given twice, the later
-statement wins. Map options are parsed; those that would change what the map means (a scale, an
-offset, clamping, a bump multiplier other than 1, ...) are refused with an error naming the file
-and line, since rendering the map without them would be silently wrong. Other statements (`Ka`,
-`Ke`, `Ni`, `d`, `Tr`, `illum`, `map_Ka`, `map_d`, `disp`, ...) do not take part in the shading
-and are skipped. Map paths are relative to the .mtl file; backslashes count as folder separators.
+map given by `norm`, `map_Bump`, `map_bump` or `bump`; and the opacity `d` (or `Tr` = 1 - d) with
+its map `map_d` (read from the red channel), which make the material BLEND
+(render spec, "glTF 2.0, STL and PLY, as read"). Where a kind is given twice, the later statement
+wins. Map options
+are parsed; those that would change what the map means (a scale, an offset, clamping, a bump
+multiplier other than 1, ...) are refused with an error naming the file and line, since rendering
+the map without them would be silently wrong. Other statements (`Ka`, `Ke`, `Ni`, `illum`,
+`map_Ka`, `disp`, ...) do not take part in the shading and are skipped. Map paths are relative to
+the .mtl file; backslashes count as folder separators.
 """
 
 from __future__ import annotations
@@ -53,6 +56,8 @@ class MtlMaterial:
     exponent: float | None = None
     maps: dict[str, Path] = field(default_factory=dict)
     map_lines: dict[str, int] = field(default_factory=dict)
+    alpha: float | None = None  # d, or 1 - Tr
+    alpha_map: Path | None = None  # map_d; its line is map_lines["alpha"]
 
 
 def _numbers(path: str, line: int, keyword: str, tokens: list[str], low: int,
@@ -131,7 +136,8 @@ def parse_mtl(data: bytes, path: str | Path) -> dict[str, MtlMaterial]:
             current = MtlMaterial(" ".join(rest), shown, number)
             materials[current.name] = current
             continue
-        read = keyword in COLOUR_STATEMENTS or keyword in MAP_STATEMENTS or keyword == "Ns"
+        read = keyword in COLOUR_STATEMENTS or keyword in MAP_STATEMENTS or \
+            keyword in ("Ns", "d", "Tr", "map_d")
         if not read:
             continue
         if current is None:
@@ -145,6 +151,17 @@ def parse_mtl(data: bytes, path: str | Path) -> dict[str, MtlMaterial]:
             if exponent < 0:
                 raise MeshError(shown, f"'Ns' must be ≥ 0, got {exponent:g}", number)
             object.__setattr__(current, "exponent", exponent)
+        elif keyword in ("d", "Tr"):
+            # "d -halo 0.5" is a view-dependent opacity: read as the plain one.
+            values = rest[1:] if rest[:1] == ["-halo"] else rest
+            (value,) = _numbers(shown, number, keyword, values, 1, 1)
+            if not 0.0 <= value <= 1.0:
+                raise MeshError(shown, f"'{keyword}' must be in 0…1, got {value:g}", number)
+            object.__setattr__(current, "alpha", value if keyword == "d" else 1.0 - value)
+        elif keyword == "map_d":
+            object.__setattr__(current, "alpha_map",
+                               folder / _map_file(shown, number, keyword, rest))
+            current.map_lines["alpha"] = number
         else:
             kind = MAP_STATEMENTS[keyword]
             if keyword != "map_Ns" and "-imfchan" in rest[:-1]:

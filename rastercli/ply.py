@@ -1,0 +1,275 @@
+"""PLY files (ASCII and binary, either byte order) to a Model (render spec, "glTF 2.0, STL and
+PLY, as read").
+
+Read: the `vertex` element's x y z, optional nx ny nz, texture coordinates (s t, u v, texture_u
+texture_v or texture_s texture_t) and red green blue (alpha); the `face` element's
+vertex_indices (or vertex_index) list, polygons ear-clipped as OBJ's are. Other elements and
+properties are skipped. The same handedness rule as OBJ: z negated, winding swapped, v replaced by
+1 - v. Records are decoded with numpy in one go; only a binary face list whose polygons differ in
+size is walked face by face.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rastercli.errors import MeshError
+from rastercli.mesh import Mesh, smooth_normals
+from rastercli.model_files import Model
+from rastercli.polygons import triangulate_faces
+
+_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+          "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4",
+          "uint32": "u4", "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+_FORMATS = {"ascii": "", "binary_little_endian": "<", "binary_big_endian": ">"}
+_UV_NAMES = (("s", "t"), ("u", "v"), ("texture_u", "texture_v"), ("texture_s", "texture_t"))
+
+
+@dataclass
+class _Property:
+    name: str
+    dtype: str
+    count_dtype: str | None = None  # a list property's count type
+
+
+@dataclass
+class _Element:
+    name: str
+    count: int
+    line: int
+    properties: list[_Property]
+
+
+def _header(data: bytes, shown: str) -> tuple[str, list[_Element], int, int]:
+    """The format's byte order ("" for ASCII), the elements, the body's byte offset and the
+    header's line count."""
+    if not data.startswith(b"ply"):
+        raise MeshError(shown, "not a PLY file: it does not start with 'ply'", 1)
+    end = data.find(b"end_header")
+    if end < 0:
+        raise MeshError(shown, "the header has no end_header line")
+    body = data.index(b"\n", end) + 1 if b"\n" in data[end:] else len(data)
+    lines = data[:end].decode("latin-1").replace("\r", "").split("\n")
+    order = None
+    elements: list[_Element] = []
+    for number, line in enumerate(lines, start=1):
+        tokens = line.split()
+        if not tokens or tokens[0] in ("ply", "comment", "obj_info"):
+            continue
+        if tokens[0] == "format":
+            if len(tokens) != 3 or tokens[1] not in _FORMATS:
+                raise MeshError(shown, f"format must be one of {', '.join(_FORMATS)}", number)
+            order = _FORMATS[tokens[1]]
+        elif tokens[0] == "element":
+            if len(tokens) != 3 or not tokens[2].isdigit():
+                raise MeshError(shown, "'element' needs a name and a count", number)
+            elements.append(_Element(tokens[1], int(tokens[2]), number, []))
+        elif tokens[0] == "property":
+            if not elements:
+                raise MeshError(shown, "'property' before any 'element'", number)
+            if len(tokens) == 5 and tokens[1] == "list" and tokens[2] in _TYPES \
+                    and tokens[3] in _TYPES:
+                elements[-1].properties.append(_Property(tokens[4], _TYPES[tokens[3]],
+                                                         _TYPES[tokens[2]]))
+            elif len(tokens) == 3 and tokens[1] in _TYPES:
+                elements[-1].properties.append(_Property(tokens[2], _TYPES[tokens[1]]))
+            else:
+                raise MeshError(shown, f"cannot read the property {' '.join(tokens[1:])!r} "
+                                       f"(types are {', '.join(sorted(_TYPES))})", number)
+        else:
+            raise MeshError(shown, f"unknown header line {tokens[0]!r}", number)
+    if order is None:
+        raise MeshError(shown, "the header has no format line")
+    return order, elements, body, len(lines) + 1
+
+
+def _binary_element(data: bytes, offset: int, element: _Element, order: str,
+                    shown: str) -> tuple[dict[str, np.ndarray | list[np.ndarray]], int]:
+    """One element's records from `offset`: each property's values (a list property's as a
+    (count, k) array when every record's list has k entries, else a list of arrays)."""
+    fields = [(p.name, order + p.dtype) for p in element.properties if p.count_dtype is None]
+    if len(fields) == len(element.properties):
+        dtype = np.dtype(fields)
+        if offset + dtype.itemsize * element.count > len(data):
+            raise MeshError(shown, f"the file ends inside its {element.count} {element.name}s")
+        records = np.frombuffer(data, dtype, element.count, offset)
+        return {name: records[name] for name, _ in fields}, offset + dtype.itemsize * element.count
+    # Lists: try every list as long as the first record's, and check.
+    layout = []
+    position = offset
+    try:
+        for p in element.properties:
+            if p.count_dtype is None:
+                layout.append((p.name, order + p.dtype))
+                position += np.dtype(p.dtype).itemsize
+            else:
+                k = int(np.frombuffer(data, order + p.count_dtype, 1, position)[0])
+                layout.append((p.name + "#", order + p.count_dtype))
+                layout.append((p.name, order + p.dtype, (k,)))
+                position += np.dtype(p.count_dtype).itemsize + k * np.dtype(p.dtype).itemsize
+        dtype = np.dtype(layout)
+        if element.count and offset + dtype.itemsize * element.count <= len(data):
+            records = np.frombuffer(data, dtype, element.count, offset)
+            if all((records[p.name + "#"] == records[p.name].shape[1]).all()
+                   for p in element.properties if p.count_dtype is not None):
+                return ({p.name: records[p.name] for p in element.properties},
+                        offset + dtype.itemsize * element.count)
+    except ValueError:
+        pass
+    return _binary_records(data, offset, element, order, shown)
+
+
+def _binary_records(data: bytes, offset: int, element: _Element, order: str,
+                    shown: str) -> tuple[dict[str, list[np.ndarray]], int]:
+    """An element with lists of varying length, record by record."""
+    values: dict[str, list] = {p.name: [] for p in element.properties}
+    try:
+        for _ in range(element.count):
+            for p in element.properties:
+                if p.count_dtype is None:
+                    values[p.name].append(np.frombuffer(data, order + p.dtype, 1, offset))
+                    offset += np.dtype(p.dtype).itemsize
+                else:
+                    k = int(np.frombuffer(data, order + p.count_dtype, 1, offset)[0])
+                    offset += np.dtype(p.count_dtype).itemsize
+                    values[p.name].append(np.frombuffer(data, order + p.dtype, k, offset))
+                    offset += k * np.dtype(p.dtype).itemsize
+    except ValueError:
+        raise MeshError(shown, f"the file ends inside its {element.count} "
+                               f"{element.name}s") from None
+    return values, offset
+
+
+def _ascii_element(lines: list[str], first: int, element: _Element, line_base: int,
+                   shown: str) -> dict[str, np.ndarray | list[np.ndarray]]:
+    """One element's records, one per line from lines[first]."""
+    rows = lines[first:first + element.count]
+    if len(rows) < element.count:
+        raise MeshError(shown, f"the file ends inside its {element.count} {element.name}s")
+    split = [row.split() for row in rows]
+    widths = {len(tokens) for tokens in split}
+    try:
+        if len(widths) == 1:
+            table = np.array(split, dtype=np.float64).reshape(element.count, -1)
+            values: dict = {}
+            column = 0
+            for p in element.properties:
+                if p.count_dtype is None:
+                    values[p.name] = table[:, column]
+                    column += 1
+                else:
+                    k = int(table[0, column]) if element.count else 0
+                    if element.count and (table[:, column] != k).any():
+                        raise ValueError
+                    values[p.name] = table[:, column + 1:column + 1 + k]
+                    column += 1 + k
+            if column == table.shape[1] or not element.count:
+                return values
+        return _ascii_records(split, element)
+    except (ValueError, IndexError):
+        for i, tokens in enumerate(split):
+            try:
+                _ascii_records([tokens], _Element(element.name, 1, 0, element.properties))
+            except (ValueError, IndexError):
+                raise MeshError(shown, f"{element.name} {i}: cannot read "
+                                       f"{' '.join(tokens)!r}", line_base + first + i) from None
+        raise MeshError(shown, f"cannot read the {element.name}s") from None
+
+
+def _ascii_records(split: list[list[str]], element: _Element) -> dict[str, list[np.ndarray]]:
+    values: dict[str, list] = {p.name: [] for p in element.properties}
+    for tokens in split:
+        at = 0
+        for p in element.properties:
+            if p.count_dtype is None:
+                values[p.name].append(np.array([float(tokens[at])]))
+                at += 1
+            else:
+                k = int(tokens[at])
+                values[p.name].append(np.array(tokens[at + 1:at + 1 + k], dtype=np.float64))
+                if len(values[p.name][-1]) != k:
+                    raise ValueError
+                at += 1 + k
+        if at != len(tokens):
+            raise ValueError
+    return values
+
+
+def _column(values: dict, name: str) -> np.ndarray:
+    column = values[name]
+    return np.concatenate(column) if isinstance(column, list) else np.asarray(column)
+
+
+def parse_ply(data: bytes, shown: str) -> Model:
+    """A PLY file's bytes to a Model (its colours, if any, per vertex); `shown` names it in
+    errors. Raises MeshError."""
+    order, elements, body, header_lines = _header(data, shown)
+    found: dict[str, dict] = {}
+    if order:
+        offset = body
+        for element in elements:
+            found[element.name], offset = _binary_element(data, offset, element, order, shown)
+    else:
+        lines = [line for line in data[body:].decode("latin-1").replace("\r", "").split("\n")]
+        first = 0
+        for element in elements:
+            found[element.name] = _ascii_element(lines, first, element, header_lines, shown)
+            first += element.count
+    if "vertex" not in found or "face" not in found:
+        raise MeshError(shown, "a PLY model needs a 'vertex' and a 'face' element")
+    vertex, face = found["vertex"], found["face"]
+    missing = [axis for axis in "xyz" if axis not in vertex]
+    if missing:
+        raise MeshError(shown, f"the vertex element has no {', '.join(missing)}")
+    positions = np.stack([_column(vertex, axis) for axis in "xyz"], axis=1).astype(np.float64)
+    if not np.isfinite(positions).all():
+        raise MeshError(shown, "a vertex coordinate is not a finite number")
+    key = "vertex_indices" if "vertex_indices" in face else "vertex_index"
+    if key not in face:
+        raise MeshError(shown, "the face element has no vertex_indices list")
+    lists = face[key]
+    if isinstance(lists, list):
+        sizes = np.fromiter((len(f) for f in lists), np.int64, len(lists))
+        indices = np.concatenate(lists).astype(np.int64) if lists else np.zeros(0, np.int64)
+    else:
+        sizes = np.full(len(lists), lists.shape[1], np.int64)
+        indices = lists.reshape(-1).astype(np.int64)
+    if not len(sizes):
+        raise MeshError(shown, "no faces")
+    if (sizes < 3).any():
+        i = int(np.flatnonzero(sizes < 3)[0])
+        raise MeshError(shown, f"face {i} has {sizes[i]} vertices: a face needs at least 3")
+    bad = (indices < 0) | (indices >= len(positions))
+    if bad.any():
+        raise MeshError(shown, f"vertex index {indices[np.flatnonzero(bad)[0]]} is out of range "
+                               f"({len(positions)} vertices)")
+    corner_triangles = triangulate_faces(positions[indices], sizes, shown)
+    triangles = indices[corner_triangles][:, [0, 2, 1]]
+    lh_positions = positions * (1.0, 1.0, -1.0)
+
+    uvs = np.zeros((len(positions), 2))
+    for u, v in _UV_NAMES:
+        if u in vertex and v in vertex:
+            uvs = np.stack([_column(vertex, u), 1.0 - _column(vertex, v)], axis=1)
+            break
+    if all(name in vertex for name in ("nx", "ny", "nz")):
+        normals = np.stack([_column(vertex, n) for n in ("nx", "ny", "nz")], axis=1)
+        normals = normals * (1.0, 1.0, -1.0)
+    else:
+        count = len(positions)
+        normals = smooth_normals(lh_positions, triangles, np.arange(count), count)
+    colors = None
+    if all(name in vertex for name in ("red", "green", "blue")):
+        channels = ["red", "green", "blue"] + (["alpha"] if "alpha" in vertex else [])
+        props = {p.name: p.dtype for e in elements if e.name == "vertex" for p in e.properties}
+        scale = 255.0 if props["red"] in ("u1",) else 65535.0 if props["red"] == "u2" else 1.0
+        rgba = np.ones((len(positions), 4))
+        rgba[:, :len(channels)] = np.stack([_column(vertex, c) for c in channels], axis=1) / scale
+        colors = np.ascontiguousarray(rgba, dtype=np.float32)
+    mesh = Mesh(positions=np.ascontiguousarray(lh_positions, dtype=np.float32),
+                uvs=np.ascontiguousarray(uvs, dtype=np.float32),
+                normals=np.ascontiguousarray(normals, dtype=np.float32),
+                triangles=np.ascontiguousarray(triangles, dtype=np.int32), source=shown)
+    return Model(mesh, colors=colors)
