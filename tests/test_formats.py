@@ -56,10 +56,29 @@ def test_the_hierarchy_has_every_node_and_skips_lines_saying_so(run, tmp_path, f
     assert result.exit_code == 0
     assert "hierarchy.glb: lines are not drawn (triangles only)\n" in result.stderr
     loaded = read(model)
-    # Three box instances (12 triangles each); the line primitive is left out.
-    assert loaded.mesh.triangle_count == 36
+    # Four box instances (12 triangles each); the line primitives are left out.
+    assert loaded.mesh.triangle_count == 48
     assert [m.name for m in loaded.materials] == ["red", "blue"]
-    assert np.bincount(loaded.mesh.triangle_materials).tolist() == [24, 12]
+    assert np.bincount(loaded.mesh.triangle_materials).tolist() == [24, 24]
+
+
+def test_quantized_attributes_are_scaled_as_normalized_integers(tmp_path, formats):
+    model, _ = formats.write_quantized(tmp_path)
+    mesh = read(model).mesh
+    _, normals, uvs, _ = formats.box((0.5, 0.25, 0.75))
+    quantized = np.rint(uvs * 65535) / 65535
+    assert np.allclose(np.sort(mesh.uvs, axis=0), np.sort(quantized, axis=0), atol=1e-7)
+    assert np.allclose(np.abs(mesh.normals).max(axis=1), 1.0)
+    assert np.allclose(mesh.positions.min(axis=0), (-0.5, -0.25, -0.75))
+
+
+def test_init_mesh_writes_the_scene_a_bare_gltf_makes(run, tmp_path, formats):
+    model, _ = formats.write_textured(tmp_path)
+    assert run("init", "work", "--mesh", model).exit_code == 0
+    assert run("render", model, *SIZE, "-o", "direct.png").exit_code == 0
+    result = run("render", "work/scene.toml", *SIZE, "-o", "pinned.png")
+    assert result.exit_code == 0, result.output + result.stderr
+    assert np.array_equal(pixels(tmp_path / "direct.png"), pixels(tmp_path / "pinned.png"))
 
 
 @pytest.mark.parametrize("kind", ["stl_binary", "stl_ascii", "ply_binary", "ply_ascii"])

@@ -4,8 +4,9 @@ as read").
 
 Usage: python scenes/formats/make_formats.py OUTDIR
 
-  hierarchy.glb      two meshes under a node hierarchy (TRS parent, matrix child), two materials,
-                     positions and normals interleaved in one strided buffer view, uint16 indices
+  hierarchy.glb      two meshes under a node hierarchy (TRS parent, matrix child, a mirroring
+                     node), two materials, positions and normals interleaved in one strided
+                     buffer view, uint16 indices
   quantized.gltf     KHR_mesh_quantization: int16 positions scaled by the node, normalized int8
                      normals and uint16 uvs, buffer in a data: URI
   sparse.gltf        positions from a sparse accessor over zeros, and one over a buffer view
@@ -271,13 +272,18 @@ def write_hierarchy(folder: Path) -> tuple[Path, Path]:
     child = _trs([1.2, 0.3, -0.2], _quaternion((1, 0, 1), 0.7), [0.5, 0.5, 0.8])
     b.node(parent, matrix=child.T.reshape(-1).tolist(), mesh=blue_mesh)
     b.node(None, translation=[-1.0, -0.4, 0.3], mesh=red_mesh)
+    # A mirroring node: its triangles turn round, so outside stays outside.
+    mirror = ([0.3, -1.0, 0.5], _quaternion((0, 0, 1), 0.3), [-0.6, 0.6, 0.6])
+    b.node(None, translation=mirror[0], rotation=mirror[1], scale=mirror[2], mesh=blue_mesh)
     path = b.write(folder / "hierarchy.glb")
     world_parent = _trs(*parent_trs)
     parts = []
     for matrix, name in ((world_parent, "red"), (world_parent @ child, "blue"),
-                         (_trs([-1.0, -0.4, 0.3], [0, 0, 0, 1], [1, 1, 1]), "red")):
+                         (_trs([-1.0, -0.4, 0.3], [0, 0, 0, 1], [1, 1, 1]), "red"),
+                         (_trs(*mirror), "blue")):
         wp, wn = _apply(matrix, p, n)
-        parts.append((wp, wn, None, t, name))
+        turned = t if np.linalg.det(matrix[:3, :3]) > 0 else t[:, ::-1]
+        parts.append((wp, wn, None, turned, name))
     return path, write_obj(folder / "hierarchy.obj", parts, {"red": RED, "blue": BLUE})
 
 
