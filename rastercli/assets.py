@@ -387,8 +387,9 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
                 "the file's tangents (the render spec's are computed)")
     for source, found in by_source.items():
         if found:
+            # Once per file, whichever mode asked first (they differ in the gloss only).
             say_once(f"{source}: not applied yet, drawn opaque and single-sided: "
-                     f"{', '.join(sorted(found))}")
+                     f"{', '.join(sorted(found))}", key=f"{source}: not applied yet")
 
 
 def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Path | Vec3],

@@ -11,9 +11,11 @@ import sys
 _said: set[str] = set()
 
 
-def say_once(text: str) -> None:
-    """Print `text` as one line on stderr, unless this process printed it already."""
-    if text in _said:
+def say_once(text: str, key: str | None = None) -> None:
+    """Print `text` as one line on stderr, unless this process printed it (or another text
+    with the same `key`) already."""
+    key = text if key is None else key
+    if key in _said:
         return
-    _said.add(text)
+    _said.add(key)
     print(text, file=sys.stderr)
