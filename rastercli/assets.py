@@ -117,12 +117,17 @@ def _read_model(scene: Scene, index: int, part: Part) -> Model:
 class Geometry:
     """The merged mesh of every part, with triangle_materials indexing `slots`: one
     (part index, material name) per material, in order of part and first use; `models` holds
-    what each part's file gives beyond its mesh (a glTF file's materials)."""
+    what each part's file gives beyond its mesh (a glTF file's materials). tangents (N, 4) and
+    colors (N, 4) float32 per vertex of the merged mesh, or None when no part's file gives them:
+    the files' tangents and handedness (NaN rows where a file gives none) and vertex colours
+    (1 where a file gives none)."""
 
     mesh: Mesh
     slots: list[tuple[int, str]]
     parts: list[Mesh]
     models: list[Model]
+    tangents: np.ndarray | None = None
+    colors: np.ndarray | None = None
 
 
 def load_geometry(scene: Scene) -> Geometry:
@@ -145,12 +150,14 @@ def load_geometry(scene: Scene) -> Geometry:
         normals.append(mesh.normals)
         triangles.append(mesh.triangles + vertex_base)
         vertex_base += mesh.vertex_count
+    extras = {"tangents": _merged(models, "tangents", np.nan),
+              "colors": _merged(models, "colors", 1.0)}
     first = meshes[0]
     if len(meshes) == 1 and not any(scene.vehicle.pieces()[0].offset):
         # One mesh where it stands: its own arrays, as the file gave them.
         return Geometry(dataclasses.replace(
             first, triangle_materials=np.ascontiguousarray(materials[0], dtype=np.int32),
-            material_names=tuple(name for _, name in slots)), slots, meshes, models)
+            material_names=tuple(name for _, name in slots)), slots, meshes, models, **extras)
     merged = Mesh(
         positions=np.ascontiguousarray(np.concatenate(positions), dtype=np.float32),
         uvs=np.ascontiguousarray(np.concatenate(uvs), dtype=np.float32),
@@ -159,7 +166,17 @@ def load_geometry(scene: Scene) -> Geometry:
         source=", ".join(m.source for m in meshes),
         triangle_materials=np.ascontiguousarray(np.concatenate(materials), dtype=np.int32),
         material_names=tuple(name for _, name in slots))
-    return Geometry(merged, slots, meshes, models)
+    return Geometry(merged, slots, meshes, models, **extras)
+
+
+def _merged(models: list[Model], field: str, fill: float) -> np.ndarray | None:
+    """A per-vertex (N, 4) array of the models, part after part, `fill` for parts without it."""
+    arrays = [getattr(model, field) for model in models]
+    if all(a is None for a in arrays):
+        return None
+    return np.ascontiguousarray(np.concatenate([
+        a if a is not None else np.full((model.mesh.vertex_count, 4), fill, np.float32)
+        for a, model in zip(arrays, models)]), dtype=np.float32)
 
 
 def mesh_center(mesh: Mesh) -> np.ndarray:

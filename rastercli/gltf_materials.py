@@ -200,4 +200,5 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
         double_sided=bool(material.get("doubleSided", False)),
         emissive=emissive, emissive_scale=strength,
         exponent=exponent.astype(np.float32) if exponent.ndim else float(exponent),
-        normal_scale=normal_scale)
+        normal_scale=normal_scale,
+        metallic=_to_uint8(metallic) if metallic.ndim else float(metallic))

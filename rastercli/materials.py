@@ -38,7 +38,10 @@ class Material:
       - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32
         array per texel; None: gloss × shading.shininess, as for OBJ. Where it varies per texel
         the gloss map is a constant that stands in for it;
-      - normal_scale: the glTF normal texture's scale on s.x and s.y.
+      - normal_scale: the glTF normal texture's scale on s.x and s.y;
+      - metallic: the glTF metallic value, an (h, w) uint8 image (/255) or a float (None: not
+        glTF), which the diffuse and specular maps have baked in already; kept for what cannot
+        be baked (ks = mix(0.04, base·COLOR_0, metallic) with vertex colours).
     """
 
     name: str = ""
@@ -54,6 +57,7 @@ class Material:
     emissive_scale: float = 1.0
     exponent: np.ndarray | float | None = None
     normal_scale: float = 1.0
+    metallic: np.ndarray | float | None = None
 
     def map_of(self, kind: str) -> MapValue:
         return getattr(self, kind)

@@ -149,24 +149,14 @@ def _ascii_element(lines: list[str], first: int, element: _Element, line_base: i
     if len(rows) < element.count:
         raise MeshError(shown, f"the file ends inside its {element.count} {element.name}s")
     split = [row.split() for row in rows]
-    widths = {len(tokens) for tokens in split}
+    if len({len(tokens) for tokens in split}) == 1:
+        try:
+            values = _ascii_table(split, element)
+        except ValueError:
+            values = None
+        if values is not None:
+            return values
     try:
-        if len(widths) == 1:
-            table = np.array(split, dtype=np.float64).reshape(element.count, -1)
-            values: dict = {}
-            column = 0
-            for p in element.properties:
-                if p.count_dtype is None:
-                    values[p.name] = table[:, column]
-                    column += 1
-                else:
-                    k = int(table[0, column]) if element.count else 0
-                    if element.count and (table[:, column] != k).any():
-                        raise ValueError
-                    values[p.name] = table[:, column + 1:column + 1 + k]
-                    column += 1 + k
-            if column == table.shape[1] or not element.count:
-                return values
         return _ascii_records(split, element)
     except (ValueError, IndexError):
         for i, tokens in enumerate(split):
@@ -176,6 +166,24 @@ def _ascii_element(lines: list[str], first: int, element: _Element, line_base: i
                 raise MeshError(shown, f"{element.name} {i}: cannot read "
                                        f"{' '.join(tokens)!r}", line_base + first + i) from None
         raise MeshError(shown, f"cannot read the {element.name}s") from None
+
+
+def _ascii_table(split: list[list[str]], element: _Element) -> dict[str, np.ndarray] | None:
+    """Records of one width as columns; None when their lists differ in length."""
+    table = np.array(split, dtype=np.float64).reshape(element.count, -1)
+    values: dict[str, np.ndarray] = {}
+    column = 0
+    for p in element.properties:
+        if p.count_dtype is None:
+            values[p.name] = table[:, column]
+            column += 1
+        else:
+            k = int(table[0, column]) if element.count else 0
+            if element.count and (table[:, column] != k).any():
+                return None
+            values[p.name] = table[:, column + 1:column + 1 + k]
+            column += 1 + k
+    return values if column == table.shape[1] or not element.count else None
 
 
 def _ascii_records(split: list[list[str]], element: _Element) -> dict[str, list[np.ndarray]]:

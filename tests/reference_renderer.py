@@ -36,8 +36,14 @@ OBJ reading
  4. Indices are resolved to absolute ones before dedup, so ``1`` and ``-3`` naming the same ``v`` are
     the same key. Deduplicated vertices are numbered in order of first appearance, reading face
     corners in file order as written (before the winding swap).
- 5. Fanning: polygon ``a0 a1 ... ak`` gives ``(a0, ai, ai+1)`` for i = 1..k-1, in that order; each is then
-    swapped to ``(a0, ai+1, ai)``. "Triangle index order" (for depth ties) is this order.
+ 5. Polygons: one without a reflex corner (turning against its Newell normal) is the fan
+    ``(a0, ai, ai+1)`` for i = 1..k-1, in that order. Otherwise ear clipping in the plane of the
+    Newell normal (projected along it; any basis of the plane keeps every in/out decision): the
+    ear tried first is (a0, a1, a2); an ear (a strictly convex corner whose triangle holds no other
+    remaining corner, on its edges included, unless it sits on one of its corners) is cut and the
+    next one tried shares its first corner; else the next corner is tried; a full round without an
+    ear gives the fan instead. Each triangle is then swapped to ``(c0, c2, c1)``. "Triangle index
+    order" (for depth ties) is this order.
  6. A corner without ``vt`` gets uv ``(0, 0)`` after conversion (there is no ``v`` to flip; for nearest
     sampling ``v = 0`` and ``v = 1`` fetch the same row anyway).
  7. ``vn`` from the file are normalized when read (the tangent rejection assumes unit ``n``); a zero
@@ -206,6 +212,71 @@ def _parse_corner(token, counts, path, line_no):
     return vi, ti, ni
 
 
+def _polygon_triangles(points) -> list:
+    """Corner triples of one polygon (spec rule 5 above), in its own winding."""
+    k = len(points)
+    fan = [(0, i, i + 1) for i in range(1, k - 1)]
+    if k == 3:
+        return fan
+    p = np.asarray(points, dtype=np.float64)
+    normal = np.zeros(3)
+    for i in range(k):  # Newell's formula
+        a, b = p[i], p[(i + 1) % k]
+        normal += ((a[1] - b[1]) * (a[2] + b[2]), (a[2] - b[2]) * (a[0] + b[0]),
+                   (a[0] - b[0]) * (a[1] + b[1]))
+    length = float(np.linalg.norm(normal))
+    reflex = False
+    for i in range(k):
+        incoming, outgoing = p[i] - p[i - 1], p[(i + 1) % k] - p[i]
+        size = np.linalg.norm(incoming) * np.linalg.norm(outgoing) * length
+        reflex |= float(np.dot(np.cross(incoming, outgoing), normal)) < -1e-12 * size
+    if not reflex:
+        return fan
+    # The plane's basis from the longest edge out of corner 0, made perpendicular to the normal;
+    # the polygon then runs counter-clockwise in (u, w) since u × w is the normal.
+    n_hat = normal / length
+    edges = p - p[0]
+    edge = edges[int(np.argmax(np.linalg.norm(edges, axis=1)))]
+    u = edge - np.dot(edge, n_hat) * n_hat
+    u /= np.linalg.norm(u)
+    w = np.cross(n_hat, u)
+    flat = np.stack([edges @ u, edges @ w], axis=1)
+    scale = float(np.abs(flat).max()) or 1.0
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    left = list(range(k))
+    out = []
+    at, misses = 1, 0
+    while len(left) > 3:
+        at %= len(left)
+        i, j, m = left[at - 1], left[at], left[(at + 1) % len(left)]
+        o, a, b = flat[i], flat[j], flat[m]
+        ear = cross(o, a, b) > 1e-12 * scale * scale
+        if ear:
+            for q in left:
+                if q in (i, j, m):
+                    continue
+                x = flat[q]
+                if any((x == corner).all() for corner in (o, a, b)):
+                    continue
+                if cross(o, a, x) >= 0 and cross(a, b, x) >= 0 and cross(b, o, x) >= 0:
+                    ear = False
+                    break
+        if ear:
+            out.append((i, j, m))
+            left.pop(at)
+            misses = 0
+        else:
+            at += 1
+            misses += 1
+            if misses >= len(left):
+                return fan
+    out.append(tuple(left))
+    return out
+
+
 def _normalize_rows(a):
     length = np.linalg.norm(a, axis=-1, keepdims=True)
     safe = np.where(length > 0.0, length, 1.0)
@@ -269,8 +340,9 @@ def load_obj_reference(path) -> dict:
                         key_to_vertex[key] = len(keys)
                         keys.append(key)
                     corners.append(key_to_vertex[key])
-                for i in range(1, len(corners) - 1):
-                    triangles.append((corners[0], corners[i + 1], corners[i]))  # fan, then (0,2,1)
+                points = [raw_v[key[0]] for key in (keys[c] for c in corners)]
+                for a, b, c in _polygon_triangles(points):
+                    triangles.append((corners[a], corners[c], corners[b]))  # then (0, 2, 1)
 
     keys_arr = np.array(keys, dtype=np.int64).reshape(-1, 3)
     tris = np.array(triangles, dtype=np.int64).reshape(-1, 3)

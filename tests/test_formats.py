@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from rastercli.assets import load_vehicle
+from rastercli.assets import load_geometry, load_vehicle
 from rastercli.errors import MeshError
 from rastercli.gltf_materials import phong_exponent
 from rastercli.model_files import parse_model
@@ -160,6 +160,7 @@ def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):
     assert np.array_equal(material.specular,
                           np.rint((0.02 + 0.5 * base / 255.0) * 255.0).astype(np.uint8))
     assert material.exponent == pytest.approx((2 / 0.09 ** 2 - 2) / 4)
+    assert material.metallic == 0.5
     # The scene's shininess does not change a glTF material's exponent.
     (tmp_path / "s.toml").write_text('[vehicle]\nmesh = "metal.glb"\n[shading]\nmode = '
                                      '"combined"\nshininess = 8.0\nnormal_map = false\n')
@@ -291,3 +292,37 @@ def test_reader_errors_name_the_file(tmp_path):
     (tmp_path / "x.glb").write_bytes(b"glTF" + (1).to_bytes(4, "little") + b"\0" * 12)
     with pytest.raises(MeshError, match=r"x.glb: GLB version 1: rastercli reads glTF 2.0"):
         read(tmp_path / "x.glb")
+
+
+def test_ply_faces_of_mixed_sizes_in_ascii_and_binary(tmp_path):
+    header = ("ply\nformat {}\nelement vertex 5\nproperty float x\nproperty float y\n"
+              "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+              "property uchar flags\nend_header\n")
+    corners = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (2, 0, 0)]
+    (tmp_path / "a.ply").write_text(header.format("ascii 1.0")
+                                    + "".join(f"{x} {y} {z}\n" for x, y, z in corners)
+                                    + "4 0 1 2 3 7\n3 1 4 2 7\n")
+    faces = (bytes([4]) + np.array([0, 1, 2, 3], "<i4").tobytes() + bytes([7])
+             + bytes([3]) + np.array([1, 4, 2], "<i4").tobytes() + bytes([7]))
+    (tmp_path / "b.ply").write_bytes(header.format("binary_little_endian 1.0").encode()
+                                     + np.array(corners, "<f4").tobytes() + faces)
+    for name in ("a.ply", "b.ply"):
+        mesh = read(tmp_path / name).mesh
+        assert mesh.triangles.tolist() == [[0, 2, 1], [0, 3, 2], [1, 2, 4]]
+    (tmp_path / "c.ply").write_text(header.format("ascii 1.0")
+                                    + "".join(f"{x} {y} {z}\n" for x, y, z in corners)
+                                    + "4 0 1 2 3 7\n3 1 x 2 7\n")
+    with pytest.raises(MeshError, match=r"c.ply:17: face 1: cannot read '3 1 x 2 7'"):
+        read(tmp_path / "c.ply")
+
+
+def test_the_files_tangents_and_colours_follow_the_merged_mesh(tmp_path, formats):
+    model = formats.write_normal_mapped(tmp_path)
+    paths = formats.write_stl_ply(tmp_path)
+    (tmp_path / "s.toml").write_text(
+        f'[vehicle]\n[[vehicle.parts]]\nmesh = "{paths["stl_ascii"].name}"\n'
+        f'[[vehicle.parts]]\nmesh = "{model.name}"\n')
+    geometry = load_geometry(load_scene(tmp_path / "s.toml"))
+    assert geometry.tangents.shape == (36 + 48, 4) and geometry.colors is None
+    assert np.isnan(geometry.tangents[:36]).all() and np.isnan(geometry.tangents[60:]).all()
+    assert np.array_equal(geometry.tangents[36:60], read(model).tangents[:24])

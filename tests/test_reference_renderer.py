@@ -406,3 +406,16 @@ def test_sample_offsets_must_match_the_count_and_the_grid(tmp_path):
         render_reference(obj, msaa=4, msaa_offsets=[(0, 0)], **FLAT)
     with pytest.raises(ValueError, match="1/256-pixel grid"):
         render_reference(obj, msaa=2, msaa_offsets=[(0.1, 0), (-0.1, 0)], **FLAT)
+
+
+def test_the_reference_ear_clips_concave_polygons_as_the_renderer_does():
+    from rastercli.polygons import triangulate
+    from reference_renderer import _polygon_triangles
+
+    l_shape = np.array([(0, 0, 0), (2, 0, 0), (2, 1, 0), (1, 1, 0), (1, 2, 0), (0, 2, 0)], float)
+    for start in range(6):
+        rolled = np.roll(l_shape, -start, axis=0)
+        ours = _polygon_triangles(rolled.tolist())
+        assert ours == [tuple(t) for t in triangulate(rolled, np.array([6]))[0].tolist()]
+        a, b, c = (rolled[[t[k] for t in ours]] for k in range(3))
+        assert np.abs(np.cross(b - a, c - a)[:, 2]).sum() / 2 == pytest.approx(3.0)
