@@ -324,7 +324,6 @@ def parse_gltf(data: bytes, path: Path, shown: str) -> Model:
                                             "triangles", "materials")}
     has_tangents = has_colors = False
     skipped = set()
-    uv_transforms: dict[int, tuple] = {}
     base = 0
     for mesh_index, world in _mesh_instances(gltf):
         mesh = gltf.item("meshes", mesh_index)
@@ -407,7 +406,6 @@ def parse_gltf(data: bytes, path: Path, shown: str) -> Model:
                                     np.ones((len(positions), 4)))
             arrays["triangles"].append(triangles + base)
             arrays["materials"].append(np.full(len(triangles), slot))
-            uv_transforms.setdefault(slot, transform)
             base += len(positions)
     if skipped:
         say_once(f"{shown}: {', '.join(sorted(skipped))} are not drawn (triangles only)")

@@ -21,6 +21,7 @@ from PIL import Image
 
 from rastercli.errors import AssetError, MeshError
 from rastercli.materials import Material
+from rastercli.notices import say_once
 from rastercli.textures import decode_texture
 
 _DIELECTRIC_KS = 0.04
@@ -64,8 +65,6 @@ def texture_transform(gltf, material: dict, slot: int) -> UvTransform:
     """The uv set and KHR_texture_transform (offset, rotation, scale) of the material's
     textures. They share one set of uvs here: where they differ, the base colour texture's is
     used, said once."""
-    from rastercli.notices import say_once
-
     transforms = {key: _transform_of(info) for key, info in _texture_infos(material).items()
                   if key != "occlusionTexture"}
     if not transforms:
@@ -94,10 +93,10 @@ def _decode(gltf, texture_index: int, image_bytes: Callable, cache: dict
     texture = gltf.item("textures", texture_index)
     source = texture.get("source")
     if source is None:
-        source = next((e.get("source") for e in texture.get("extensions", {}).values()
-                       if isinstance(e, dict) and "source" in e), None)
+        in_extension = any(isinstance(e, dict) and "source" in e
+                           for e in texture.get("extensions", {}).values())
         raise gltf.error(f"textures[{texture_index}] has no source image rastercli can read"
-                         + (" (only one in an extension's format)" if source is not None else ""))
+                         + (" (only one in an extension's format)" if in_extension else ""))
     if source not in cache:
         data, name = image_bytes(gltf, source)
         try:
