@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Callable, Iterator
 import click
 
 from rastercli import kernel_cache
-from rastercli.errors import RastercliError
+from rastercli.errors import RastercliError, SceneError
 from rastercli.file_reads import one_read_per_command
 from rastercli.scene import DATA_DIR, DEFAULT_SCENE_PATH, HANDOUT_MODES, MAX_IMAGE_SIDE, MODES, \
     Scene, load_scene, override
@@ -192,18 +192,22 @@ def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | No
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
                 texture_filter: str | None = None, msaa: str | None = None,
                 compat: str | None = None, sheet: bool = False, **model_options) -> Scene:
-    """Load the scene (or the default, or a scene made for a bare .obj), apply the command-line
+    """Load the scene (or the default, or a scene made for a bare model file), apply the command-line
     overrides, resolve what needs the mesh (a "center" pivot, a framed camera), and say once on
     stderr what the materials lack and what lies beside a bare model. `sheet`: for the four
     modes of --mode all; model_options: the map flags, background, elevation and orbit."""
     from rastercli.assets import resolve_scene, scene_for_mesh
     from rastercli.model_files import beside_hints, material_notes_for
+    from rastercli.model_formats import is_model_file, unsupported
     from rastercli.scene import TEXTURE_KINDS, Textures
 
     textures = {kind: value for kind in TEXTURE_KINDS
                 if (value := model_options.pop(kind, None)) is not None}
     with library_errors():
-        if scene_path is not None and scene_path.suffix.lower() == ".obj":
+        if scene_path is not None and not is_model_file(scene_path) \
+                and scene_path.suffix.lower() not in ("", ".toml"):
+            raise SceneError(None, unsupported(scene_path), scene_path)
+        if scene_path is not None and is_model_file(scene_path):
             scene, notes = scene_for_mesh(scene_path, Textures(**textures))
             overridden = {"mode": mode if not sheet else "all", "normal_map": normal_map}
             said = [note for what, note in notes.items() if overridden[what] is None]
@@ -277,9 +281,10 @@ def _skip_numba_blas_probe() -> None:
 def main(ctx: click.Context) -> None:
     """rastercli: render TOML scenes with an exact software rasterizer.
 
-    A scene names a camera, a vehicle mesh (OBJ) with its diffuse, normal, specular and gloss
-    maps, a directional light and a shading mode; see the README for every key. Frames follow the
-    render spec to the pixel and do not depend on the number of threads (NUMBA_NUM_THREADS).
+    A scene names a camera, a vehicle mesh (OBJ, glTF, STL or PLY) with its diffuse, normal,
+    specular and gloss maps, a directional light and a shading mode; see the README for every
+    key. Frames follow the render spec to the pixel and do not depend on the number of threads
+    (NUMBA_NUM_THREADS).
     """
     ctx.with_resource(one_read_per_command())
     ctx.meta["rastercli.started"] = _PROCESS_STARTED or time.perf_counter()
@@ -316,10 +321,10 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     """Render one frame of SCENE to a PNG.
 
     Without SCENE, the embedded default: the course's final-result scene and vehicle. SCENE may
-    be a model (.obj) instead: it is shown with its .mtl materials, framed at every angle of its
-    turn, in the richest mode its materials allow (`rastercli init DIR --mesh MODEL.obj` writes
-    that scene out to edit). A render never replaces a file it reads, and the default output
-    name never replaces a file that rastercli did not make.
+    be a model (.obj, .gltf, .glb, .stl, .ply) instead: it is shown with its materials, framed at
+    every angle of its turn, in the richest mode its materials allow (`rastercli init DIR --mesh
+    MODEL` writes that scene out to edit). A render never replaces a file it reads, and the
+    default output name never replaces a file that rastercli did not make.
     """
     from rastercli.assets import input_files
     from rastercli.output import PNG_SUFFIX, check_default_replaceable, check_not_an_input, \
@@ -386,9 +391,10 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--mesh", "mesh_path", metavar="MODEL.obj",
+@click.option("--mesh", "mesh_path", metavar="MODEL",
               type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="Write a scene.toml for this OBJ (and its .mtl and maps, where they are) "
+              help="Write a scene.toml for this model (.obj with its .mtl and maps, .gltf, "
+                   ".glb, .stl or .ply, where they are) "
                    "instead of the default scene and vehicle; no file of the model is copied.")
 @click.option("--force", is_flag=True,
               help="Replace FOLDER/scene.toml if it exists. init never replaces any other "
@@ -396,7 +402,7 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                    "the template's is refused, with or without --force.")
 def init(folder: Path, mesh_path: Path | None, force: bool) -> None:
     """Write a scene to edit into FOLDER: the default scene (scene.toml) with a copy of its
-    vehicle, or with --mesh a scene.toml that shows MODEL.obj framed.
+    vehicle, or with --mesh a scene.toml that shows MODEL framed.
 
     Every file is checked before any is written, and all are written or none.
     """
@@ -687,7 +693,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     A progress bar shows on a terminal; a one-line summary ends every run.
 
     Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
-    SCENE may be a model (.obj), shown as `rastercli render MODEL.obj` shows it.
+    SCENE may be a model (.obj, .gltf, .glb, .stl, .ply), shown as `rastercli render MODEL`
+    shows it.
     """
     import dataclasses
 

@@ -13,6 +13,9 @@ A kind the mode needs that a material does not give is DEFAULTS' constant: the d
 and the specular colour of OpenGL's default material (0.8 grey, no highlight) and a gloss of 1,
 so that the exponent is shading.shininess. Without a normal map a material is shaded with its
 interpolated normal.
+
+A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
+four maps (see `Material`); the shading stage does not apply those yet, and the readers say so.
 """
 
 from __future__ import annotations
@@ -31,13 +34,38 @@ DEFAULTS: dict[str, tuple[float, float, float]] = {
 
 @dataclass(frozen=True)
 class Material:
-    """One material's maps; `name` is as the file or the scene calls it."""
+    """One material's maps; `name` is as the file or the scene calls it.
+
+    Beyond the maps (render spec, "glTF 2.0, STL and PLY, as read"), not applied by the shading
+    stage yet:
+      - alpha_mode "OPAQUE", "MASK" or "BLEND", with `alpha` (an (h, w) uint8 image, row 0 at the
+        top, /255, or a float constant; None: 1) and alpha_cutoff for MASK;
+      - double_sided: no culling, the normal flipped on back faces;
+      - emissive: an (h, w, 3) uint8 image (/255, times emissive_scale) or an (r, g, b)
+        constant, added before MaxToOne in combined mode;
+      - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32
+        array per texel; None: gloss × shading.shininess, as for OBJ. Where it varies per texel
+        the gloss map is a constant that stands in for it;
+      - normal_scale: the glTF normal texture's scale on s.x and s.y;
+      - metallic: the glTF metallic value, an (h, w) uint8 image (/255) or a float (None: not
+        glTF), which the diffuse and specular maps have baked in already; kept for what cannot
+        be baked (ks = mix(0.04, base·COLOR_0, metallic) with vertex colours).
+    """
 
     name: str = ""
     diffuse: MapValue = None
     normal: np.ndarray | None = None
     specular: MapValue = None
     gloss: MapValue = None
+    alpha_mode: str = "OPAQUE"
+    alpha: np.ndarray | float | None = None
+    alpha_cutoff: float = 0.5
+    double_sided: bool = False
+    emissive: MapValue = None
+    emissive_scale: float = 1.0
+    exponent: np.ndarray | float | None = None
+    normal_scale: float = 1.0
+    metallic: np.ndarray | float | None = None
 
     def map_of(self, kind: str) -> MapValue:
         return getattr(self, kind)

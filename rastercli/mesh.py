@@ -18,6 +18,7 @@ import numpy as np
 from rastercli.errors import MeshError
 from rastercli.kernels.obj import unique_corners
 from rastercli.obj_scan import MATERIAL_STATEMENT, Scanned, scan_obj
+from rastercli.polygons import triangulate_faces
 
 # Files from this size on are read by the compiled scan, meshes from this many corners on are
 # deduplicated by the compiled hash table: below, numpy and the careful pass take well under a
@@ -319,41 +320,12 @@ def parse_obj(data: bytes, shown: str) -> Mesh:
     return _build_mesh(shown, _scan_careful(shown, data))
 
 
-def polygon_triangles(positions: np.ndarray, corner_positions: np.ndarray, starts: np.ndarray,
+def _corner_triangles(shown: str, positions: np.ndarray, corners: np.ndarray,
                       sizes: np.ndarray) -> np.ndarray:
-    """The triangles of the faces with more than three corners (render spec: fanned from the
-    first corner).
-
-    positions (P, 3) float64, the file's positions; corner_positions (C,) int64, each corner's
-    index into them; starts and sizes (G,) int64, each polygon's first corner and corner count.
-    Returns (sum(sizes - 2), 3) int64 corner indices, each polygon's triangles together and in
-    polygon order, wound as the file winds the polygon. The fan reads only the corner order;
-    the positions are each polygon's shape, for a triangulation that follows it.
-    """
-    fan_sizes = sizes - 2
-    first = np.repeat(starts, fan_sizes)
-    step = np.arange(int(fan_sizes.sum())) - np.repeat(np.cumsum(fan_sizes) - fan_sizes, fan_sizes)
-    return np.stack([first, first + step + 1, first + step + 2], axis=1)
-
-
-def _corner_triangles(positions: np.ndarray, corners: np.ndarray, sizes: np.ndarray) -> np.ndarray:
-    """(sum(sizes - 2), 3) int64 corner indices of every face's triangles in face order, with the
-    winding swapped to (0, 2, 1) for left-handed space."""
-    if (sizes == 3).all():
-        return np.arange(len(corners)).reshape(-1, 3)[:, [0, 2, 1]]
-    starts = np.cumsum(sizes) - sizes
-    triangle_counts = sizes - 2
-    first_triangle = np.cumsum(triangle_counts) - triangle_counts
-    triangles = np.empty((int(triangle_counts.sum()), 3), dtype=np.int64)
-    three = sizes == 3
-    triangles[first_triangle[three]] = starts[three, None] + np.arange(3)
-    polygons = np.flatnonzero(~three)
-    counts = triangle_counts[polygons]
-    rows = (np.repeat(first_triangle[polygons] - (np.cumsum(counts) - counts), counts)
-            + np.arange(int(counts.sum())))
-    triangles[rows] = polygon_triangles(positions, corners[:, 0], starts[polygons],
-                                        sizes[polygons])
-    return triangles[:, [0, 2, 1]]
+    """(sum(sizes - 2), 3) int64 corner indices of every face's triangles in face order (polygons
+    ear-clipped, rastercli.polygons), with the winding swapped to (0, 2, 1) for left-handed
+    space."""
+    return triangulate_faces(positions[corners[:, 0]], sizes, shown)[:, [0, 2, 1]]
 
 
 def _distinct_corners(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -383,7 +355,7 @@ def _build_mesh(shown: str, scanned: Scanned) -> Mesh:
     if (sizes == 3).all():  # triangles only: the corners in file order, winding swapped
         triangles = vertex_of_corner.reshape(-1, 3)[:, [0, 2, 1]]
     else:
-        triangles = vertex_of_corner[_corner_triangles(positions, corners, sizes)]
+        triangles = vertex_of_corner[_corner_triangles(shown, positions, corners, sizes)]
     del vertex_of_corner
 
     # To left-handed: z negated, v replaced by 1 - v.

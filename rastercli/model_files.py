@@ -73,7 +73,7 @@ def beside_hints(mesh_path: Path, scene: Scene) -> list[str]:
     lacking = {kind for _, has in material_kinds(scene) for kind in TEXTURE_KINDS
                if kind not in has}
     library = mesh_path.with_suffix(".mtl")
-    if not mesh.material_libraries and library.is_file():
+    if mesh_path.suffix.lower() == ".obj" and not mesh.material_libraries and library.is_file():
         hints.append(f"{library} is beside it, but it has no mtllib line: add "
                      f"`mtllib {library.name}` as its first line to use it")
     found = maps_beside(mesh_path)
