@@ -371,7 +371,10 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
                 values[kind] = DEFAULTS.get(kind)
         result.append(Material(name=name, **values, **_mtl_alpha(definition)))
     _say_what_is_not_applied(result, geometry)
-    return geometry.mesh, result
+    mesh = geometry.mesh
+    if geometry.tangents is not None:
+        mesh = dataclasses.replace(mesh, tangents=geometry.tangents)
+    return mesh, result
 
 
 def _embedded(geometry: Geometry, slot: int) -> Material | None:
@@ -440,9 +443,6 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
     for index, model in enumerate(geometry.models):
         if model.colors is not None:
             by_source.setdefault(geometry.parts[index].source, set()).add("vertex colours")
-        if model.tangents is not None:
-            by_source.setdefault(geometry.parts[index].source, set()).add(
-                "the file's tangents (the render spec's are computed)")
     for source, found in by_source.items():
         if found:
             # Once per file, whichever mode asked first (they differ in the gloss only).

@@ -40,7 +40,9 @@ class Mesh:
     triangle_materials (M,) int32 indexes the material list of whoever loads the mesh, or is None
     (every triangle material 0). As parse_obj leaves it, the index is into `material_names`: the
     names of the file's `usemtl` statements in order of first use, "" for faces before any;
-    `material_libraries` holds each `mtllib` statement as (its text, its line).
+    `material_libraries` holds each `mtllib` statement as (its text, its line). tangents (N, 4)
+    float32, or None: the tangents and handedness w a file gives (glTF TANGENT), NaN rows for
+    vertices it gives none; compute_tangents uses them where given.
     """
 
     positions: np.ndarray
@@ -52,6 +54,7 @@ class Mesh:
     material_names: tuple[str, ...] = ()
     material_lines: tuple[int, ...] = ()  # the line of each name's first usemtl (0 for "")
     material_libraries: tuple[tuple[str, int], ...] = ()
+    tangents: np.ndarray | None = None
 
     @property
     def vertex_count(self) -> int:
@@ -431,6 +434,8 @@ def compute_tangents(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
 
     Render spec, "OBJ, as read": the handout's per-triangle formula, summed per vertex, made
     perpendicular to the normal, with h = sign(dot(cross(n, tangent), B)) and 0 counted as +1.
+    Where the mesh has a file's tangent (Mesh.tangents), it is used as given, its w the
+    handedness (render spec, "glTF 2.0, STL and PLY, as read").
     """
     positions = mesh.positions.astype(np.float64)
     uvs = mesh.uvs.astype(np.float64)
@@ -456,5 +461,9 @@ def compute_tangents(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     if degenerate.any():
         tangents[degenerate] = _any_perpendicular(n[degenerate])
     handedness = np.where(np.sum(np.cross(n, tangents) * b_sum, axis=1) < 0.0, -1.0, 1.0)
+    if mesh.tangents is not None:
+        given = np.isfinite(mesh.tangents).all(axis=1)
+        tangents[given] = mesh.tangents[given, :3]
+        handedness[given] = np.where(mesh.tangents[given, 3] < 0.0, -1.0, 1.0)
     return (np.ascontiguousarray(tangents, dtype=np.float32),
             np.ascontiguousarray(handedness, dtype=np.float32))

@@ -122,8 +122,10 @@ def _read_only_mesh(mesh: Mesh) -> Mesh:
 
 def _tangents_of(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
     """The mesh's tangents and handedness (read-only), from a cache keyed by its arrays."""
-    key = content_key(*(memoryview(np.ascontiguousarray(a)).cast("B")
-                        for a in (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles)))
+    arrays = (mesh.positions, mesh.uvs, mesh.normals, mesh.triangles)
+    if mesh.tangents is not None:
+        arrays += (mesh.tangents,)
+    key = content_key(*(memoryview(np.ascontiguousarray(a)).cast("B") for a in arrays))
     return _TANGENTS.get(key, lambda: tuple(map(read_only, compute_tangents(mesh))))
 
 

@@ -370,12 +370,13 @@ class GLRenderer:
     for timing (tests/gl_timing.py) and is not used by the cross-check. Depth mode is always
     float. The texture filter is the scene's render.filter unless `texture_filter` says
     otherwise (GL has trilinear whether or not the scene takes it); `samples` > 1 (unorm8 only)
-    multisamples. Raises GLUnavailable when no context can be made.
+    multisamples. `mesh`: a rastercli Mesh to draw instead of reading the scene's OBJ (a model
+    file's, with the tangents it gives). Raises GLUnavailable when no context can be made.
     """
 
     def __init__(self, scene: Scene, output: str = "float", with_ids: bool = False,
                  reversed_z: bool = True, presnap: bool = False, samples: int = 1,
-                 texture_filter: str | None = None):
+                 texture_filter: str | None = None, mesh=None):
         if output not in ("float", "unorm8"):
             raise ValueError(f"output must be 'float' or 'unorm8', got {output!r}")
         if samples > 1 and (output != "unorm8" or with_ids or scene.shading.mode == "depth"):
@@ -399,7 +400,7 @@ class GLRenderer:
         needs_uv = bool(maps)
         needs_view = mode in ("specular", "combined")
 
-        mesh = read_obj(scene.vehicle.mesh)
+        mesh = read_obj(scene.vehicle.mesh) if mesh is None else mesh
         self.mesh = mesh
         columns = [mesh.positions, mesh.normals]
         attributes = ["in_position", "in_normal"]
@@ -435,7 +436,11 @@ class GLRenderer:
         dtype = "f1" if filtered else "u1"  # normalized for GL's filtering, integer for texelFetch
         for unit, kind in enumerate(("diffuse", "normal", "specular", "gloss")):
             name = f"{kind}_map"
-            if kind in maps:
+            value = getattr(scene.vehicle.textures, kind)
+            if kind in maps and isinstance(value, tuple):  # a constant, to the nearest byte
+                pixels = np.rint(np.asarray([[value]]) * 255.0).astype(np.uint8)
+                tex = ctx.texture((1, 1), 3, pixels.tobytes(), dtype=dtype, alignment=1)
+            elif kind in maps:
                 pixels = load_texture(scene.texture_path(kind))
                 tex = ctx.texture((pixels.shape[1], pixels.shape[0]), 3, pixels.tobytes(),
                                   dtype=dtype, alignment=1)

@@ -636,9 +636,11 @@ def _sample_trilinear(levels, uv, duv):
 
 class _Map:
     """One texture as the shader reads it: sample(uv (P, 2), duv (P, 2, 2)) -> (P, 3) in [0, 1].
-    A missing map is the constant `missing`."""
+    A missing map is the constant `missing`; `path` may be a constant (r, g, b) itself."""
 
     def __init__(self, path, texture_filter, missing=None):
+        if isinstance(path, tuple):
+            path, missing = None, path
         texels = _load_texels(path)
         self.present = texels is not None
         self.filter = texture_filter

@@ -15,7 +15,8 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      normals (flat); textured_embedded.glb the same with the image in the BIN chunk
   alpha.gltf         MASK, BLEND, doubleSided and emissive materials (checked by their values:
                      OBJ cannot say them)
-  normal_mapped.glb  a normal texture with and without TANGENT
+  normal_mapped.glb  a normal texture with and without TANGENT (and its OBJ, but for the
+                     tangents)
   box_binary.stl, box_ascii.stl, box_binary.ply, box_ascii.ply, and l_shape.ply (a concave
                      polygon)
 Each *.obj beside a file is the same model: world positions, normals and uvs written out, and an
@@ -425,23 +426,38 @@ def write_alpha(folder: Path) -> Path:
 
 def write_normal_mapped(folder: Path) -> Path:
     """Two boxes sharing a normal texture: the first with TANGENT (w = -1 on one face, as a
-    mirrored uv layout gives), the second without."""
+    mirrored uv layout gives), the second without; roughness 0.5, not metallic. Beside it, the
+    same boxes as normal_mapped.obj and the normal texture turned y-down (green 255 - g, the
+    render spec's convention) as normal_mapped_y_down.png: all but the tangents, which OBJ
+    cannot say (they are GIVEN_TANGENTS)."""
     b = Builder()
     p, n, uv, t = box((0.4, 0.4, 0.4))
-    tangents = np.zeros((len(p), 4))
-    for f, (_, right) in enumerate(_FACES):
-        tangents[4 * f:4 * f + 4] = (*right, -1.0 if f == 2 else 1.0)
     texture = b.image(checker(4, seed=9), "buffer", folder, "")
     mat = b.material(name="bumpy", normalTexture={"index": texture},
-                     pbrMetallicRoughness={"metallicFactor": 0.0})
+                     pbrMetallicRoughness={"metallicFactor": 0.0, "roughnessFactor": 0.5})
     common = {"POSITION": b.accessor(p), "NORMAL": b.accessor(n), "TEXCOORD_0": b.accessor(uv)}
     indices = b.accessor(t.reshape(-1), USHORT)
-    mesh = b.mesh([{"attributes": dict(common, TANGENT=b.accessor(tangents)),
+    mesh = b.mesh([{"attributes": dict(common, TANGENT=b.accessor(given_tangents())),
                     "indices": indices, "material": mat}])
     b.node(mesh=mesh)
     b.node(translation=[1.0, 0, 0],
            mesh=b.mesh([{"attributes": common, "indices": indices, "material": mat}]))
+    y_down = checker(4, seed=9)
+    y_down[:, :, 1] = 255 - y_down[:, :, 1]
+    (folder / "normal_mapped_y_down.png").write_bytes(png_bytes(y_down))
+    write_obj(folder / "normal_mapped.obj",
+              [(p, n, uv, t, "bumpy"), (p + (1.0, 0.0, 0.0), n, uv, t, "bumpy")],
+              {"bumpy": (1.0, 1.0, 1.0)})
     return b.write(folder / "normal_mapped.glb")
+
+
+def given_tangents() -> np.ndarray:
+    """(24, 4): the TANGENT of write_normal_mapped's first box, in glTF's right-handed space:
+    each face's uv right direction, w = -1 on face 2."""
+    tangents = np.zeros((24, 4))
+    for f, (_, right) in enumerate(_FACES):
+        tangents[4 * f:4 * f + 4] = (*right, -1.0 if f == 2 else 1.0)
+    return tangents
 
 
 def write_stl_ply(folder: Path) -> dict[str, Path]:

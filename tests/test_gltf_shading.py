@@ -1,0 +1,126 @@
+"""A glTF model shaded, against the independent reference renderer and OpenGL (render spec, "glTF
+2.0, STL and PLY, as read"): scenes/formats/make_formats.py's two normal-mapped boxes, the first
+with the file's TANGENT (one face mirrored, w = -1), the second with the spec's own tangents.
+
+rastercli renders the .glb itself: its reader, its material (roughness 0.5, not metallic: albedo 1,
+ks 0.04, exponent (2/α² - 2)/4), the normal texture turned y-down and the given tangents. The
+reference reads the same boxes written as OBJ with its own reader, the normal texture turned by
+the test, and the tangents as the test wrote them into the file; OpenGL gets the geometry
+rastercli's reader decoded (tested against OBJ in test_formats.py) and the same files. Both are
+held to their bars of the default scene (tests/bars.py: REFERENCE, GL_DEFAULT)."""
+
+import numpy as np
+import pytest
+
+from rastercli import Renderer, load_scene
+from rastercli.assets import load_vehicle
+from rastercli.gltf_materials import phong_exponent
+from tests.bars import GL_DEFAULT, REFERENCE
+from tests.helpers import REPO, load_module, require_gl
+from tests.reference_renderer import load_obj_reference, render_reference_buffers
+
+SHININESS = 12.5  # the gloss 7.5 / 12.5 = 0.6 is 153/255, a byte as OpenGL's texture holds it
+VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9)}
+
+
+@pytest.fixture(scope="module")
+def boxes(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("gltf")
+    formats = load_module(REPO / "scenes" / "formats" / "make_formats.py", "make_formats")
+    formats.write_normal_mapped(folder)
+    return folder, formats
+
+
+def scene_of(folder, mesh, mode, view, normal=""):
+    camera, yaw = VIEWS[view]
+    textures = (f'[vehicle.textures]\nnormal = "{normal}"\ndiffuse = [1.0, 1.0, 1.0]\n'
+                f'specular = [0.04, 0.04, 0.04]\ngloss = [{float(phong_exponent(0.5)) / SHININESS!r}, '
+                f'0.0, 0.0]\n' if normal else "")
+    path = folder / f"{mesh.replace('.', '_')}-{mode}-{view}.toml"
+    path.write_text(
+        f'[render]\nwidth = 240\nheight = 180\n'
+        f'[camera]\nposition = [{camera[0]}, {camera[1]}, {camera[2]}]\n'
+        f'target = [0.5, 0.0, 0.0]\nfov = 40.0\n'
+        f'[vehicle]\nmesh = "{mesh}"\nposition = [0.0, 0.0, 0.0]\nyaw = {yaw}\nrotate = false\n'
+        f'[shading]\nmode = "{mode}"\nnormal_map = true\nshininess = {SHININESS}\n' + textures)
+    return load_scene(path)
+
+
+def reference_mesh(folder, formats):
+    """The OBJ's boxes as the reference reads them, with the first box's tangents as the file
+    gives them: its 24 vertices come first, in the file's order (each is a distinct v/vt/vn)."""
+    mesh = load_obj_reference(folder / "normal_mapped.obj")
+    given = formats.given_tangents()
+    mesh["tangents"][:24] = given[:, :3] * (1.0, 1.0, -1.0)  # to left-handed, as positions
+    mesh["handedness"][:24] = given[:, 3]
+    return mesh
+
+
+def reference_frame(scene, mesh):
+    c, s = scene.camera, scene
+    return render_reference_buffers(
+        None, mesh=mesh, width=s.render.width, height=s.render.height, camera_position=c.position,
+        camera_target=c.target, fov_deg=c.fov, near=c.near, far=c.far,
+        vehicle_position=s.vehicle.position, yaw=s.vehicle.yaw, rotate=False,
+        light_direction=s.light.direction, light_intensity=s.light.intensity,
+        mode=s.shading.mode, normal_map=True, shininess=s.shading.shininess,
+        ambient=s.shading.ambient, background=s.render.background,
+        **{kind: getattr(s.vehicle.textures, kind)
+           for kind in ("diffuse", "normal", "specular", "gloss")})["image"]
+
+
+MODES = ["observed-area", "diffuse", "combined"]
+
+
+@pytest.mark.parametrize("view", VIEWS)
+@pytest.mark.parametrize("mode", MODES)
+def test_the_gltf_agrees_with_the_reference(boxes, mode, view):
+    folder, formats = boxes
+    ours = Renderer(scene_of(folder, "normal_mapped.glb", mode, view)).render(0.0)
+    reference = reference_frame(
+        scene_of(folder, "normal_mapped.obj", mode, view, "normal_mapped_y_down.png"),
+        reference_mesh(folder, formats))
+    assert (ours != reference).any(axis=2).mean() < 0.5  # the boxes are in view
+    REFERENCE.check(reference, ours)
+
+
+def test_the_given_tangents_are_what_is_drawn(boxes):
+    """The file's w = -1 face is drawn mirrored: with the spec's tangents instead (the same
+    boxes from the OBJ) that face, and only it, differs."""
+    folder, formats = boxes
+    gltf = scene_of(folder, "normal_mapped.glb", "observed-area", "front")
+    ours = Renderer(gltf).render_frame(0.0)
+    computed = Renderer(scene_of(folder, "normal_mapped.obj", "observed-area", "front",
+                                 "normal_mapped_y_down.png")).render(0.0)
+    differ = (ours.image != computed).any(axis=2)
+    top_face = np.isin(ours.triangle_ids, [4, 5])  # face 2 of the first box: triangles 4, 5
+    assert differ.sum() > 200 and not (differ & ~top_face).any()
+
+
+@pytest.fixture(scope="module")
+def gl():
+    from tests import gl_oracle
+
+    require_gl("the OpenGL cross-check of glTF")
+    made = []
+
+    def render(scene, mesh):
+        renderer = gl_oracle.GLRenderer(scene, mesh=mesh)
+        made.append(renderer)
+        return renderer.render(0.0)
+
+    yield render
+    for renderer in made:
+        renderer.release()
+
+
+@pytest.mark.parametrize("view", VIEWS)
+@pytest.mark.parametrize("mode", MODES)
+def test_the_gltf_agrees_with_opengl(boxes, gl, mode, view):
+    folder, _ = boxes
+    gltf = scene_of(folder, "normal_mapped.glb", mode, view)
+    ours = Renderer(gltf).render(0.0)
+    decoded, _ = load_vehicle(gltf, ("normal",))  # with the file's tangents
+    theirs = gl(scene_of(folder, "normal_mapped.obj", mode, view, "normal_mapped_y_down.png"),
+                decoded)
+    GL_DEFAULT.check(theirs, ours)
