@@ -432,8 +432,6 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
         if material.alpha_mode != "OPAQUE":
             found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
                       is not None else "MTL d/map_d transparency")
-        if material.double_sided:
-            found.add("doubleSided")
         if material.emissive is not None:
             found.add("emissive")
         if isinstance(material.exponent, np.ndarray) and material.gloss is not None:
@@ -446,7 +444,7 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
     for source, found in by_source.items():
         if found:
             # Once per file, whichever mode asked first (they differ in the gloss only).
-            say_once(f"{source}: not applied yet, drawn opaque and single-sided: "
+            say_once(f"{source}: not applied yet, drawn opaque: "
                      f"{', '.join(sorted(found))}", key=f"{source}: not applied yet")
 
 

@@ -198,6 +198,7 @@ class Renderer:
             vehicle_mesh, vehicle_materials = load_vehicle(scene, self.maps)
             mesh = vehicle_mesh if mesh is None else mesh
             materials = vehicle_materials if materials is None else materials
+        sided = np.array([material.double_sided for material in materials], np.bool_)
         if "normal" in self.maps and all(material.normal is None for material in materials):
             self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
         self._differences = compat.DIFFERENCES[scene.render.compat]
@@ -265,6 +266,10 @@ class Renderer:
         materials = getattr(self.mesh, "triangle_materials", None)
         if materials is None:
             materials = np.zeros(self.mesh.triangles.shape[0], np.int32)
+        # Per mesh triangle: its material's doubleSided (render spec, "glTF 2.0, STL and PLY, as
+        # read").
+        self._double_sided = read_only(sided[materials] if sided.any()
+                                       else np.zeros(len(materials), np.bool_))
         # Writable float64 copies of the read-only float32 uv and handedness, for the attribute
         # setup: the planes are float64 either way, and with the world positions' and normals'
         # type they compile _set_planes once instead of twice.
@@ -273,7 +278,8 @@ class Renderer:
         self._world_mesh = WorldMesh(
             triangles=self.mesh.triangles, triangle_materials=read_only(materials),
             world=self._world, normal=self._world_normals, tangent=self._world_tangents,
-            handedness=handedness, uv=self.mesh.uvs.astype(np.float64))
+            handedness=handedness, uv=self.mesh.uvs.astype(np.float64),
+            double_sided=self._double_sided)
 
     def render(self, t: float = 0.0) -> np.ndarray:
         """The frame at time t seconds: a new (height, width, 3) uint8 array, or (height, width,
@@ -453,7 +459,8 @@ class Renderer:
         run_parts(lambda share: setup_chunks(
             share, bounds, slots, clip_slots, triangles, self._clip, self._outcodes,
             self._screen_width, self._screen_height, offset_x, offset_y, self._grid,
-            self._sample_reach, self._guard_x, self._guard_y, self._cull, screen, used),
+            self._sample_reach, self._guard_x, self._guard_y, self._cull, self._double_sided,
+            screen, used),
             interleaved(len(used), threads))
         band_start, band_triangles = bin_triangles(screen, slots, used,
                                                    self._screen_height, BAND_ROWS)

@@ -682,7 +682,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
-                             mesh=None) -> dict:
+                             mesh=None, double_sided=None) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -690,7 +690,9 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     and samples_covered (H,W) int64, how many of the pixel's samples a triangle covers.
     ``texture_filter``: "nearest", "bilinear" or "trilinear". ``msaa``: 1, 2, 4 or 8 samples, at
     ``msaa_offsets`` (pixels from the centre, y down; default MSAA_OFFSETS[msaa]).
-    ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused)."""
+    ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused).
+    ``double_sided``: (M,) bool per triangle, or None: those are never culled, and where their
+    back is seen the shading normal (after the normal map) points the other way."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
     if texture_filter not in ("nearest", "bilinear", "trilinear"):
@@ -746,10 +748,12 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     TX, TY = vx[tris], vy[tris]
     area = (TX[:, 1] - TX[:, 0]) * (TY[:, 2] - TY[:, 0]) - (TY[:, 1] - TY[:, 0]) * (TX[:, 2] - TX[:, 0])
     keep = simple & (area != 0)
+    two_sided = (np.zeros(len(tris), bool) if double_sided is None
+                 else np.asarray(double_sided, bool))
     if cull == "back":
-        keep &= area > 0
+        keep &= (area > 0) | two_sided
     elif cull == "front":
-        keep &= area < 0
+        keep &= (area < 0) | two_sided
     # Drop triangles whose snapped box holds no sample on screen (the box widened by the farthest
     # sample offset, so that no sample of any pixel is missed).
     lo_x, hi_x = TX.min(axis=1), TX.max(axis=1)
@@ -769,13 +773,17 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     prim_tri: list = []
     prim_geom: list = []  # (X0, X1, X2, Y0, Y1, Y2, area) snapped, clockwise, per primitive
     prim_z: list = []  # the three z/w
+    prim_flip: list = []  # a double-sided triangle seen from the back
     extra_rows: list = []  # table rows made by clipping
 
     def raster(rows_idx, X, Y, Z, tri_index, tri_area):
         if tri_area == 0:
             return
-        if (cull == "back" and tri_area < 0) or (cull == "front" and tri_area > 0):
+        two_sided = double_sided is not None and bool(double_sided[tri_index])
+        if not two_sided and ((cull == "back" and tri_area < 0)
+                              or (cull == "front" and tri_area > 0)):
             return
+        flip = two_sided and tri_area < 0
         if tri_area < 0:
             rows_idx = [rows_idx[0], rows_idx[2], rows_idx[1]]
             X, Y, Z = [X[0], X[2], X[1]], [Y[0], Y[2], Y[1]], [Z[0], Z[2], Z[1]]
@@ -804,6 +812,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
             prim_tri.append(tri_index)
             prim_geom.append((*X, *Y, tri_area))
             prim_z.append(Z)
+            prim_flip.append(flip)
 
     for ti in candidates:
         tri = tris[ti]
@@ -852,7 +861,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         camera_position=camera_position, light_direction=light_direction,
                         light_intensity=light_intensity, normal_map=normal_map,
                         shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
-                        specular=specular, gloss=gloss, texture_filter=texture_filter)
+                        specular=specular, gloss=gloss, texture_filter=texture_filter,
+                        flip=np.array(prim_flip, dtype=bool)[pid])
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -914,9 +924,10 @@ def _centre_barycentrics(geom, cols, rows):
 
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
-           texture_filter):
+           texture_filter, flip=None):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
-    (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w."""
+    (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w; flip (P,) bool, or
+    None: the points whose shading normal turns round (the back of a double-sided triangle)."""
     if shade_mode == "depth":
         zmin, zmax = z.min(), z.max()
         g = (z - zmin) / (zmax - zmin) if zmax > zmin else np.zeros_like(z)
@@ -955,6 +966,8 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         mapped = s[:, 0:1] * tan + s[:, 1:2] * binormal + s[:, 2:3] * n
         m_len = np.linalg.norm(mapped, axis=1, keepdims=True)
         n = np.where(m_len > 0.0, mapped / np.where(m_len > 0.0, m_len, 1.0), n)
+    if flip is not None:
+        n = np.where(flip[:, None], -n, n)
 
     light = np.asarray(light_direction, dtype=np.float64)
     light = light / np.linalg.norm(light)

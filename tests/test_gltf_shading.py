@@ -20,7 +20,9 @@ from tests.helpers import REPO, load_module, require_gl
 from tests.reference_renderer import load_obj_reference, render_reference_buffers
 
 SHININESS = 12.5  # the gloss 7.5 / 12.5 = 0.6 is 153/255, a byte as OpenGL's texture holds it
-VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9)}
+VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
+         # double_sided.glb: into the half cylinders (their backs), and onto them (fronts)
+         "inside": ((0.0, 0.9, 2.6), 0.0), "outside": ((2.2, 0.8, -1.8), 0.0)}
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +33,7 @@ def boxes(tmp_path_factory):
     return folder, formats
 
 
-def scene_of(folder, mesh, mode, view, normal=""):
+def scene_of(folder, mesh, mode, view, normal="", target=(0.5, 0.0, 0.0)):
     camera, yaw = VIEWS[view]
     textures = (f'[vehicle.textures]\nnormal = "{normal}"\ndiffuse = [1.0, 1.0, 1.0]\n'
                 f'specular = [0.04, 0.04, 0.04]\ngloss = [{float(phong_exponent(0.5)) / SHININESS!r}, '
@@ -40,7 +42,7 @@ def scene_of(folder, mesh, mode, view, normal=""):
     path.write_text(
         f'[render]\nwidth = 240\nheight = 180\n'
         f'[camera]\nposition = [{camera[0]}, {camera[1]}, {camera[2]}]\n'
-        f'target = [0.5, 0.0, 0.0]\nfov = 40.0\n'
+        f'target = [{target[0]}, {target[1]}, {target[2]}]\nfov = 40.0\n'
         f'[vehicle]\nmesh = "{mesh}"\nposition = [0.0, 0.0, 0.0]\nyaw = {yaw}\nrotate = false\n'
         f'[shading]\nmode = "{mode}"\nnormal_map = true\nshininess = {SHININESS}\n' + textures)
     return load_scene(path)
@@ -56,7 +58,7 @@ def reference_mesh(folder, formats):
     return mesh
 
 
-def reference_frame(scene, mesh):
+def reference_frame(scene, mesh, double_sided=None):
     c, s = scene.camera, scene
     return render_reference_buffers(
         None, mesh=mesh, width=s.render.width, height=s.render.height, camera_position=c.position,
@@ -64,7 +66,7 @@ def reference_frame(scene, mesh):
         vehicle_position=s.vehicle.position, yaw=s.vehicle.yaw, rotate=False,
         light_direction=s.light.direction, light_intensity=s.light.intensity,
         mode=s.shading.mode, normal_map=True, shininess=s.shading.shininess,
-        ambient=s.shading.ambient, background=s.render.background,
+        ambient=s.shading.ambient, background=s.render.background, double_sided=double_sided,
         **{kind: getattr(s.vehicle.textures, kind)
            for kind in ("diffuse", "normal", "specular", "gloss")})["image"]
 
@@ -72,7 +74,7 @@ def reference_frame(scene, mesh):
 MODES = ["observed-area", "diffuse", "combined"]
 
 
-@pytest.mark.parametrize("view", VIEWS)
+@pytest.mark.parametrize("view", ["front", "turned"])
 @pytest.mark.parametrize("mode", MODES)
 def test_the_gltf_agrees_with_the_reference(boxes, mode, view):
     folder, formats = boxes
@@ -114,7 +116,7 @@ def gl():
         renderer.release()
 
 
-@pytest.mark.parametrize("view", VIEWS)
+@pytest.mark.parametrize("view", ["front", "turned"])
 @pytest.mark.parametrize("mode", MODES)
 def test_the_gltf_agrees_with_opengl(boxes, gl, mode, view):
     folder, _ = boxes
@@ -124,3 +126,26 @@ def test_the_gltf_agrees_with_opengl(boxes, gl, mode, view):
     theirs = gl(scene_of(folder, "normal_mapped.obj", mode, view, "normal_mapped_y_down.png"),
                 decoded)
     GL_DEFAULT.check(theirs, ours)
+
+
+@pytest.fixture(scope="module")
+def sheets(boxes):
+    folder, formats = boxes
+    formats.write_double_sided(folder)
+    return folder
+
+
+@pytest.mark.parametrize("view", ["inside", "outside"])
+@pytest.mark.parametrize("mode", MODES)
+def test_double_sided_agrees_with_the_reference(sheets, mode, view):
+    """The left half cylinder is doubleSided: from inside, its back faces are drawn with the
+    normal flipped (and the other's are culled); from outside, both are drawn as they are."""
+    centre = (0.0, 0.0, -0.2)
+    ours = Renderer(scene_of(sheets, "double_sided.glb", mode, view, target=centre)).render(0.0)
+    obj = scene_of(sheets, "double_sided.obj", mode, view, "double_sided_y_down.png", centre)
+    mesh = load_obj_reference(sheets / "double_sided.obj")
+    two = np.arange(len(mesh["triangles"])) < len(mesh["triangles"]) // 2  # the first sheet
+    REFERENCE.check(reference_frame(obj, mesh, double_sided=two), ours)
+    if view == "inside":  # what doubleSided changes is in view
+        single = reference_frame(obj, mesh)
+        assert (single != ours).any(axis=2).sum() > 1000

@@ -17,8 +17,8 @@ import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_BITS, SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, LEFT, NEAR, RIGHT, TOP, \
-    helper
+from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, CULL_NONE, LEFT, NEAR, \
+    RIGHT, TOP, helper
 
 # Sutherland-Hodgman against at most five planes: a triangle grows to at most 8 vertices, and its
 # fan to at most 6 triangles.
@@ -31,6 +31,7 @@ ScreenTriangles = namedtuple("ScreenTriangles", [
     "edges",  # (S, 3, 4) int64: per edge A, B, C (E = A·x + B·y + C in sub-pixel units) and the
     #           top-left bias (a sample is inside when E - bias >= 0 for all three edges)
     "areas",  # (S,) int64: twice the area, > 0
+    "back",  # (S,) bool: a back face (counter-clockwise on screen), drawn because it is not culled
     "mesh_triangle",  # (S,) int32: the mesh triangle it came from
     "clip_row",  # (S,) int32: its row of weights, -1 when not clipped
     "x0",  # (S,) int32: the pixels whose centres its box covers, x0…x1 by y0…y1
@@ -114,7 +115,8 @@ def _snap(x, y, z, w, width, height, offset_x, offset_y, scale):
 def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sample_reach,
                            cull_mode, s, screen):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at slot s of
-    screen (ScreenTriangles), but for its mesh triangle and clip row.
+    screen (ScreenTriangles), but for its mesh triangle and clip row; cull_mode is the CULL_*
+    tag for this triangle.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
     for corners no projection can place (not finite, or w <= 0 where rounding defeated clipping).
@@ -173,6 +175,7 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sa
         top_left = (dy == 0 and dx > 0) or dy < 0
         edges[s, k, 3] = 0 if top_left else 1
     screen.areas[s] = sign * area2
+    screen.back[s] = area2 < 0
     screen.x0[s] = x0
     screen.x1[s] = x1
     screen.y0[s] = y0
@@ -237,7 +240,7 @@ def bin_triangles(screen, slots, used, height, band_rows):
 
 @helper(nogil=True, _nrt=False)
 def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
-                 sample_reach, guard_x, guard_y, cull_mode, first, last, first_slot,
+                 sample_reach, guard_x, guard_y, cull_mode, double_sided, first, last, first_slot,
                  first_clip_slot, screen, corners, polygon, polygon_weights, scratch,
                  scratch_weights):
     """setup_chunks for mesh triangles first…last - 1, into the slots from first_slot on
@@ -268,13 +271,14 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
                     for q in range(3):
                         polygon_weights[i, q] = scratch_weights[i, q]
         # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
+        culled = CULL_NONE if double_sided[f] else cull_mode
         for i in range(1, n - 1):
             for q in range(4):
                 corners[0, q] = polygon[0, q]
                 corners[1, q] = polygon[i, q]
                 corners[2, q] = polygon[i + 1, q]
             if _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale,
-                                      sample_reach, cull_mode, count, screen):
+                                      sample_reach, culled, count, screen):
                 screen.mesh_triangle[count] = f
                 screen.clip_row[count] = -1
                 if planes:
@@ -304,6 +308,7 @@ def plan_setup(triangles, outcodes, chunks):
     count = slots[chunks]
     screen = ScreenTriangles(
         edges=np.empty((count, 3, 4), np.int64), areas=np.empty(count, np.int64),
+        back=np.empty(count, np.bool_),
         mesh_triangle=np.empty(count, np.int32), clip_row=np.empty(count, np.int32),
         x0=np.empty(count, np.int32), x1=np.empty(count, np.int32),
         y0=np.empty(count, np.int32), y1=np.empty(count, np.int32),
@@ -313,8 +318,8 @@ def plan_setup(triangles, outcodes, chunks):
 
 @njit(cache=True, nogil=True)
 def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, width, height,
-                 offset_x, offset_y, scale, sample_reach, guard_x, guard_y, cull_mode, screen,
-                 used):
+                 offset_x, offset_y, scale, sample_reach, guard_x, guard_y, cull_mode,
+                 double_sided, screen, used):
     """Clip, cull and snap the mesh triangles of the chunks in share (int64 chunk indices, a
     thread's part of plan_setup's chunks) into their slots of screen, and set used[c] to the
     slots each chunk filled.
@@ -324,7 +329,8 @@ def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     for supersampling on a regular grid of scale × scale samples per pixel, that grid as the
     screen (width and height are then the grid's; _snap); sample_reach (sub-pixel units) how far
     the farthest multisample lies from the pixel centre on an axis, so that a triangle's pixel
-    box and bands include every pixel with a sample it may cover. Writes the slots of screen
+    box and bands include every pixel with a sample it may cover; cull_mode a CULL_* tag, which
+    skips the mesh triangles marked in double_sided (M,) bool. Writes the slots of screen
     (ScreenTriangles) the chunks own.
     """
     corners = np.empty((3, 4), np.float64)
@@ -335,6 +341,7 @@ def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     for k in range(share.shape[0]):
         c = share[k]
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
-                               scale, sample_reach, guard_x, guard_y, cull_mode, bounds[c],
+                               scale, sample_reach, guard_x, guard_y, cull_mode, double_sided,
+                               bounds[c],
                                bounds[c + 1], slots[c], clip_slots[c], screen, corners,
                                polygon, polygon_weights, scratch, scratch_weights) - slots[c]

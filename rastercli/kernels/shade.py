@@ -55,6 +55,7 @@ WorldMesh = namedtuple("WorldMesh", [
     "tangent",  # (N, 3) float64, or (0, 3) without the normal map
     "handedness",  # (N, 1) float64, or (0, 1)
     "uv",  # (N, 2) float64
+    "double_sided",  # (M,) bool: not culled, and its back faces shaded with the normal flipped
 ])
 
 
@@ -209,6 +210,14 @@ def _at3(plane, s, dx, dy, inv_w):
             plane[s, 2, 3] + (plane[s, 2, 0] * dx + plane[s, 2, 1] * dy + plane[s, 2, 2]) * inv_w)
 
 
+@njit(inline="always")
+def _negate_planes(plane, s):
+    """The attribute of screen triangle s negated: every coefficient of its planes."""
+    for c in range(plane.shape[1]):
+        for k in range(4):
+            plane[s, c, k] = -plane[s, c, k]
+
+
 @njit(cache=True, nogil=True)
 def setup_attributes(visible, screen, mesh, options, attributes):
     """Write the attribute planes (Attributes, all rows S) of every screen triangle marked in
@@ -260,6 +269,15 @@ def setup_attributes(visible, screen, mesh, options, attributes):
             _set_planes(attributes.handedness, mesh.handedness, i0, i1, i2, weights, row, s, q)
         if options.needs_world:
             _set_planes(attributes.world, world, i0, i1, i2, weights, row, s, q)
+        if screen.back[s] and mesh.double_sided[f]:
+            # The normal flipped: n, the tangent and the handedness negated, so that the
+            # binormal h·cross(n, t) turns too and the normal map's n turns as a whole.
+            _negate_planes(attributes.normal, s)
+            for c in range(3):
+                face_normal[s, c] = -face_normal[s, c]
+            if options.normal_map:
+                _negate_planes(attributes.tangent, s)
+                _negate_planes(attributes.handedness, s)
 
 
 # What the shader is asked to do, chosen once per render: flags and tags read per run of

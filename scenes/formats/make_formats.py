@@ -15,6 +15,8 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      normals (flat); textured_embedded.glb the same with the image in the BIN chunk
   alpha.gltf         MASK, BLEND, doubleSided and emissive materials (checked by their values:
                      OBJ cannot say them)
+  double_sided.glb   two open half cylinders, one doubleSided, with a normal texture (and their
+                     OBJ)
   normal_mapped.glb  a normal texture with and without TANGENT (and its OBJ, but for the
                      tangents)
   box_binary.stl, box_ascii.stl, box_binary.ply, box_ascii.ply, and l_shape.ply (a concave
@@ -424,6 +426,51 @@ def write_alpha(folder: Path) -> Path:
     return b.write(folder / "alpha.gltf", "data")
 
 
+def sheet(columns: int = 12, rows: int = 4, radius: float = 0.5, height: float = 0.8,
+          turn: float = math.pi):
+    """An open half cylinder about +y: (positions (V, 3), normals (V, 3) outwards, uvs (V, 2),
+    triangles (T, 3)), counter-clockwise seen from outside, as one grid of quads."""
+    angles = np.linspace(0.0, turn, columns + 1)
+    heights = np.linspace(-height / 2, height / 2, rows + 1)
+    a, h = np.meshgrid(angles, heights)
+    positions = np.stack([radius * np.cos(a), h, radius * np.sin(a)], axis=-1).reshape(-1, 3)
+    normals = np.stack([np.cos(a), np.zeros_like(a), np.sin(a)], axis=-1).reshape(-1, 3)
+    uvs = np.stack([a / turn, 1.0 - (h + height / 2) / height], axis=-1).reshape(-1, 2)
+    index = np.arange((rows + 1) * (columns + 1)).reshape(rows + 1, columns + 1)
+    q0, q1 = index[:-1, :-1].reshape(-1), index[:-1, 1:].reshape(-1)
+    q2, q3 = index[1:, 1:].reshape(-1), index[1:, :-1].reshape(-1)
+    triangles = np.concatenate([np.stack([q0, q2, q1], 1), np.stack([q0, q3, q2], 1)])
+    return positions, normals, uvs, triangles
+
+
+def write_double_sided(folder: Path) -> Path:
+    """Two open half cylinders side by side, the inside of each in view from -z: the left one
+    doubleSided, the right one not (its inside is culled); both with a normal texture, no
+    TANGENT. Beside it double_sided.obj (the same, one usemtl per sheet) and the normal
+    texture turned y-down, double_sided_y_down.png."""
+    b = Builder()
+    p, n, uv, t = sheet()
+    pixels = checker(8, seed=4)
+    texture = b.image(pixels, "buffer", folder, "")
+    common = {"normalTexture": {"index": texture},
+              "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.5}}
+    two = b.material(name="two", doubleSided=True, **common)
+    one = b.material(name="one", **common)
+    attributes = {"POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+                  "TEXCOORD_0": b.accessor(uv)}
+    indices = b.accessor(t.reshape(-1), USHORT)
+    for offset, material in ((-0.6, two), (0.6, one)):
+        b.node(translation=[offset, 0.0, 0.0], mesh=b.mesh([{
+            "attributes": attributes, "indices": indices, "material": material}]))
+    y_down = pixels.copy()
+    y_down[:, :, 1] = 255 - y_down[:, :, 1]
+    (folder / "double_sided_y_down.png").write_bytes(png_bytes(y_down))
+    write_obj(folder / "double_sided.obj",
+              [(p + (-0.6, 0.0, 0.0), n, uv, t, "two"), (p + (0.6, 0.0, 0.0), n, uv, t, "one")],
+              {"two": (1.0, 1.0, 1.0), "one": (1.0, 1.0, 1.0)})
+    return b.write(folder / "double_sided.glb")
+
+
 def write_normal_mapped(folder: Path) -> Path:
     """Two boxes sharing a normal texture: the first with TANGENT (w = -1 on one face, as a
     mirrored uv layout gives), the second without; roughness 0.5, not metallic. Beside it, the
@@ -511,6 +558,7 @@ def write_all(folder: Path) -> None:
     write_textured(folder, embedded=True)
     write_alpha(folder)
     write_normal_mapped(folder)
+    write_double_sided(folder)
     write_stl_ply(folder)
 
 
