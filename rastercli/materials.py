@@ -15,8 +15,8 @@ so that the exponent is shading.shininess. Without a normal map a material is sh
 interpolated normal.
 
 A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
-four maps (see `Material`); the shading stage applies doubleSided, not the others yet, and the
-readers say so.
+four maps (see `Material`); the Renderer applies doubleSided and MASK, not the others yet, and
+the readers say so.
 """
 
 from __future__ import annotations
@@ -37,11 +37,12 @@ DEFAULTS: dict[str, tuple[float, float, float]] = {
 class Material:
     """One material's maps; `name` is as the file or the scene calls it.
 
-    Beyond the maps (render spec, "glTF 2.0, STL and PLY, as read"): double_sided, no culling
-    and the normal flipped on back faces (the Renderer applies it), and, not applied by the
-    shading stage yet:
+    Beyond the maps (render spec, "glTF 2.0, STL and PLY, as read"), applied by the Renderer:
+      - double_sided: no culling, the normal flipped on back faces;
       - alpha_mode "OPAQUE", "MASK" or "BLEND", with `alpha` (an (h, w) uint8 image, row 0 at the
-        top, /255, or a float constant; None: 1) and alpha_cutoff for MASK;
+        top, /255, or a float constant; None: 1) and alpha_cutoff for MASK (BLEND is drawn
+        opaque yet);
+    and, not applied by the shading stage yet:
       - emissive: an (h, w, 3) uint8 image (/255, times emissive_scale) or an (r, g, b)
         constant, added before MaxToOne in combined mode;
       - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32

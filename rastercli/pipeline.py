@@ -20,7 +20,7 @@ from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
 from rastercli.framing import orbiting_camera
-from rastercli.kernels.raster import rasterize
+from rastercli.kernels.raster import AlphaTest, rasterize
 from rastercli.kernels.setup import bin_triangles, plan_setup, setup_chunks
 from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
     accumulate_depth, resolve, resolve_depth, setup_attributes, shade, shade_depth
@@ -140,6 +140,34 @@ def _available_memory() -> int | None:
     return None
 
 
+def alpha_test_of(materials: list[Material], triangles: np.ndarray,
+                  triangle_materials: np.ndarray, uv: np.ndarray) -> AlphaTest:
+    """The raster stage's AlphaTest: a cutoff and an alpha map (or constant) per MASK
+    material, -1 for the others; inactive when no material is MASK."""
+    count = max(1, len(materials))
+    cutoff = np.full(count, -1.0)
+    maps = np.zeros((count, 3), np.int64)
+    constants = np.ones(count)
+    images = []
+    offset = 0
+    for index, material in enumerate(materials):
+        if material.alpha_mode != "MASK":
+            continue
+        cutoff[index] = material.alpha_cutoff
+        alpha = material.alpha
+        if isinstance(alpha, np.ndarray):
+            maps[index] = (offset, alpha.shape[1], alpha.shape[0])
+            images.append(alpha.reshape(-1))
+            offset += alpha.size
+        elif alpha is not None:
+            constants[index] = float(alpha)
+    texels = np.concatenate(images) if images else np.zeros(1, np.uint8)
+    return AlphaTest(active=bool((cutoff >= 0.0).any()), cutoff=read_only(cutoff),
+                     maps=read_only(maps), constants=read_only(constants),
+                     texels=read_only(np.ascontiguousarray(texels, dtype=np.uint8)),
+                     triangles=triangles, triangle_materials=triangle_materials, uv=uv)
+
+
 def check_buffer_memory(width: int, height: int, images: int = 1) -> None:
     """Raise RenderError when the frame buffers would not fit in the memory available."""
     needed = width * height * _BYTES_PER_PIXEL * images
@@ -199,6 +227,7 @@ class Renderer:
             mesh = vehicle_mesh if mesh is None else mesh
             materials = vehicle_materials if materials is None else materials
         sided = np.array([material.double_sided for material in materials], np.bool_)
+        material_list = materials
         if "normal" in self.maps and all(material.normal is None for material in materials):
             self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
         self._differences = compat.DIFFERENCES[scene.render.compat]
@@ -275,11 +304,13 @@ class Renderer:
         # type they compile _set_planes once instead of twice.
         handedness = (self._handedness.reshape(-1, 1).astype(np.float64)
                       if self._handedness is not None else _NO_HANDEDNESS)
+        uv = self.mesh.uvs.astype(np.float64)
         self._world_mesh = WorldMesh(
             triangles=self.mesh.triangles, triangle_materials=read_only(materials),
             world=self._world, normal=self._world_normals, tangent=self._world_tangents,
-            handedness=handedness, uv=self.mesh.uvs.astype(np.float64),
-            double_sided=self._double_sided)
+            handedness=handedness, uv=uv, double_sided=self._double_sided)
+        self._alpha_test = alpha_test_of(material_list, self.mesh.triangles,
+                                         read_only(materials), read_only(uv))
 
     def render(self, t: float = 0.0) -> np.ndarray:
         """The frame at time t seconds: a new (height, width, 3) uint8 array, or (height, width,
@@ -392,7 +423,8 @@ class Renderer:
             visible = np.zeros(len(screen.areas), np.uint8)
             run_parts(lambda share: rasterize(
                 share, band_start, band_triangles, screen, BAND_ROWS, self._msaa_offsets,
-                self._depth, self._triangle_ids, coverage, visible, self._band_spans),
+                self._depth, self._triangle_ids, coverage, visible, self._band_spans,
+                self._alpha_test),
                 band_shares)
             after_raster = clock()
             self._shade(band_shares, screen, visible, lighting, image, accumulator, z_range,

@@ -682,7 +682,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
-                             mesh=None, double_sided=None) -> dict:
+                             mesh=None, double_sided=None, alpha_test=None) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -692,7 +692,10 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     ``msaa_offsets`` (pixels from the centre, y down; default MSAA_OFFSETS[msaa]).
     ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused).
     ``double_sided``: (M,) bool per triangle, or None: those are never culled, and where their
-    back is seen the shading normal (after the normal map) points the other way."""
+    back is seen the shading normal (after the normal map) points the other way.
+    ``alpha_test``: (mask (M,) bool, alpha (h, w) float64 in [0, 1] or a float, cutoff), or
+    None: a sample of a masked triangle where the alpha (its nearest texel at the sample's
+    perspective-correct uv) is below the cutoff is not covered."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
     if texture_filter not in ("nearest", "bilinear", "trilinear"):
@@ -776,6 +779,9 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     prim_flip: list = []  # a double-sided triangle seen from the back
     extra_rows: list = []  # table rows made by clipping
 
+    def row_of(r):
+        return table[r] if r < n_vert else extra_rows[r - n_vert]
+
     def raster(rows_idx, X, Y, Z, tri_index, tri_area):
         if tri_area == 0:
             return
@@ -799,6 +805,11 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
             if not inside.any():
                 continue
             l0, l1, l2 = (e * inv_area for e in edges)
+            if alpha_test is not None and alpha_test[0][tri_index]:
+                inside = inside & (_alpha_at(alpha_test[1], [row_of(r) for r in rows_idx],
+                                             (l0, l1, l2)) >= alpha_test[2])
+                if not inside.any():
+                    continue
             z = l0 * Z[0] + l1 * Z[1] + l2 * Z[2]
             box = (slice(bj0, bj1 + 1), slice(bi0, bi1 + 1))
             win = inside & (z <= 1.0) & (z < depth[s_index][box])
@@ -900,6 +911,20 @@ def _sample_offsets(msaa, msaa_offsets):
     if any(x != round(x) or y != round(y) for x, y in snapped):
         raise ValueError("sample offsets must lie on the 1/256-pixel grid")
     return [(int(x), int(y)) for x, y in snapped]
+
+
+def _alpha_at(alpha, rows, lam):
+    """The alpha at the points of screen barycentrics lam (3 arrays) of a triangle with vertex
+    table rows `rows`: the nearest texel of `alpha` (or the constant) at the perspective-correct
+    uv."""
+    if not isinstance(alpha, np.ndarray):
+        return np.full(lam[0].shape, float(alpha))
+    weights = [lam[k] / rows[k][3] for k in range(3)]  # λ_k / w_k
+    total = weights[0] + weights[1] + weights[2]
+    u = sum(weights[k] * rows[k][UV][0] for k in range(3)) / total
+    v = sum(weights[k] * rows[k][UV][1] for k in range(3)) / total
+    h, w = alpha.shape
+    return alpha[np.mod(np.floor(v * h), h).astype(np.int64), np.mod(np.floor(u * w), w).astype(np.int64)]
 
 
 def _centre_barycentrics(geom, cols, rows):

@@ -139,8 +139,8 @@ def test_alpha_double_sided_and_emissive_are_carried(run, tmp_path, formats):
     result = run("render", tmp_path / "alpha.gltf", *SIZE)
     assert result.exit_code == 0
     assert result.stderr.count("not applied yet") == 1
-    assert ("alpha.gltf: not applied yet, drawn opaque: alphaMode BLEND, alphaMode MASK, "
-            "emissive\n") in result.stderr
+    assert "alpha.gltf: not applied yet, drawn opaque: alphaMode BLEND, emissive\n" \
+        in result.stderr
 
 
 def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):

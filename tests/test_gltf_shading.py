@@ -9,8 +9,11 @@ the test, and the tangents as the test wrote them into the file; OpenGL gets the
 rastercli's reader decoded (tested against OBJ in test_formats.py) and the same files. Both are
 held to their bars of the default scene (tests/bars.py: REFERENCE, GL_DEFAULT)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
+from PIL import Image
 
 from rastercli import Renderer, load_scene
 from rastercli.assets import load_vehicle
@@ -22,7 +25,9 @@ from tests.reference_renderer import load_obj_reference, render_reference_buffer
 SHININESS = 12.5  # the gloss 7.5 / 12.5 = 0.6 is 153/255, a byte as OpenGL's texture holds it
 VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
          # double_sided.glb: into the half cylinders (their backs), and onto them (fronts)
-         "inside": ((0.0, 0.9, 2.6), 0.0), "outside": ((2.2, 0.8, -1.8), 0.0)}
+         "inside": ((0.0, 0.9, 2.6), 0.0), "outside": ((2.2, 0.8, -1.8), 0.0),
+         # mask.glb: the holed box in front of the solid one
+         "masked": ((-0.6, 0.7, -2.4), 0.5)}
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +63,7 @@ def reference_mesh(folder, formats):
     return mesh
 
 
-def reference_frame(scene, mesh, double_sided=None):
+def reference_frame(scene, mesh, double_sided=None, alpha_test=None):
     c, s = scene.camera, scene
     return render_reference_buffers(
         None, mesh=mesh, width=s.render.width, height=s.render.height, camera_position=c.position,
@@ -67,6 +72,7 @@ def reference_frame(scene, mesh, double_sided=None):
         light_direction=s.light.direction, light_intensity=s.light.intensity,
         mode=s.shading.mode, normal_map=True, shininess=s.shading.shininess,
         ambient=s.shading.ambient, background=s.render.background, double_sided=double_sided,
+        alpha_test=alpha_test, msaa=s.render.msaa,
         **{kind: getattr(s.vehicle.textures, kind)
            for kind in ("diffuse", "normal", "specular", "gloss")})["image"]
 
@@ -149,3 +155,34 @@ def test_double_sided_agrees_with_the_reference(sheets, mode, view):
     if view == "inside":  # what doubleSided changes is in view
         single = reference_frame(obj, mesh)
         assert (single != ours).any(axis=2).sum() > 1000
+
+
+@pytest.fixture(scope="module")
+def masked(boxes):
+    folder, formats = boxes
+    formats.write_mask(folder)
+    return folder
+
+
+# (The reference's depth mode takes its z range from pixel centres, rastercli's from every
+# multisample: depth with msaa is not a case of the reference, with or without MASK.)
+@pytest.mark.parametrize("mode, msaa", [("observed-area", 1), ("observed-area", 4), ("depth", 1)])
+def test_mask_agrees_with_the_reference(masked, mode, msaa):
+    """MASK is coverage: where the holed box's alpha is below 0.5 its samples are not covered,
+    and the solid box behind it shows through."""
+    def scene(mesh):
+        return dataclasses.replace(
+            s := scene_of(masked, mesh, mode, "masked", target=(0.1, 0.1, 0.4)),
+            render=dataclasses.replace(s.render, msaa=msaa))
+
+    ours = Renderer(scene("mask.glb")).render_frame(0.0)
+    mesh = load_obj_reference(masked / "mask.obj")
+    holed = np.arange(len(mesh["triangles"])) < 12  # the first box
+    alpha = np.asarray(Image.open(masked / "mask_alpha.png"), np.float64) / 255.0
+    reference = reference_frame(scene("mask.obj"), mesh, alpha_test=(holed, alpha, 0.5))
+    REFERENCE.check(reference, ours.image)
+    through = ours.triangle_ids if msaa == 1 else ours.triangle_ids[..., 0]
+    behind = (through >= 12).sum()
+    opaque = Renderer(scene("mask.obj")).render_frame(0.0).triangle_ids
+    opaque = opaque if msaa == 1 else opaque[..., 0]
+    assert behind > (opaque >= 12).sum() + 500  # the holes show the solid box

@@ -5,18 +5,38 @@ Each band is owned by one thread, so no two threads write the same pixel, and wi
 triangles come in index order: with the strict `less` depth test an equal depth keeps the earlier
 triangle whatever the thread count. The result is the visible screen triangle per pixel (or -1);
 shading happens once per visible pixel afterwards (kernels.shade).
+
+The alpha test of MASK materials is part of coverage (render spec, "glTF 2.0, STL and PLY, as
+read"): a sample where the triangle's alpha is below its material's cutoff is not covered, so it
+writes no depth. The alpha is the nearest texel of the material's alpha map at the sample's
+perspective-correct uv, whatever the scene's filter (docs/render-spec.md says why).
 """
+
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import helper
+from rastercli.kernels.texture import nearest_texel
+
+# What the alpha test reads: the MASK materials' cutoffs and alpha maps, and the mesh's uvs.
+AlphaTest = namedtuple("AlphaTest", [
+    "active",  # bool: some material has the test (else none of the rest is read)
+    "cutoff",  # (n_materials,) float64: alphaCutoff, or -1 for a material without the test
+    "maps",  # (n_materials, 3) int64: offset into texels, width, height; width 0: the constant
+    "constants",  # (n_materials,) float64: the alpha where width is 0
+    "texels",  # (T,) uint8: every alpha map, row-major, row 0 at the top
+    "triangles",  # (M, 3) int32: the mesh's
+    "triangle_materials",  # (M,) int32
+    "uv",  # (N, 2) float64: the mesh's
+])
 
 
 @njit(cache=True, nogil=True)
 def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_offsets, depth,
-              triangle_ids, coverage, visible, band_spans):
+              triangle_ids, coverage, visible, band_spans, alpha_test):
     """Fill depth (H, W, K) float64 with z/w and triangle_ids (H, W, K) int32 with screen
     triangles at the K sample positions sample_offsets (K, 2) int64 (sub-pixel units from the
     pixel centre; one (0, 0) sample without multisampling) from screen (kernels.setup's
@@ -31,15 +51,55 @@ def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_
     none). On entry they are the last frame's, and outside them the buffers are still clear
     (+inf, -1): only that span is cleared again, and the new span recorded. Rendering a 1080p
     frame clears the pixels near the model instead of 2 million of them.
+
+    alpha_test: AlphaTest, the coverage test of MASK materials.
     """
+    corner_uv = np.empty((3, 2))
     for k in range(band_order.shape[0]):
         _rasterize_band(band_order[k], band_start, band_triangles, screen, band_rows,
-                        sample_offsets, depth, triangle_ids, coverage, visible, band_spans)
+                        sample_offsets, depth, triangle_ids, coverage, visible, band_spans,
+                        alpha_test, corner_uv)
+
+
+@njit(inline="always")
+def _corner_uvs(alpha_test, screen, s, corner_uv):
+    """The uv of screen triangle s's three corners into corner_uv (3, 2): its mesh triangle's
+    vertices', or for a clipped piece their blend by its clip weights."""
+    f = screen.mesh_triangle[s]
+    row = screen.clip_row[s]
+    for k in range(3):
+        for c in range(2):
+            if row < 0:
+                corner_uv[k, c] = alpha_test.uv[alpha_test.triangles[f, k], c]
+            else:
+                value = 0.0
+                for j in range(3):
+                    value += screen.weights[row, k, j] * alpha_test.uv[alpha_test.triangles[f, j], c]
+                corner_uv[k, c] = value
+
+
+@njit(inline="always")
+def _alpha_passes(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
+    """Whether the sample with edge values f0, f1, f2 (corner k's barycentric times the area)
+    passes its material's alpha test; q_k is 1/w of corner k."""
+    w0 = f0 * q0
+    w1 = f1 * q1
+    w2 = f2 * q2
+    total = w0 + w1 + w2
+    u = (w0 * corner_uv[0, 0] + w1 * corner_uv[1, 0] + w2 * corner_uv[2, 0]) / total
+    v = (w0 * corner_uv[0, 1] + w1 * corner_uv[1, 1] + w2 * corner_uv[2, 1]) / total
+    width = alpha_test.maps[material, 1]
+    if width == 0:
+        alpha = alpha_test.constants[material]
+    else:
+        t = alpha_test.maps[material, 0] + nearest_texel(width, alpha_test.maps[material, 2], u, v)
+        alpha = alpha_test.texels[t] / 255.0
+    return alpha >= alpha_test.cutoff[material]
 
 
 @helper(nogil=True)
 def _rasterize_band(band, band_start, band_triangles, screen, band_rows, sample_offsets, depth,
-                    triangle_ids, coverage, visible, band_spans):
+                    triangle_ids, coverage, visible, band_spans, alpha_test, corner_uv):
     """rasterize for one band of rows."""
     edges, areas, zw = screen.edges, screen.areas, screen.zw
     height, width, samples = depth.shape
@@ -67,6 +127,14 @@ def _rasterize_band(band, band_start, band_triangles, screen, band_rows, sample_
         a2, b2, c2, bias2 = edges[s, 2, 0], edges[s, 2, 1], edges[s, 2, 2], edges[s, 2, 3]
         inv_area = 1.0 / areas[s]
         z0, z1, z2 = zw[s, 0, 0], zw[s, 0, 1], zw[s, 0, 2]
+        material = 0
+        tested = False
+        if alpha_test.active:
+            material = alpha_test.triangle_materials[screen.mesh_triangle[s]]
+            tested = alpha_test.cutoff[material] >= 0.0
+            if tested:
+                _corner_uvs(alpha_test, screen, s, corner_uv)
+        q0, q1, q2 = zw[s, 1, 0], zw[s, 1, 1], zw[s, 1, 2]
         x0, x1 = screen.x0[s], screen.x1[s]
         y_first = max(screen.y0[s], row0)
         y_last = min(screen.y1[s], row1 - 1)
@@ -81,7 +149,9 @@ def _rasterize_band(band, band_start, band_triangles, screen, band_rows, sample_
             e2 = a2 * px0 + b2 * py + c2
             for x in range(x0, x1 + 1):
                 if samples == 1:  # the pixel centre alone: no per-sample offsets
-                    if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0:
+                    if ((e0 - bias0) | (e1 - bias1) | (e2 - bias2)) >= 0 and (
+                            not tested or _alpha_passes(alpha_test, material, corner_uv, q0, q1,
+                                                        q2, e0, e1, e2)):
                         if count_coverage:
                             coverage[y, x] += 1
                         z = (e0 * z0 + e1 * z1 + e2 * z2) * inv_area
@@ -99,7 +169,9 @@ def _rasterize_band(band, band_start, band_triangles, screen, band_rows, sample_
                     f0 = e0 + a0 * ox + b0 * oy
                     f1 = e1 + a1 * ox + b1 * oy
                     f2 = e2 + a2 * ox + b2 * oy
-                    if ((f0 - bias0) | (f1 - bias1) | (f2 - bias2)) >= 0:
+                    if ((f0 - bias0) | (f1 - bias1) | (f2 - bias2)) >= 0 and (
+                            not tested or _alpha_passes(alpha_test, material, corner_uv, q0, q1,
+                                                        q2, f0, f1, f2)):
                         if count_coverage:
                             coverage[y, x] += 1
                         # z/w is affine in screen space: the screen barycentrics weight it.

@@ -60,7 +60,7 @@ def _wrap(index, size):
 
 
 @njit(inline="always")
-def _nearest_texel(width, height, u, v):
+def nearest_texel(width, height, u, v):
     """The row of texel (floor(u·W) mod W, floor(v·H) mod H), counted from the map's first."""
     col = _wrap(np.floor(u * width), width)
     row = _wrap(np.floor(v * height), height)
@@ -146,7 +146,7 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
     b = constants[material, kind, 2]
     if width != 0:
         if filter_mode == FILTER_NEAREST:
-            t = offset + _nearest_texel(width, height, u, v)
+            t = offset + nearest_texel(width, height, u, v)
             r = _UNIT_OF_BYTE[texels[t, 0]]
             g = _UNIT_OF_BYTE[texels[t, 1]]
             b = _UNIT_OF_BYTE[texels[t, 2]]
@@ -197,7 +197,7 @@ def sample_nearest(textures, reads, materials, u, v, out, count):
                 out[kind, 2, i] = constants[material, kind, 2]
                 continue
             if width != width_found or height != height_found:
-                at = _nearest_texel(width, height, u[i], v[i])
+                at = nearest_texel(width, height, u[i], v[i])
                 width_found, height_found = width, height
             t = maps[material, kind, MAP_OFFSET] + at
             out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]

@@ -15,6 +15,7 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      normals (flat); textured_embedded.glb the same with the image in the BIN chunk
   alpha.gltf         MASK, BLEND, doubleSided and emissive materials (checked by their values:
                      OBJ cannot say them)
+  mask.glb           a MASK box with holes in front of an opaque one (and their OBJ)
   double_sided.glb   two open half cylinders, one doubleSided, with a normal texture (and their
                      OBJ)
   normal_mapped.glb  a normal texture with and without TANGENT (and its OBJ, but for the
@@ -426,6 +427,32 @@ def write_alpha(folder: Path) -> Path:
     return b.write(folder / "alpha.gltf", "data")
 
 
+def write_mask(folder: Path) -> Path:
+    """A MASK box (cutoff 0.5, the alpha of its base colour texture: an 8 × 8 checker) in front
+    of an opaque one, not metallic. Beside it mask.obj, the same boxes (the first with the
+    texture's colours, mask_rgb.png), and mask_alpha.png, the texture's alpha."""
+    b = Builder()
+    p, n, uv, t = box((0.4, 0.4, 0.4))
+    pixels = checker(8, seed=6, alpha=True)
+    texture = b.image(pixels, "buffer", folder, "")
+    holed = b.material(name="holed", alphaMode="MASK", pbrMetallicRoughness={
+        "baseColorTexture": {"index": texture}, "metallicFactor": 0.0})
+    solid = b.material(name="solid", pbrMetallicRoughness={
+        "baseColorFactor": [0.2, 0.5, 0.9, 1.0], "metallicFactor": 0.0})
+    attributes = {"POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+                  "TEXCOORD_0": b.accessor(uv)}
+    indices = b.accessor(t.reshape(-1), USHORT)
+    for offset, material in (((0.0, 0.0, 0.0), holed), ((0.3, 0.2, -1.0), solid)):
+        b.node(translation=list(offset), mesh=b.mesh([{
+            "attributes": attributes, "indices": indices, "material": material}]))
+    (folder / "mask_rgb.png").write_bytes(png_bytes(pixels[:, :, :3]))
+    (folder / "mask_alpha.png").write_bytes(png_bytes(pixels[:, :, 3]))
+    write_obj(folder / "mask.obj", [(p, n, uv, t, "holed"),
+                                    (p + (0.3, 0.2, -1.0), n, uv, t, "solid")],
+              {"holed": (1.0, 1.0, 1.0), "solid": (0.2, 0.5, 0.9)}, {"holed": "mask_rgb.png"})
+    return b.write(folder / "mask.glb")
+
+
 def sheet(columns: int = 12, rows: int = 4, radius: float = 0.5, height: float = 0.8,
           turn: float = math.pi):
     """An open half cylinder about +y: (positions (V, 3), normals (V, 3) outwards, uvs (V, 2),
@@ -559,6 +586,7 @@ def write_all(folder: Path) -> None:
     write_alpha(folder)
     write_normal_mapped(folder)
     write_double_sided(folder)
+    write_mask(folder)
     write_stl_ply(folder)
 
 
