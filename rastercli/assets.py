@@ -367,14 +367,15 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
         values: dict[str, MapValue] = {}
         for kind in kinds:
             values[kind] = _value(scene, index, part, kind, given, definition)
-            if values[kind] is None:  # without a normal map: flat
+            if values[kind] is None and kind == "diffuse" \
+                    and geometry.models[index].colors is not None:
+                values[kind] = (1.0, 1.0, 1.0)  # the vertex colours are the albedo
+            elif values[kind] is None:  # without a normal map: flat
                 values[kind] = DEFAULTS.get(kind)
         result.append(Material(name=name, **values, **_mtl_alpha(definition)))
     _say_what_is_not_applied(result, geometry)
-    mesh = geometry.mesh
-    if geometry.tangents is not None:
-        mesh = dataclasses.replace(mesh, tangents=geometry.tangents)
-    return mesh, result
+    return dataclasses.replace(geometry.mesh, tangents=geometry.tangents,
+                               colors=geometry.colors), result
 
 
 def _embedded(geometry: Geometry, slot: int) -> Material | None:
@@ -438,9 +439,11 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
             found.add("per-texel roughness (its median is used)")
         if material.normal_scale != 1.0 and material.normal is not None:
             found.add("normal texture scale")
-    for index, model in enumerate(geometry.models):
-        if model.colors is not None:
-            by_source.setdefault(geometry.parts[index].source, set()).add("vertex colours")
+        metallic = material.metallic
+        if geometry.models[index].colors is not None and metallic is not None and (
+                np.any(np.asarray(metallic) > 0)):
+            found.add("vertex colours on a metallic specular colour (they tint the diffuse "
+                      "term only)")
     for source, found in by_source.items():
         if found:
             # Once per file, whichever mode asked first (they differ in the gloss only).
@@ -508,6 +511,8 @@ def material_kinds(scene: Scene) -> list[tuple[str, set[str]]]:
             kinds |= set(definition.maps) | set(definition.colours)
             if definition.exponent is not None:
                 kinds.add("gloss")
+        if geometry.models[index].colors is not None:
+            kinds.add("diffuse")  # the vertex colours
         label = _label(part, name, definition)
         found.append((f"{label} [{unreadable[index]}]" if index in unreadable else label, kinds))
     return found

@@ -42,7 +42,9 @@ class Mesh:
     names of the file's `usemtl` statements in order of first use, "" for faces before any;
     `material_libraries` holds each `mtllib` statement as (its text, its line). tangents (N, 4)
     float32, or None: the tangents and handedness w a file gives (glTF TANGENT), NaN rows for
-    vertices it gives none; compute_tangents uses them where given.
+    vertices it gives none; compute_tangents uses them where given. colors (N, 4) float32 in
+    [0, 1], or None: a file's vertex colours (glTF COLOR_0, PLY red green blue), 1 where a part
+    gives none.
     """
 
     positions: np.ndarray
@@ -55,6 +57,7 @@ class Mesh:
     material_lines: tuple[int, ...] = ()  # the line of each name's first usemtl (0 for "")
     material_libraries: tuple[tuple[str, int], ...] = ()
     tangents: np.ndarray | None = None
+    colors: np.ndarray | None = None
 
     @property
     def vertex_count(self) -> int:

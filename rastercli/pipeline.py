@@ -91,6 +91,7 @@ def read_only(array: np.ndarray) -> np.ndarray:
 _NO_TANGENTS = read_only(np.zeros((0, 3), np.float32))
 _NO_HANDEDNESS = np.zeros((0, 1))
 _NO_COVERAGE = np.zeros((0, 0), np.int32)
+_NO_COLORS = np.zeros((0, 3))
 STAGES = ("vertex", "setup", "raster", "shade")
 # Triangle setup runs over this many index ranges per thread, so one slow range does not hold up
 # the frame; the output does not depend on it.
@@ -286,12 +287,15 @@ class Renderer:
         self._normal_map = "normal" in self.maps
         self._needs_uv = bool(self.maps)
         self._needs_world = scene.shading.mode in ("specular", "combined")
+        self._vertex_colors = (self.mesh.colors is not None
+                               and scene.shading.mode in ("diffuse", "combined"))
         self._options = ShadeOptions(
             mode=self.mode, normal_map=self._normal_map, filter_mode=self._filter,
             reads=read_only(np.array([kind in self.maps for kind in MAP_KINDS])),
             needs_uv=self._needs_uv, needs_world=self._needs_world,
             accumulate=scene.render.samples > 1, grid_shift=self._grid.bit_length() - 1,
-            transparent=self._transparent, background=self._background)
+            vertex_colors=self._vertex_colors, transparent=self._transparent,
+            background=self._background)
         materials = getattr(self.mesh, "triangle_materials", None)
         if materials is None:
             materials = np.zeros(self.mesh.triangles.shape[0], np.int32)
@@ -308,7 +312,10 @@ class Renderer:
         self._world_mesh = WorldMesh(
             triangles=self.mesh.triangles, triangle_materials=read_only(materials),
             world=self._world, normal=self._world_normals, tangent=self._world_tangents,
-            handedness=handedness, uv=uv, double_sided=self._double_sided)
+            handedness=handedness, uv=uv,
+            color=(self.mesh.colors[:, :3].astype(np.float64) if self._vertex_colors
+                   else _NO_COLORS),
+            double_sided=self._double_sided)
         self._alpha_test = alpha_test_of(material_list, self.mesh.triangles,
                                          read_only(materials), read_only(uv))
 
@@ -479,7 +486,8 @@ class Renderer:
             one_over_w=np.empty((count, 3)), normal=planes(3, True),
             face_normal=np.empty((count, 3)), uv=planes(2, self._needs_uv),
             tangent=planes(3, self._normal_map), handedness=planes(1, self._normal_map),
-            world=planes(3, self._needs_world), material=np.empty(count, np.int32),
+            world=planes(3, self._needs_world), color=planes(3, self._vertex_colors),
+            material=np.empty(count, np.int32),
             origin=np.empty((count, 2)))
 
     def _setup(self, triangles: np.ndarray, offset_x: float, offset_y: float, threads: int):

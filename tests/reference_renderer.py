@@ -148,7 +148,8 @@ NORMAL = slice(7, 10)
 TANGENT = slice(10, 13)
 UV = slice(13, 15)
 HAND = 15
-ROW = 16
+COLOR = slice(16, 19)  # the vertex colour (1 without)
+ROW = 19
 
 MODES = {"observed-area": "oa", "observed_area": "oa", "diffuse": "diffuse",
          "specular": "specular", "combined": "combined", "depth": "depth"}
@@ -690,7 +691,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     and samples_covered (H,W) int64, how many of the pixel's samples a triangle covers.
     ``texture_filter``: "nearest", "bilinear" or "trilinear". ``msaa``: 1, 2, 4 or 8 samples, at
     ``msaa_offsets`` (pixels from the centre, y down; default MSAA_OFFSETS[msaa]).
-    ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused).
+    ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused),
+    which may have ``colors`` (N, 3), vertex colours that multiply the diffuse albedo.
     ``double_sided``: (M,) bool per triangle, or None: those are never culled, and where their
     back is seen the shading normal (after the normal map) points the other way.
     ``alpha_test``: (mask (M,) bool, alpha (h, w) float64 in [0, 1] or a float, cutoff), or
@@ -728,6 +730,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     table[:, TANGENT] = _normalize_rows(mesh["tangents"] @ m3)
     table[:, UV] = mesh["uvs"]
     table[:, HAND] = mesh["handedness"]
+    table[:, COLOR] = mesh.get("colors", 1.0)
 
     tris = mesh["triangles"]
     pw = table[:, WORLD]
@@ -1003,6 +1006,7 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
     out = np.zeros((len(rows), 3))
     if shade_mode in ("diffuse", "combined"):
         albedo = _Map(diffuse, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)
+        albedo = albedo * interp(COLOR)  # a mesh's vertex colours tint it
         out += light_intensity * albedo / math.pi * oa
     if shade_mode in ("specular", "combined"):
         ks = _Map(specular, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)

@@ -27,7 +27,9 @@ VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
          # double_sided.glb: into the half cylinders (their backs), and onto them (fronts)
          "inside": ((0.0, 0.9, 2.6), 0.0), "outside": ((2.2, 0.8, -1.8), 0.0),
          # mask.glb: the holed box in front of the solid one
-         "masked": ((-0.6, 0.7, -2.4), 0.5)}
+         "masked": ((-0.6, 0.7, -2.4), 0.5),
+         # colored.ply and colored.glb: three faces of the box
+         "colored": ((1.3, 1.1, -1.6), 0.3)}
 
 
 @pytest.fixture(scope="module")
@@ -186,3 +188,31 @@ def test_mask_agrees_with_the_reference(masked, mode, msaa):
     opaque = Renderer(scene("mask.obj")).render_frame(0.0).triangle_ids
     opaque = opaque if msaa == 1 else opaque[..., 0]
     assert behind > (opaque >= 12).sum() + 500  # the holes show the solid box
+
+
+@pytest.fixture(scope="module")
+def colored(boxes):
+    folder, formats = boxes
+    formats.write_colored(folder)
+    return folder, formats.vertex_colors()
+
+
+@pytest.mark.parametrize("mode", ["diffuse", "combined"])
+@pytest.mark.parametrize("model", ["colored.ply", "colored.glb"])
+def test_vertex_colours_agree_with_the_reference(colored, model, mode):
+    """The vertex colours tint the albedo (PLY's red green blue, glTF's COLOR_0; the PLY has no
+    material, so its albedo is the colours alone), perspective-correct."""
+    folder, colors = colored
+    target = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, model, mode, "colored", target=target)).render(0.0)
+    mesh = load_obj_reference(folder / "colored.obj")
+    mesh["colors"] = colors / 255.0
+    ks, gloss = ((0.04, 0.04, 0.04), (float(phong_exponent(1.0)) / SHININESS, 0.0, 0.0)) \
+        if model.endswith(".glb") else ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    scene = scene_of(folder, "colored.obj", mode, "colored", target=target)
+    scene = dataclasses.replace(scene, vehicle=dataclasses.replace(
+        scene.vehicle, textures=dataclasses.replace(
+            scene.vehicle.textures, diffuse=(1.0, 1.0, 1.0), specular=ks, gloss=gloss)))
+    REFERENCE.check(reference_frame(scene, mesh), ours)
+    plain = reference_frame(scene, load_obj_reference(folder / "colored.obj"))
+    assert (plain != ours).any(axis=2).sum() > 2000  # the colours are in the picture

@@ -42,6 +42,7 @@ Attributes = namedtuple("Attributes", [
     "tangent",  # (S, 3, 4) float64, world space
     "handedness",  # (S, 1, 4) float64: a pixel uses the sign of its value
     "world",  # (S, 3, 4) float64: the world position, for the view vector
+    "color",  # (S, 3, 4) float64: the vertex colour, which tints the albedo
     "material",  # (S,) int32: the material index of the mesh triangle
     "origin",  # (S, 2) float64: the pixel (x, y) the planes are taken from
 ])
@@ -55,6 +56,7 @@ WorldMesh = namedtuple("WorldMesh", [
     "tangent",  # (N, 3) float64, or (0, 3) without the normal map
     "handedness",  # (N, 1) float64, or (0, 1)
     "uv",  # (N, 2) float64
+    "color",  # (N, 3) float64: the vertex colours, or (0, 3) without them
     "double_sided",  # (M,) bool: not culled, and its back faces shaded with the normal flipped
 ])
 
@@ -269,6 +271,8 @@ def setup_attributes(visible, screen, mesh, options, attributes):
             _set_planes(attributes.handedness, mesh.handedness, i0, i1, i2, weights, row, s, q)
         if options.needs_world:
             _set_planes(attributes.world, world, i0, i1, i2, weights, row, s, q)
+        if options.vertex_colors:
+            _set_planes(attributes.color, mesh.color, i0, i1, i2, weights, row, s, q)
         if screen.back[s] and mesh.double_sided[f]:
             # The normal flipped: n, the tangent and the handedness negated, so that the
             # binormal h·cross(n, t) turns too and the normal map's n turns as a whole.
@@ -291,6 +295,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
     "grid_shift",  # int: log2 of the samples per pixel side on a grid of samples, else 0
+    "vertex_colors",  # bool: the albedo is tinted by the interpolated vertex colour
     "transparent",  # bool: RGBA output; the accumulator counts covered samples last
     "background",  # (3,) float64
 ])
@@ -321,6 +326,7 @@ Fragments = namedtuple("Fragments", [
     "tangent",  # (3, RUN) float64, unit
     "handedness",  # (RUN,) float64: ±1
     "world",  # (3, RUN) float64: the world position
+    "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
     "texel",  # (4, 3, RUN) float64: each map kind's value (KIND_*)
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
@@ -342,7 +348,8 @@ def new_fragments():
         dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
-        handedness=np.empty(RUN), world=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)),
+        handedness=np.empty(RUN), world=np.empty((3, RUN)), tint=np.empty((3, RUN)),
+        texel=np.zeros((4, 3, RUN)),
         color=np.empty((3, RUN)), observed_area=np.empty(RUN), cosine=np.empty(RUN),
         exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
@@ -513,6 +520,14 @@ def _interpolate(y, attributes, textures, options, fragments, count):
             fragments.world[0, i] = px
             fragments.world[1, i] = py
             fragments.world[2, i] = pz
+    if options.vertex_colors:
+        color = attributes.color
+        for i in range(count):
+            r, g, b = _at3(color, fragments.triangle[i], fragments.dx[i], fragments.dy[i],
+                           fragments.inv_w[i])
+            fragments.tint[0, i] = r
+            fragments.tint[1, i] = g
+            fragments.tint[2, i] = b
 
 
 @helper(nogil=True, _nrt=False)
@@ -590,11 +605,22 @@ def _light(attributes, lighting, options, fragments, count):
     elif mode == MODE_DIFFUSE or mode == MODE_COMBINED:
         # E · albedo/π · OA, evaluated in the spec's order (so is specular below).
         intensity = lighting.intensity
-        for i in range(count):
-            oa = observed_area[i]
-            color[0, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 0, i] / math.pi * oa
-            color[1, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 1, i] / math.pi * oa
-            color[2, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 2, i] / math.pi * oa
+        if not options.vertex_colors:
+            for i in range(count):
+                oa = observed_area[i]
+                color[0, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 0, i] / math.pi * oa
+                color[1, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 1, i] / math.pi * oa
+                color[2, i] = 0.0 + intensity * texel[KIND_DIFFUSE, 2, i] / math.pi * oa
+        else:  # the albedo tinted: albedo · vertex colour
+            tint = fragments.tint
+            for i in range(count):
+                oa = observed_area[i]
+                color[0, i] = 0.0 + intensity * (texel[KIND_DIFFUSE, 0, i] * tint[0, i]) \
+                    / math.pi * oa
+                color[1, i] = 0.0 + intensity * (texel[KIND_DIFFUSE, 1, i] * tint[1, i]) \
+                    / math.pi * oa
+                color[2, i] = 0.0 + intensity * (texel[KIND_DIFFUSE, 2, i] * tint[2, i]) \
+                    / math.pi * oa
     else:
         for i in range(count):
             color[0, i] = 0.0

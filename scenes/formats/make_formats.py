@@ -15,6 +15,7 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      normals (flat); textured_embedded.glb the same with the image in the BIN chunk
   alpha.gltf         MASK, BLEND, doubleSided and emissive materials (checked by their values:
                      OBJ cannot say them)
+  colored.ply, colored.glb  a box with vertex colours (and its OBJ, without them)
   mask.glb           a MASK box with holes in front of an opaque one (and their OBJ)
   double_sided.glb   two open half cylinders, one doubleSided, with a normal texture (and their
                      OBJ)
@@ -453,6 +454,38 @@ def write_mask(folder: Path) -> Path:
     return b.write(folder / "mask.glb")
 
 
+def write_colored(folder: Path) -> tuple[Path, Path]:
+    """A box with a colour per vertex (random bytes, 4 per face), as ASCII PLY (normals and red
+    green blue) and as glTF (COLOR_0 as floats); beside them colored.obj, the
+    same box without the colours, and VERTEX_COLORS."""
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    colors = vertex_colors()
+    header = ["ply", "format ascii 1.0", f"element vertex {len(p)}", "property float x",
+              "property float y", "property float z", "property float nx", "property float ny",
+              "property float nz", "property uchar red", "property uchar green",
+              "property uchar blue", f"element face {len(t)}",
+              "property list uchar int vertex_indices", "end_header"]
+    body = [" ".join([*(repr(float(c)) for c in (*position, *normal)), *map(str, color)])
+            for position, normal, color in zip(p.astype(np.float32).tolist(),
+                                               n.astype(np.float32).tolist(), colors.tolist())]
+    body += ["3 " + " ".join(map(str, tri)) for tri in t]
+    ply = folder / "colored.ply"
+    ply.write_text("\n".join(header + body) + "\n")
+    b = Builder()
+    mat = b.material(name="white", pbrMetallicRoughness={"metallicFactor": 0.0})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+        "COLOR_0": b.accessor(colors / 255.0)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    write_obj(folder / "colored.obj", [(p, n, None, t, "")])
+    return ply, b.write(folder / "colored.glb")
+
+
+def vertex_colors() -> np.ndarray:
+    """(24, 3) uint8: the colours of write_colored's vertices, in order."""
+    return np.random.default_rng(11).integers(0, 256, (24, 3), dtype=np.uint8)
+
+
 def sheet(columns: int = 12, rows: int = 4, radius: float = 0.5, height: float = 0.8,
           turn: float = math.pi):
     """An open half cylinder about +y: (positions (V, 3), normals (V, 3) outwards, uvs (V, 2),
@@ -587,6 +620,7 @@ def write_all(folder: Path) -> None:
     write_normal_mapped(folder)
     write_double_sided(folder)
     write_mask(folder)
+    write_colored(folder)
     write_stl_ply(folder)
 
 
