@@ -196,3 +196,41 @@ def test_a_transparent_scene_has_alpha_zero_exactly_outside_the_model(scenes, tm
         assert covered.sum() > 100 and (~covered).sum() > 100
         assert (frame[..., 3][~covered] == 0).all()
         assert (frame[..., 3][covered] == 255).all()
+
+
+# --- Frames that change in part ------------------------------------------------------------------
+
+def changed_box(previous: np.ndarray, image: np.ndarray) -> tuple[slice, slice]:
+    rows, columns = np.nonzero((previous != image).any(axis=2))
+    return slice(rows.min(), rows.max() + 1), slice(columns.min(), columns.max() + 1)
+
+
+def gradient(t: float) -> np.ndarray:
+    """A synthetic RGB frame: a moving disk over a gradient of more colours than a GIF has."""
+    y, x = np.mgrid[0:HEIGHT, 0:WIDTH]
+    image = np.stack([x * 5, y * 7, 255 - x * 2 - y * 3], axis=-1).astype(np.uint8)
+    image[(x - 12 - 40 * t) ** 2 + (y - 12) ** 2 <= 6 ** 2] = (250, 240, 20)
+    return image
+
+
+class GradientRenderer(TransparentRenderer):
+    def render(self, t: float = 0.0) -> np.ndarray:
+        return gradient(t)
+
+
+def test_a_gif_changes_only_the_rectangle_where_the_frames_change(scenes, tmp_path, monkeypatch):
+    """The dithering of a frame stays inside the rectangle of pixels that changed since the
+    previous frame, so the still background does not shimmer from frame to frame."""
+    monkeypatch.setattr("rastercli.animate.run.Renderer", GradientRenderer)
+    out = tmp_path / "turn.gif"
+    result = run_cli("animate", scenes["box"], "--seconds", "0.35", "--fps", "20",
+                     "--size", f"{WIDTH}x{HEIGHT}", "-o", out)
+    assert result.exit_code == 0, result.output
+    decoded = pillow_frames(out)[0]
+    assert len(decoded) == 7
+    for index in range(1, 7):
+        rows, columns = changed_box(gradient((index - 1) / 20), gradient(index / 20))
+        outside = np.ones((HEIGHT, WIDTH), bool)
+        outside[rows, columns] = False
+        assert outside.sum() > 500
+        np.testing.assert_array_equal(decoded[index][outside], decoded[index - 1][outside])

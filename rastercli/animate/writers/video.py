@@ -44,9 +44,13 @@ _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
 # crosshatch on the flat background, since it dithers even the colours the palette holds; no
 # dithering 1568 KiB, 55.9 dB, 0.063, but bands on gradients a palette cannot cover. Pixels under
 # half opacity become the palette's transparent entry; each frame replaces the previous whole.
+# Only the rectangle of pixels that changed since the previous frame is mapped and dithered again
+# (diff_mode=rectangle), the rest keeps the previous frame's indices: a still background does
+# not shimmer with the error diffused from a moving model, and on the textured turntable at
+# 640×480 ffmpeg's CPU per frame drops from 11.7 to 7.6 ms, for a file of the same size.
 PALETTE_SAMPLE = 16
 _GIF_PALETTE = "palettegen=stats_mode=full:reserve_transparent={alpha}"
-_GIF_MAP = "paletteuse=dither=floyd_steinberg:alpha_threshold=128"
+_GIF_MAP = "paletteuse=dither=floyd_steinberg:alpha_threshold=128:diff_mode=rectangle"
 
 
 def palette_sample(frames: list[int]) -> list[int]:
