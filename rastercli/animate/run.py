@@ -17,7 +17,7 @@ from rastercli.animate.render import render_frames, render_one
 from rastercli.animate.resume import is_made_as, remove_temporaries
 from rastercli.animate.targets import FrameFiles, VideoFile
 from rastercli.animate.writers.frames import FrameFileWriter
-from rastercli.animate.writers.video import VideoWriter, decode_png, palette_sample
+from rastercli.animate.writers.video import decode_png, palette_sample, video_writer
 from rastercli.errors import RastercliError
 from rastercli.pipeline import Renderer
 from rastercli.provenance import KEYWORD, frame_text, making_digest, parse_frame_text, \
@@ -97,8 +97,8 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
         sample = ({frame: render_one(renderer, plan.seconds_of(frame))
                    for frame in palette_sample(frames)} if _is_gif(target) else {})
         with (FrameFileWriter(target, text_of, on_frame) if isinstance(target, FrameFiles) else
-              VideoWriter(target.path, width, height, video_fps(plan), channels, crf,
-                          on_frame, list(sample.values()))) as writer:
+              video_writer(target.path, width, height, video_fps(plan), channels, crf,
+                           on_frame, list(sample.values()))) as writer:
             if scheduler is None:
                 render_frames(renderer, plan, frames, writer, sample)
             else:
@@ -200,8 +200,8 @@ def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
     if on_start is not None:
         on_start(0, len(numbers))
     sample = [load(frame) for frame in palette_sample(numbers)] if _is_gif(path) else None
-    with VideoWriter(path, width, height, video_rate, channels, crf, on_frame,
-                     sample) as writer, \
+    with video_writer(path, width, height, video_rate, channels, crf, on_frame,
+                      sample) as writer, \
             ThreadPoolExecutor(1) as reader:
         upcoming = reader.submit(load, numbers[0])
         for index, frame in enumerate(numbers):

@@ -75,8 +75,8 @@ def test_encode_writes_every_format_from_frames(twelve_frames, tmp_path):
         assert result.exit_code == 0, result.output
         assert "(12 frames, 64×48, 30 fps)" in result.stdout
     # Whole hundredths (GIF: 30 and 40 ms) or milliseconds (WebP: 33 and 34), rounded so that
-    # the loop lasts the sequence's 400 ms (WebP's last frame gets 33).
-    for suffix, total in ((".gif", 400), (".webp", 399)):
+    # the loop lasts the sequence's 400 ms.
+    for suffix, total in ((".gif", 400), (".webp", 400)):
         frames, durations, loop = pillow_frames(tmp_path / f"joined{suffix}")
         assert len(frames) == 12 and loop == 0 and sum(durations) == total, suffix
         assert all(abs(d - 1000 / 30) < 10 for d in durations), (suffix, durations)
@@ -200,6 +200,13 @@ def test_a_transparent_scene_has_alpha_zero_exactly_outside_the_model(scenes, tm
 
 # --- Frames that change in part ------------------------------------------------------------------
 
+def rendered_frames(scene_file, count: int, fps: float) -> list[np.ndarray]:
+    from rastercli import Renderer, load_scene
+
+    renderer = Renderer(load_scene(scene_file))
+    return [renderer.render(index / fps) for index in range(count)]
+
+
 def changed_box(previous: np.ndarray, image: np.ndarray) -> tuple[slice, slice]:
     rows, columns = np.nonzero((previous != image).any(axis=2))
     return slice(rows.min(), rows.max() + 1), slice(columns.min(), columns.max() + 1)
@@ -234,3 +241,47 @@ def test_a_gif_changes_only_the_rectangle_where_the_frames_change(scenes, tmp_pa
         outside[rows, columns] = False
         assert outside.sum() > 500
         np.testing.assert_array_equal(decoded[index][outside], decoded[index - 1][outside])
+
+
+def test_a_webp_frame_holds_the_rectangle_that_changed(scenes, tmp_path):
+    """Each frame after the first is the rectangle of pixels that changed (its corner moved to
+    even coordinates, as the format wants), encoded once; the canvas keeps the rest."""
+    from rastercli.animate.writers.webp import changed_rectangle
+
+    out = tmp_path / "turn.webp"
+    result = run_cli("animate", scenes["vehicle"], "--seconds", "0.2", "--fps", "20", "-o", out)
+    assert result.exit_code == 0, result.output
+    data = out.read_bytes()
+    assert data[:4] == b"RIFF" and int.from_bytes(data[4:8], "little") == len(data) - 8
+    rectangles, offset = [], 12
+    while offset < len(data):
+        kind, size = data[offset:offset + 4], int.from_bytes(data[offset + 4:offset + 8], "little")
+        if kind == b"ANMF":
+            fields = [int.from_bytes(data[offset + 8 + 3 * i:offset + 11 + 3 * i], "little")
+                      for i in range(4)]
+            rectangles.append((2 * fields[0], 2 * fields[1], fields[2] + 1, fields[3] + 1))
+        offset += 8 + size + size % 2
+    source = rendered_frames(scenes["vehicle"], 4, 20)
+    height, width = source[0].shape[:2]
+    assert rectangles[0] == (0, 0, width, height)
+    for index in range(1, 4):
+        rows, columns = changed_box(source[index - 1], source[index])
+        x, y = columns.start & ~1, rows.start & ~1
+        expected = (x, y, columns.stop - x, rows.stop - y)
+        assert rectangles[index] == expected == changed_rectangle(source[index - 1],
+                                                                  source[index])
+        assert expected[2] * expected[3] < width * height
+    decoded = pillow_frames(out)[0]
+    for frame, image in zip(decoded, source):
+        assert np.abs(frame[..., :3].astype(int) - image).mean() < 4  # lossy, the same picture
+
+
+def test_a_frame_like_the_one_before_is_a_corner_of_the_canvas():
+    from rastercli.animate.writers.webp import changed_rectangle
+
+    image = np.zeros((5, 7, 3), np.uint8)
+    assert changed_rectangle(None, image) == (0, 0, 7, 5)
+    assert changed_rectangle(image, image) == (0, 0, 2, 2)
+    changed = image.copy()
+    changed[3, 5, 2] = 1
+    assert changed_rectangle(image, changed) == (4, 2, 2, 2)

@@ -1,5 +1,6 @@
 """Video and animated image files through the ffmpeg that imageio-ffmpeg bundles, fed raw frames
-by a thread: H.264 MP4, VP9 WebM, GIF, animated WebP and APNG (the last four loop forever).
+by a thread: H.264 MP4, VP9 WebM, GIF and APNG (the last two loop forever); animated WebP, which
+loops forever too, has a writer of its own (writers.webp).
 
 Each format is one entry of VIDEO_FORMATS: the ffmpeg muxer, the encoder and its options, and
 whether it keeps an alpha channel. RGB frames are fed as rgb24, RGBA frames (straight alpha) as
@@ -88,9 +89,6 @@ class VideoFormat:
                     "-row-mt", "1", "-deadline", "good", "-cpu-used", "4"]
         if self.muxer == "gif":  # input 1 is the palette
             return ["-filter_complex", f"[0:v][1:v]{_GIF_MAP}", "-c:v", "gif", "-loop", "0"]
-        if self.muxer == "webp":
-            # Lossy colour at quality 90, alpha kept exactly (libwebp's alpha is lossless).
-            return ["-c:v", "libwebp_anim", "-lossless", "0", "-quality", "90", "-loop", "0"]
         return ["-c:v", "apng", "-pred", "mixed", "-plays", "0"]  # lossless, every filter tried
 
 
@@ -100,9 +98,21 @@ VIDEO_FORMATS = {
     ".mp4": VideoFormat("mp4", alpha=False, crf_range=(0, 51), default_crf=18, even_size=True),
     ".webm": VideoFormat("webm", alpha=True, crf_range=(0, 63), default_crf=31, even_size=True),
     ".gif": VideoFormat("gif", alpha=True),
-    ".webp": VideoFormat("webp", alpha=True),
+    ".webp": VideoFormat("webp", alpha=True),  # written by writers.webp, not by ffmpeg
     ".apng": VideoFormat("apng", alpha=True),
 }
+
+
+def video_writer(path: Path, width: int, height: int, fps: float, channels: int = 3,
+                 crf: int | None = None, on_frame: Callable[[int], None] | None = None,
+                 sample: list[np.ndarray] | None = None) -> Writer:
+    """The writer of a VIDEO_FORMATS file (by the path's extension): VideoWriter's arguments;
+    an animated WebP is written by WebPWriter, every other format by ffmpeg."""
+    if path.suffix.lower() == ".webp":
+        from rastercli.animate.writers.webp import WebPWriter
+
+        return WebPWriter(path, width, height, fps, channels, on_frame)
+    return VideoWriter(path, width, height, fps, channels, crf, on_frame, sample)
 
 
 def decode_png(data: bytes) -> np.ndarray:
