@@ -687,7 +687,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     A progress bar shows on a terminal; a one-line summary ends every run.
 
     Without SCENE, the embedded default: --seconds 6 gives 180 frames of its turning vehicle.
-    SCENE may be a model (.obj), shown as `rastercli render MODEL.obj` shows it.
+    SCENE may be a model (.obj), shown as `rastercli render MODEL.obj` shows it. The default
+    output name never replaces a file that rastercli did not make.
     """
     import dataclasses
 
@@ -731,13 +732,16 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     if scheduler is not None and not scheduler.strip():
         raise click.BadParameter("must be a scheduler address like tcp://host:8786",
                                  param_hint="'--scheduler'")
+    from rastercli.animate.writers.video import has_video_record
     from rastercli.assets import input_files
-    from rastercli.output import check_not_an_input
+    from rastercli.output import check_default_replaceable, check_not_an_input
 
     try:
         check_output(target)
         check_not_an_input([target.path] if isinstance(target, VideoFile)
                            else [target.path_of(f) for f in plan.frames], input_files(scene))
+        if output is None:  # <scene name>.mp4 here, as render's <scene name>.png
+            check_default_replaceable(target.path, has_video_record)
     except RastercliError as exc:
         raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
 
@@ -798,7 +802,8 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
     0, 1, 2, … or, as `animate --frames 0:180:10` writes them, 0, 10, 20, …, which plays at
     fps / 10, as long as the whole sequence. Frames that record what made them must all have
     been made the same way (one scene, one set of options, one rastercli version); the first
-    that differs is named.
+    that differs is named. The default output name never replaces a file that rastercli did
+    not make.
     """
     from rastercli.animate import FrameFiles, encode_frames, parse_output
     from rastercli.animate.writers.video import VIDEO_FORMATS
@@ -832,6 +837,14 @@ def encode(frames: str, output: Path | None, fps: float | None, crf: int | None,
                                          f"have one: write .webm, .webp, .apng or .gif",
                                          param_hint="'-o' / '--output'")
     check_output_path(out)
+    if output is None:
+        from rastercli.animate.writers.video import has_video_record
+        from rastercli.output import check_default_replaceable
+
+        try:
+            check_default_replaceable(out, has_video_record)
+        except RastercliError as exc:
+            raise click.BadParameter(str(exc), param_hint="'-o' / '--output'") from None
     progress = _Progress(quiet, command_clock(), frames_stage="encode")
     progress.stage("read", f"reading {frames}…")
     with _interruptible(progress, lambda: f"{out} was not written"), library_errors():

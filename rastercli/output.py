@@ -7,6 +7,7 @@ import struct
 import tempfile
 import zlib
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -68,10 +69,13 @@ def check_not_an_input(outputs: list[Path], inputs: list[tuple[Path, str]],
                                      f"write elsewhere with {flag}{instead}")
 
 
-def check_default_replaceable(path: Path) -> None:
+def check_default_replaceable(path: Path,
+                               made_by_rastercli: Callable[[Path], bool] = has_making_record
+                               ) -> None:
     """Raise RastercliError when a default output name would replace a file that rastercli did
-    not make (one without a making record): an explicit -o may, a default never does."""
-    if path.exists() and not has_making_record(path):
+    not make (one without a making record, as `made_by_rastercli` reads it: an image's by
+    default): an explicit -o may, a default never does."""
+    if path.exists() and not made_by_rastercli(path):
         raise RastercliError(f"{str(path)!r} exists, and rastercli did not make it: pass "
                              f"-o {other_name(path)} to write elsewhere, or -o {path} to "
                              f"replace it")

@@ -98,7 +98,8 @@ def animate(scene: Scene, plan: FramePlan, target: VideoFile | FrameFiles, *,
                    for frame in palette_sample(frames)} if _is_gif(target) else {})
         with (FrameFileWriter(target, text_of, on_frame) if isinstance(target, FrameFiles) else
               video_writer(target.path, width, height, video_fps(plan), channels, crf,
-                           on_frame, list(sample.values()))) as writer:
+                           on_frame, list(sample.values()), text_of(frames[0])[KEYWORD])
+              ) as writer:
             if scheduler is None:
                 render_frames(renderer, plan, frames, writer, sample)
             else:
@@ -126,12 +127,14 @@ class EncodeResult:
 
 @dataclass(frozen=True)
 class FrameSequence:
-    """Finished frame files to join: numbers first, first + step, … with none missing, and the
-    frame rate their provenance records (None for frames that carry none)."""
+    """Finished frame files to join: numbers first, first + step, … with none missing, the
+    frame rate their provenance records and the first frame's record (None for frames that
+    carry none)."""
 
     paths: dict[int, Path]
     step: int
     fps: float | None
+    record: str | None = None
 
 
 def find_sequence(files: FrameFiles) -> FrameSequence:
@@ -149,13 +152,13 @@ def find_sequence(files: FrameFiles) -> FrameSequence:
         raise RastercliError(f"the sequence {files.name_of(numbers[0])} … "
                              f"{files.name_of(numbers[-1])} lacks {files.name_of(missing[0])}"
                              + (f" and {len(missing) - 1} more" if len(missing) > 1 else ""))
-    makings = {}
+    makings, texts = {}, {}
     for number, path in found.items():
         try:
-            text = read_frame_text(path)
+            texts[number] = read_frame_text(path)
         except (OSError, SyntaxError, ValueError) as exc:
             raise RastercliError(f"cannot read {str(path)!r}: {exc}") from None
-        makings[number] = parse_frame_text(text) if text is not None else None
+        makings[number] = parse_frame_text(texts[number]) if texts[number] is not None else None
     first = numbers[0]
     rates = {n: n / making[1] for n, making in makings.items() if making and making[1] > 0}
     fps = next(iter(rates.values()), None)
@@ -168,7 +171,8 @@ def find_sequence(files: FrameFiles) -> FrameSequence:
             raise RastercliError(f"{files.name_of(number)} was made differently from "
                                  f"{files.name_of(first)} (another scene, option, frame rate or "
                                  f"rastercli version): frames of one making only")
-    return FrameSequence(found, step, None if fps is None else float(f"{fps:.9g}"))
+    return FrameSequence(found, step, None if fps is None else float(f"{fps:.9g}"),
+                         texts[first] if makings[first] is not None else None)
 
 
 def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
@@ -201,7 +205,7 @@ def encode_frames(files: FrameFiles, path: Path, fps: float | None = None,
         on_start(0, len(numbers))
     sample = [load(frame) for frame in palette_sample(numbers)] if _is_gif(path) else None
     with video_writer(path, width, height, video_rate, channels, crf, on_frame,
-                      sample) as writer, \
+                      sample, sequence.record) as writer, \
             ThreadPoolExecutor(1) as reader:
         upcoming = reader.submit(load, numbers[0])
         for index, frame in enumerate(numbers):

@@ -2,7 +2,9 @@
 written is refused before any work, naming what is in the way, as a usage error (exit 2)."""
 
 import os
+import subprocess
 
+import imageio_ffmpeg
 import pytest
 
 from tests.animate.support import run_cli
@@ -61,3 +63,56 @@ def test_a_folder_where_the_file_goes_exits_2(scenes, twelve_frames, tmp_path, c
         return
     assert result.exit_code == 2, result.output
     assert "it is a folder" in result.output
+
+
+# --- The default output name: <scene name>.mp4 (animate), <folder name>.mp4 (encode) -----------
+
+def default_run(command, scenes, twelve_frames, cwd, *args):
+    """The command run in cwd (with no -o unless args say), and the file it writes there by
+    default."""
+    source = ["animate", scenes["box"], "--seconds", "0.1"] if command == "animate" else [
+        "encode", twelve_frames]
+    return run_cli(*source, *args, cwd=cwd), cwd / default_name(command, twelve_frames)
+
+
+def default_name(command, twelve_frames):
+    return "box.mp4" if command == "animate" else f"{twelve_frames.name}.mp4"
+
+
+def foreign_mp4(path):
+    """A real MP4 that rastercli did not make: ffmpeg's own, with a comment of its own."""
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-v", "error", "-f", "lavfi", "-i",
+                    "color=c=red:s=32x32:d=0.2", "-metadata", "comment=holiday", "-c:v",
+                    "libx264", str(path)], check=True)
+
+
+@pytest.mark.parametrize("command", ["animate", "encode"])
+@pytest.mark.parametrize("theirs", ["text", "video"])
+def test_the_default_name_never_replaces_a_file_rastercli_did_not_make(
+        scenes, twelve_frames, tmp_path, command, theirs):
+    out = tmp_path / default_name(command, twelve_frames)
+    if theirs == "text":
+        out.write_text("mine")
+    else:
+        foreign_mp4(out)
+    before = out.read_bytes()
+    result = default_run(command, scenes, twelve_frames, tmp_path)[0]
+    assert result.exit_code == 2, result.output
+    assert (f"Invalid value for '-o' / '--output': '{out.name}' exists, and rastercli did not "
+            f"make it: pass -o {out.stem}_render.mp4 to write elsewhere, or -o {out.name} to "
+            f"replace it") in result.output
+    assert os.listdir(tmp_path) == [out.name] and out.read_bytes() == before
+    result = default_run(command, scenes, twelve_frames, tmp_path, "-o", out.name)[0]
+    assert result.exit_code == 0, result.output  # an explicit -o replaces it
+    assert out.read_bytes() != before
+
+
+@pytest.mark.parametrize("command", ["animate", "encode"])
+def test_the_default_name_replaces_the_video_rastercli_made_there(scenes, twelve_frames,
+                                                                  tmp_path, command):
+    result, out = default_run(command, scenes, twelve_frames, tmp_path)
+    assert result.exit_code == 0, result.output
+    first = out.read_bytes()
+    result = default_run(command, scenes, twelve_frames, tmp_path)[0]
+    assert result.exit_code == 0, result.output
+    assert os.listdir(tmp_path) == [out.name] and out.read_bytes() == first

@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import os
 import queue
+import re
 import subprocess
 import tempfile
 import threading
@@ -25,6 +26,7 @@ from PIL import Image
 from rastercli.animate.writers import Writer, lower_priority
 from rastercli.errors import RastercliError
 from rastercli.output import temporary_file
+from rastercli.provenance import parse_frame_text
 
 # x264's "veryfast" preset: at 640×480, 3.6 ms of CPU per frame against 5.0 for the default
 # "medium" (the encoder shares the cores with the renderer), and the default turntable came out
@@ -105,14 +107,31 @@ VIDEO_FORMATS = {
 
 def video_writer(path: Path, width: int, height: int, fps: float, channels: int = 3,
                  crf: int | None = None, on_frame: Callable[[int], None] | None = None,
-                 sample: list[np.ndarray] | None = None) -> Writer:
+                 sample: list[np.ndarray] | None = None, record: str | None = None) -> Writer:
     """The writer of a VIDEO_FORMATS file (by the path's extension): VideoWriter's arguments;
     an animated WebP is written by WebPWriter, every other format by ffmpeg."""
     if path.suffix.lower() == ".webp":
         from rastercli.animate.writers.webp import WebPWriter
 
         return WebPWriter(path, width, height, fps, channels, on_frame)
-    return VideoWriter(path, width, height, fps, channels, crf, on_frame, sample)
+    return VideoWriter(path, width, height, fps, channels, crf, on_frame, sample, record)
+
+
+def has_video_record(path: Path) -> bool:
+    """Whether path is a video whose comment is a making record (provenance.parse_frame_text):
+    one that rastercli wrote (VideoWriter's `record`). Asks ffmpeg for the file's tags."""
+    try:
+        made = subprocess.run([ffmpeg_executable(), "-v", "error", "-i", str(path), "-f",
+                               "ffmetadata", "-"], capture_output=True, stdin=subprocess.DEVNULL,
+                              start_new_session=True)
+    except (OSError, RastercliError):
+        return False
+    for line in made.stdout.decode("utf-8", "replace").splitlines():
+        if line.startswith("comment="):
+            # ffmetadata escapes = ; # \ and newlines with a backslash.
+            text = re.sub(r"\\(.)", r"\1", line.removeprefix("comment="))
+            return made.returncode == 0 and parse_frame_text(text) is not None
+    return False
 
 
 def decode_png(data: bytes) -> np.ndarray:
@@ -145,12 +164,14 @@ class VideoWriter(Writer):
     temporary, so an earlier file at `path` survives a failed run. Frames are (height, width,
     channels) uint8; in formats that need even sides, odd widths and heights are padded by
     repeating the last column or row. `on_frame(frame)` is called once a frame is handed to the
-    encoder. A GIF needs `sample`, the frames of palette_sample, for its palette.
+    encoder. A GIF needs `sample`, the frames of palette_sample, for its palette. `record`: the
+    making record of the first frame (provenance.frame_text), kept as the video's comment where
+    the format has one (MP4, WebM), so that has_video_record knows the file as rastercli's.
     """
 
     def __init__(self, path: Path, width: int, height: int, fps: float, channels: int = 3,
                  crf: int | None = None, on_frame: Callable[[int], None] | None = None,
-                 sample: list[np.ndarray] | None = None):
+                 sample: list[np.ndarray] | None = None, record: str | None = None):
         self.path = path
         self.width, self.height, self.channels = width, height, channels
         self._on_frame = on_frame
@@ -182,6 +203,7 @@ class VideoWriter(Writer):
             *raw, "-framerate", repr(float(fps)), "-i", "pipe:0",
             *(["-i", str(self._palette)] if self._palette is not None else []),
             "-an", *video_format.output_options(channels, crf),
+            *(["-metadata", f"comment={record}"] if record is not None else []),
             "-f", video_format.muxer, str(self._temporary),
         ]
         # ffmpeg's messages go to an unnamed file (nothing to clean up after a crash); its own
