@@ -285,3 +285,12 @@ def test_a_frame_like_the_one_before_is_a_corner_of_the_canvas():
     changed = image.copy()
     changed[3, 5, 2] = 1
     assert changed_rectangle(image, changed) == (4, 2, 2, 2)
+
+
+def test_a_pillow_without_webp_is_a_one_line_error(scenes, tmp_path, monkeypatch):
+    monkeypatch.setattr("rastercli.animate.writers.webp.features.check", lambda name: False)
+    result = run_cli("animate", scenes["box"], "--seconds", "0.1", "-o", tmp_path / "x.webp")
+    assert result.exit_code == 1
+    assert result.output.splitlines()[-1] == (f"Error: cannot write '{tmp_path}/x.webp': this "
+                                              f"Pillow was built without WebP (libwebp)")
+    assert list(tmp_path.iterdir()) == []

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from PIL import Image
+from PIL import Image, features
 
 from rastercli.animate.writers import Writer, lower_priority
 from rastercli.errors import RastercliError
@@ -100,6 +100,9 @@ class WebPWriter(Writer):
 
     def __init__(self, path: Path, width: int, height: int, fps: float, channels: int = 3,
                  on_frame: Callable[[int], None] | None = None):
+        if not features.check("webp"):
+            raise RastercliError(f"cannot write {str(path)!r}: this Pillow was built without "
+                                 f"WebP (libwebp)")
         self.path = path
         self.width, self.height, self.channels = width, height, channels
         self._fps = fps
