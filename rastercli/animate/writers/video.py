@@ -1,5 +1,6 @@
 """Video and animated image files through the ffmpeg that imageio-ffmpeg bundles, fed raw frames
-by a thread: H.264 MP4, VP9 WebM, GIF, animated WebP and APNG (the last four loop forever).
+by a thread: H.264 MP4, VP9 WebM, GIF and APNG (the last two loop forever); animated WebP, which
+loops forever too, has a writer of its own (writers.webp).
 
 Each format is one entry of VIDEO_FORMATS: the ffmpeg muxer, the encoder and its options, and
 whether it keeps an alpha channel. RGB frames are fed as rgb24, RGBA frames (straight alpha) as
@@ -11,6 +12,7 @@ from __future__ import annotations
 import io
 import os
 import queue
+import re
 import subprocess
 import tempfile
 import threading
@@ -24,6 +26,7 @@ from PIL import Image
 from rastercli.animate.writers import Writer, lower_priority
 from rastercli.errors import RastercliError
 from rastercli.output import temporary_file
+from rastercli.provenance import parse_frame_text
 
 # x264's "veryfast" preset: at 640×480, 3.6 ms of CPU per frame against 5.0 for the default
 # "medium" (the encoder shares the cores with the renderer), and the default turntable came out
@@ -44,9 +47,13 @@ _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
 # crosshatch on the flat background, since it dithers even the colours the palette holds; no
 # dithering 1568 KiB, 55.9 dB, 0.063, but bands on gradients a palette cannot cover. Pixels under
 # half opacity become the palette's transparent entry; each frame replaces the previous whole.
+# Only the rectangle of pixels that changed since the previous frame is mapped and dithered again
+# (diff_mode=rectangle), the rest keeps the previous frame's indices: a still background does
+# not shimmer with the error diffused from a moving model, and on the textured turntable at
+# 640×480 ffmpeg's CPU per frame drops from 11.7 to 7.6 ms, for a file of the same size.
 PALETTE_SAMPLE = 16
 _GIF_PALETTE = "palettegen=stats_mode=full:reserve_transparent={alpha}"
-_GIF_MAP = "paletteuse=dither=floyd_steinberg:alpha_threshold=128"
+_GIF_MAP = "paletteuse=dither=floyd_steinberg:alpha_threshold=128:diff_mode=rectangle"
 
 
 def palette_sample(frames: list[int]) -> list[int]:
@@ -84,9 +91,6 @@ class VideoFormat:
                     "-row-mt", "1", "-deadline", "good", "-cpu-used", "4"]
         if self.muxer == "gif":  # input 1 is the palette
             return ["-filter_complex", f"[0:v][1:v]{_GIF_MAP}", "-c:v", "gif", "-loop", "0"]
-        if self.muxer == "webp":
-            # Lossy colour at quality 90, alpha kept exactly (libwebp's alpha is lossless).
-            return ["-c:v", "libwebp_anim", "-lossless", "0", "-quality", "90", "-loop", "0"]
         return ["-c:v", "apng", "-pred", "mixed", "-plays", "0"]  # lossless, every filter tried
 
 
@@ -96,9 +100,38 @@ VIDEO_FORMATS = {
     ".mp4": VideoFormat("mp4", alpha=False, crf_range=(0, 51), default_crf=18, even_size=True),
     ".webm": VideoFormat("webm", alpha=True, crf_range=(0, 63), default_crf=31, even_size=True),
     ".gif": VideoFormat("gif", alpha=True),
-    ".webp": VideoFormat("webp", alpha=True),
+    ".webp": VideoFormat("webp", alpha=True),  # written by writers.webp, not by ffmpeg
     ".apng": VideoFormat("apng", alpha=True),
 }
+
+
+def video_writer(path: Path, width: int, height: int, fps: float, channels: int = 3,
+                 crf: int | None = None, on_frame: Callable[[int], None] | None = None,
+                 sample: list[np.ndarray] | None = None, record: str | None = None) -> Writer:
+    """The writer of a VIDEO_FORMATS file (by the path's extension): VideoWriter's arguments;
+    an animated WebP is written by WebPWriter, every other format by ffmpeg."""
+    if path.suffix.lower() == ".webp":
+        from rastercli.animate.writers.webp import WebPWriter
+
+        return WebPWriter(path, width, height, fps, channels, on_frame)
+    return VideoWriter(path, width, height, fps, channels, crf, on_frame, sample, record)
+
+
+def has_video_record(path: Path) -> bool:
+    """Whether path is a video whose comment is a making record (provenance.parse_frame_text):
+    one that rastercli wrote (VideoWriter's `record`). Asks ffmpeg for the file's tags."""
+    try:
+        made = subprocess.run([ffmpeg_executable(), "-v", "error", "-i", str(path), "-f",
+                               "ffmetadata", "-"], capture_output=True, stdin=subprocess.DEVNULL,
+                              start_new_session=True)
+    except (OSError, RastercliError):
+        return False
+    for line in made.stdout.decode("utf-8", "replace").splitlines():
+        if line.startswith("comment="):
+            # ffmetadata escapes = ; # \ and newlines with a backslash.
+            text = re.sub(r"\\(.)", r"\1", line.removeprefix("comment="))
+            return made.returncode == 0 and parse_frame_text(text) is not None
+    return False
 
 
 def decode_png(data: bytes) -> np.ndarray:
@@ -131,12 +164,14 @@ class VideoWriter(Writer):
     temporary, so an earlier file at `path` survives a failed run. Frames are (height, width,
     channels) uint8; in formats that need even sides, odd widths and heights are padded by
     repeating the last column or row. `on_frame(frame)` is called once a frame is handed to the
-    encoder. A GIF needs `sample`, the frames of palette_sample, for its palette.
+    encoder. A GIF needs `sample`, the frames of palette_sample, for its palette. `record`: the
+    making record of the first frame (provenance.frame_text), kept as the video's comment where
+    the format has one (MP4, WebM), so that has_video_record knows the file as rastercli's.
     """
 
     def __init__(self, path: Path, width: int, height: int, fps: float, channels: int = 3,
                  crf: int | None = None, on_frame: Callable[[int], None] | None = None,
-                 sample: list[np.ndarray] | None = None):
+                 sample: list[np.ndarray] | None = None, record: str | None = None):
         self.path = path
         self.width, self.height, self.channels = width, height, channels
         self._on_frame = on_frame
@@ -168,6 +203,7 @@ class VideoWriter(Writer):
             *raw, "-framerate", repr(float(fps)), "-i", "pipe:0",
             *(["-i", str(self._palette)] if self._palette is not None else []),
             "-an", *video_format.output_options(channels, crf),
+            *(["-metadata", f"comment={record}"] if record is not None else []),
             "-f", video_format.muxer, str(self._temporary),
         ]
         # ffmpeg's messages go to an unnamed file (nothing to clean up after a crash); its own
