@@ -61,7 +61,7 @@ def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_
                         alpha_test, corner_uv)
 
 
-@njit(inline="always")
+@helper(_nrt=False)
 def _corner_uvs(alpha_test, screen, s, corner_uv):
     """The uv of screen triangle s's three corners into corner_uv (3, 2): its mesh triangle's
     vertices', or for a clipped piece their blend by its clip weights."""
@@ -78,10 +78,12 @@ def _corner_uvs(alpha_test, screen, s, corner_uv):
                 corner_uv[k, c] = value
 
 
-@njit(inline="always")
+@helper(_nrt=False)
 def _alpha_passes(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
     """Whether the sample with edge values f0, f1, f2 (corner k's barycentric times the area)
-    passes its material's alpha test; q_k is 1/w of corner k."""
+    passes its material's alpha test; q_k is 1/w of corner k. A call, not inlined: it runs
+    for masked triangles only, and inlined twice (one and several samples per pixel) it cost
+    the raster stage 2.3 s more compile time on every cold start."""
     w0 = f0 * q0
     w1 = f1 * q1
     w2 = f2 * q2
