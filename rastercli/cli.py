@@ -160,8 +160,11 @@ def scene_options(allow_all: bool) -> Callable:
                          help="Samples per pixel (supersampling: the whole pipeline at each, "
                               "box-filtered). Default: the scene's."),
             click.option("--filter", "texture_filter",
-                         type=click.Choice(["nearest", "bilinear", "trilinear"]),
+                         type=click.Choice(["nearest", "bilinear", "trilinear", "anisotropic"]),
                          help="Texture filtering. Default: the scene's."),
+            click.option("--max-anisotropy", "max_anisotropy", type=click.IntRange(1, 16),
+                         help="The most probes of --filter anisotropic along a pixel's "
+                              "footprint (render.max_anisotropy). Default: the scene's (16)."),
             MSAA_OPTION,
             map_option("diffuse", "diffuse map (albedo)"),
             map_option("normal", "tangent-space normal map"),

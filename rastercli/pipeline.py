@@ -42,7 +42,8 @@ MODE_TAGS = {
 }
 CULL_TAGS = {"back": kernels.CULL_BACK, "front": kernels.CULL_FRONT, "none": kernels.CULL_NONE}
 FILTER_TAGS = {"nearest": kernels.FILTER_NEAREST, "bilinear": kernels.FILTER_BILINEAR,
-               "trilinear": kernels.FILTER_TRILINEAR}
+               "trilinear": kernels.FILTER_TRILINEAR,
+               "anisotropic": kernels.FILTER_ANISOTROPIC}
 _MAPS_BY_MODE = {
     "observed-area": (),
     "depth": (),
@@ -67,8 +68,8 @@ def sample_grid_side(render: RenderSettings) -> int:
     of that screen, and a corner snapped on the pixels' sub-pixel grid and scaled by m lies on
     the samples' grid (kernels.setup._snap): the same coverage, depth and shading as a pass per
     sample, up to the rounding of the attribute planes' origin, at one vertex, setup and raster
-    pass instead of k (trilinear scales the planes' derivatives by m: its level of detail is the
-    pixel's). Not for the rotated grid (no lattice), nor beyond the largest screen (fixedpoint)
+    pass instead of k (trilinear and anisotropic scale the planes' derivatives by m: their footprint is
+    the pixel's). Not for the rotated grid (no lattice), nor beyond the largest screen (fixedpoint)
     or SAMPLE_GRID_BYTES."""
     m = math.isqrt(render.samples)
     if (render.samples == 1 or render.sample_grid != "regular"
@@ -235,7 +236,8 @@ class Renderer:
             ambient=read_only(np.asarray(scene.shading.ambient, dtype=np.float64)),
             camera_position=read_only(np.asarray(camera.position, dtype=np.float64)))
         self._filter = FILTER_TAGS[scene.render.filter]
-        pool = build_texture_pool(materials, self.maps, mipmaps=scene.render.filter == "trilinear")
+        pool = build_texture_pool(materials, self.maps,
+                                  mipmaps=scene.render.filter in ("trilinear", "anisotropic"))
         self._textures = Textures(texels=pool.texels, maps=pool.maps, constants=pool.constants)
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
@@ -256,6 +258,7 @@ class Renderer:
         self._needs_world = scene.shading.mode in ("specular", "combined")
         self._options = ShadeOptions(
             mode=self.mode, normal_map=self._normal_map, filter_mode=self._filter,
+            max_anisotropy=scene.render.max_anisotropy,
             reads=read_only(np.array([kind in self.maps for kind in MAP_KINDS])),
             needs_uv=self._needs_uv, needs_world=self._needs_world,
             accumulate=scene.render.samples > 1, grid_shift=self._grid.bit_length() - 1,

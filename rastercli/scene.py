@@ -33,7 +33,8 @@ DEFAULT_BACKGROUND = (0.392, 0.392, 0.392)  # the course's 100/255 gray
 SAMPLE_COUNTS = (1, 4, 16, 64)
 MSAA_COUNTS = (1, 2, 4, 8)  # 64 (8×8) is for reference renders, such as the bench's
 SAMPLE_GRIDS = ("regular", "rotated")
-TEXTURE_FILTERS = ("nearest", "bilinear", "trilinear")
+TEXTURE_FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
+MAX_ANISOTROPY = 16  # the most probes anisotropic filtering takes, and its default
 COMPAT_MODES = ("none", "course")  # rastercli.compat.DIFFERENCES says what each changes
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
 PIVOTS = ("origin", "center")
@@ -139,6 +140,7 @@ class RenderSettings:
     samples: int = 1  # per pixel, box-filtered; 1 is the render spec's pixel-centre sample
     sample_grid: str = "regular"
     filter: str = "nearest"  # texture sampling; nearest is the render spec's
+    max_anisotropy: int = MAX_ANISOTROPY  # the most probes of filter = "anisotropic"
     # RGBA output with straight alpha; `background = "transparent"` sets it (and leaves the
     # default gray as the colour for formats without alpha).
     transparent: bool = False
@@ -167,6 +169,8 @@ class RenderSettings:
         _set(self, "samples", samples)
         _set(self, "sample_grid", _choice("render.sample_grid", self.sample_grid, SAMPLE_GRIDS))
         _set(self, "filter", _choice("render.filter", self.filter, TEXTURE_FILTERS))
+        _set(self, "max_anisotropy", _integer("render.max_anisotropy", self.max_anisotropy, 1,
+                                              MAX_ANISOTROPY))
         _set(self, "compat", _choice("render.compat", self.compat, COMPAT_MODES))
 
     def sample_offsets(self) -> list[tuple[float, float]]:
@@ -607,7 +611,7 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
              rotate: bool | None = None, size: tuple[int, int] | None = None,
              samples: int | None = None, filter: str | None = None,
              msaa: int | None = None, compat: str | None = None,
-             background: Vec3 | str | None = None,
+             max_anisotropy: int | None = None, background: Vec3 | str | None = None,
              elevation: float | None = None, orbit: bool | None = None,
              textures: dict[str, Path | Vec3] | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it.
@@ -622,6 +626,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
                                      msaa=render.msaa if msaa is None else msaa)
     if filter is not None:
         render = dataclasses.replace(render, filter=filter)
+    if max_anisotropy is not None:
+        render = dataclasses.replace(render, max_anisotropy=max_anisotropy)
     if compat is not None:
         render = dataclasses.replace(render, compat=compat)
     if background is not None:

@@ -111,6 +111,9 @@ Quality settings
  27. The uv derivatives for λ are those of the perspective-correct interpolation over the snapped
      triangle (the planes coverage and interpolation use): with N = Σ λ uv/w and D = Σ λ/w, both
      affine on screen, d(uv)/dx = (dN/dx - uv·dD/dx)/D, exact, at the shaded point.
+ 27a. Anisotropic: N trilinear lookups (item 26's levels) per map, N from that map's own ρx and ρy
+     (x counts as the longer on a tie), spread along the longer axis's uv derivative and averaged
+     as texel values before the /255; the normal map's average is then mapped and normalized.
  28. Multisampling: sample positions (``MSAA_OFFSETS``) are the standard Direct3D patterns unless
      given; coverage, the top-left rule and the depth test are evaluated at each sample exactly as
      at a pixel centre, each sample keeping its own depth. A primitive that wins any sample of a
@@ -543,7 +546,12 @@ def _level_of_detail(shape, duv):
 
 
 def _sample_trilinear(levels, uv, duv):
-    lod = _level_of_detail(levels[0].shape, duv)
+    return _sample_at_level(levels, uv, _level_of_detail(levels[0].shape, duv))
+
+
+def _sample_at_level(levels, uv, lod):
+    """Trilinear lookups at uv (P, 2) at levels of detail lod (P,): bilinear on level 0 where
+    lod <= 0 (or NaN), else levels floor(lod) and floor(lod) + 1 (clamped) blended."""
     out = _sample_bilinear(levels[0], uv)
     minified = lod > 0.0
     if not minified.any():
@@ -562,17 +570,48 @@ def _sample_trilinear(levels, uv, duv):
     return out
 
 
+def _sample_anisotropic(levels, uv, duv, max_anisotropy):
+    """The mean of N trilinear lookups along the longer of the screen-x and screen-y
+    footprints (render spec, "Anisotropic"): N = min(ceil(ρmax/ρmin), max_anisotropy), or
+    max_anisotropy where ρmin is 0, at level log2(ρmax/N), at uv + d·(i/(N+1) - 1/2)."""
+    h, w = levels[0].shape[:2]
+    along_x = np.hypot(duv[:, 0, 0] * w, duv[:, 1, 0] * h)
+    along_y = np.hypot(duv[:, 0, 1] * w, duv[:, 1, 1] * h)
+    x_is_longer = along_x >= along_y
+    longer = np.where(x_is_longer, along_x, along_y)
+    shorter = np.where(x_is_longer, along_y, along_x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        probes = np.ceil(longer / shorter)
+        probes = np.where((shorter > 0.0) & (probes < max_anisotropy), probes, max_anisotropy)
+        footprint = np.isfinite(along_x) & np.isfinite(along_y)  # else trilinear's lookup
+        probes = np.where(footprint, probes, 1)
+        lod = np.where(footprint, np.log2(longer / probes),
+                       _level_of_detail(levels[0].shape, duv))
+    d = np.where(x_is_longer[:, None], duv[:, :, 0], duv[:, :, 1])  # (P, 2): du, dv
+    d[~footprint] = 0.0
+    total = np.zeros((len(uv), 3))
+    for i in range(1, max_anisotropy + 1):
+        taken = probes >= i
+        if not taken.any():
+            break
+        at = uv[taken] + d[taken] * (i / (probes[taken] + 1) - 0.5)[:, None]
+        total[taken] += _sample_at_level(levels, at, lod[taken])
+    return total / probes[:, None]
+
+
 class _Map:
     """One texture as the shader reads it: sample(uv (P, 2), duv (P, 2, 2)) -> (P, 3) in [0, 1].
     A missing map is the constant `missing`."""
 
-    def __init__(self, path, texture_filter, missing=None):
+    def __init__(self, path, texture_filter, missing=None, max_anisotropy=16):
         texels = _load_texels(path)
         self.present = texels is not None
         self.filter = texture_filter
         self.missing = missing
+        self.max_anisotropy = max_anisotropy
         if texels is not None:
-            self.levels = mipmap_levels(texels) if texture_filter == "trilinear" else [texels]
+            self.levels = (mipmap_levels(texels) if texture_filter in ("trilinear", "anisotropic")
+                           else [texels])
 
     def sample(self, uv, duv):
         if not self.present:
@@ -581,8 +620,10 @@ class _Map:
             texels = _sample_nearest(self.levels[0], uv)
         elif self.filter == "bilinear":
             texels = _sample_bilinear(self.levels[0], uv)
-        else:
+        elif self.filter == "trilinear":
             texels = _sample_trilinear(self.levels, uv, duv)
+        else:
+            texels = _sample_anisotropic(self.levels, uv, duv, self.max_anisotropy)
         return texels / 255.0
 
 
@@ -608,18 +649,19 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
-                             mesh=None) -> dict:
+                             mesh=None, max_anisotropy=16) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
     distinct ids), triangle (H,W) int64 source index — with msaa, those three of the first sample —
     and samples_covered (H,W) int64, how many of the pixel's samples a triangle covers.
-    ``texture_filter``: "nearest", "bilinear" or "trilinear". ``msaa``: 1, 2, 4 or 8 samples, at
+    ``texture_filter``: "nearest", "bilinear", "trilinear" or "anisotropic" (with
+    ``max_anisotropy`` probes at most). ``msaa``: 1, 2, 4 or 8 samples, at
     ``msaa_offsets`` (pixels from the centre, y down; default MSAA_OFFSETS[msaa]).
     ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused)."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
-    if texture_filter not in ("nearest", "bilinear", "trilinear"):
+    if texture_filter not in ("nearest", "bilinear", "trilinear", "anisotropic"):
         raise ValueError(f"unknown texture filter {texture_filter!r}")
     offsets = _sample_offsets(msaa, msaa_offsets)
     shade_mode = MODES[mode]
@@ -778,7 +820,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         camera_position=camera_position, light_direction=light_direction,
                         light_intensity=light_intensity, normal_map=normal_map,
                         shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
-                        specular=specular, gloss=gloss, texture_filter=texture_filter)
+                        specular=specular, gloss=gloss, texture_filter=texture_filter,
+                        max_anisotropy=max_anisotropy)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -840,7 +883,7 @@ def _centre_barycentrics(geom, cols, rows):
 
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
-           texture_filter):
+           texture_filter, max_anisotropy):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w."""
     if shade_mode == "depth":
@@ -861,11 +904,14 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
     n_len = np.linalg.norm(n, axis=1, keepdims=True)
     n = np.where(n_len > LENGTH_EPS, n / np.where(n_len > LENGTH_EPS, n_len, 1.0), face_n)
 
-    normal_tex = _Map(normal if normal_map else None, texture_filter)
+    def texture(path, missing=None):
+        return _Map(path, texture_filter, missing=missing, max_anisotropy=max_anisotropy)
+
+    normal_tex = texture(normal if normal_map else None)
     need_uv = normal_tex.present or shade_mode != "oa"
     uv = interp(UV) if need_uv else None
     duv = None
-    if need_uv and texture_filter == "trilinear":
+    if need_uv and texture_filter in ("trilinear", "anisotropic"):
         # d(N/D) = (dN - (N/D) dD) / D, with N = Σ λ uv/w and D = Σ λ/w (both affine on screen).
         d_den = np.einsum("pk,pkx->px", inv_w, grads)  # (P, 2)
         d_num = np.einsum("pk,pkx,pkc->pcx", inv_w, grads, verts[:, :, UV])  # (P, 2 uv, 2 xy)
@@ -890,11 +936,11 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
 
     out = np.zeros((len(rows), 3))
     if shade_mode in ("diffuse", "combined"):
-        albedo = _Map(diffuse, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)
+        albedo = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv)
         out += light_intensity * albedo / math.pi * oa
     if shade_mode in ("specular", "combined"):
-        ks = _Map(specular, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)
-        g = _Map(gloss, texture_filter, missing=(1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1]
+        ks = texture(specular, (1.0, 1.0, 1.0)).sample(uv, duv)
+        g = texture(gloss, (1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1]
         pixel_world = interp(WORLD)
         v = _normalize_rows(pixel_world - camera_position)
         r = light - 2.0 * _dot(n, light) * n
@@ -913,7 +959,8 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
                      mode="combined", normal_map=True, shininess=25.0, ambient=(0.025, 0.025, 0.025),
                      background=(0.392, 0.392, 0.392), cull="back",
                      diffuse=None, normal=None, specular=None, gloss=None,
-                     texture_filter="nearest", msaa=1, msaa_offsets=None) -> np.ndarray:
+                     texture_filter="nearest", msaa=1, msaa_offsets=None,
+                     max_anisotropy=16) -> np.ndarray:
     """One frame as (height, width, 3) uint8, row 0 at the top. See the module docstring."""
     return render_reference_buffers(
         obj_path, width=width, height=height, t=t, camera_position=camera_position,
@@ -922,4 +969,5 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
         rotate=rotate, light_direction=light_direction, light_intensity=light_intensity, mode=mode,
         normal_map=normal_map, shininess=shininess, ambient=ambient, background=background,
         cull=cull, diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
-        texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets)["image"]
+        texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets,
+        max_anisotropy=max_anisotropy)["image"]

@@ -58,7 +58,7 @@ def quality_scene(name):
 
 
 @pytest.mark.parametrize("name", ["default", "textured"])
-@pytest.mark.parametrize("texture_filter", ["bilinear", "trilinear"])
+@pytest.mark.parametrize("texture_filter", ["bilinear", "trilinear", "anisotropic"])
 def test_texture_filters_agree(name, texture_filter):
     assert_agrees(with_render(quality_scene(name), filter=texture_filter), t=0.5)
 
@@ -70,3 +70,14 @@ def test_multisampling_agrees(msaa):
 
 def test_multisampled_trilinear_agrees_on_the_textured_scene():
     assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="trilinear"), t=0.5)
+
+
+@pytest.mark.parametrize("max_anisotropy", [1, 4])
+def test_fewer_anisotropic_probes_agree_on_the_textured_scene(max_anisotropy):
+    scene = with_render(quality_scene("textured"), filter="anisotropic",
+                        max_anisotropy=max_anisotropy)
+    assert_agrees(scene, t=0.5)
+
+
+def test_multisampled_anisotropic_agrees_on_the_textured_scene():
+    assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="anisotropic"), t=0.5)

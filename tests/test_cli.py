@@ -56,6 +56,9 @@ def test_mode_all_is_a_labelled_sheet_of_the_four_handout_modes(run, tmp_path):
     (["--mode", "shiny"], 2, "Invalid value for '--mode'"),
     (["missing.toml"], 2, "Invalid value for '[SCENE]': File 'missing.toml' does not exist."),
     (["--time", "nan"], 2, "Invalid value for '--time': must be a finite number, got nan"),
+    (["--max-anisotropy", "17"], 2, "Invalid value for '--max-anisotropy': 17 is not in the "
+                                    "range 1<=x<=16."),
+    (["--filter", "aniso"], 2, "Invalid value for '--filter': 'aniso' is not one of"),
 ])
 def test_usage_errors(run, tmp_path, args, code, message):
     result = run("render", *args)
@@ -75,6 +78,13 @@ def scene_file(tmp_path, text, name="scene.toml"):
     ("[camera]\nfov = 190\n", None, "Error: scene.toml: camera.fov: must be in (0, 180), got 190"),
     ("[camera]\nfvo = 19\n", None, "Error: scene.toml: camera.fvo: unknown key (did you mean 'fov'?)"),
     ("[camera\n", None, "Error: scene.toml: invalid TOML:"),
+    ("[render]\nmax_anisotropy = 0\n", None,
+     "Error: scene.toml: render.max_anisotropy: must be in 1…16, got 0"),
+    ("[render]\nmax_anisotropy = 4.0\n", None,
+     "Error: scene.toml: render.max_anisotropy: must be an integer, got 4.0"),
+    ('[render]\nfilter = "anisotropc"\n', None,
+     "Error: scene.toml: render.filter: must be one of 'nearest', 'bilinear', 'trilinear', "
+     "'anisotropic'"),
     ('[vehicle.textures]\ndiffuse = "gone.png"\n', None,
      "Error: scene.toml: vehicle.textures.diffuse: cannot read '"),
     ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 x\n",

@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from rastercli import Renderer, SceneError
+from rastercli import Renderer, SceneError, load_scene
 from rastercli.scene import Light, RenderSettings, Textures
-from tests.helpers import REPO, screen_to_view, tiny_scene, with_render, write_obj, write_png
+from tests.helpers import REPO, TEXTURED, screen_to_view, tiny_scene, with_render, write_obj, \
+    write_png
 
 
 def half_plane(tmp_path, edge_x):
@@ -61,11 +62,12 @@ def _one_pass_per_sample(monkeypatch, scene):
 @pytest.mark.parametrize("changes", [
     {"samples": 4, "filter": "bilinear"},
     {"samples": 4, "filter": "trilinear"},
+    {"samples": 4, "filter": "anisotropic", "max_anisotropy": 8},
     {"samples": 16},
     {"samples": 4, "mode": "depth"},
     {"samples": 4, "background": "transparent"},
     {"samples": 4, "mode": "observed-area", "normal_map": True},
-], ids=["4-bilinear", "4-trilinear", "16", "4-depth", "4-transparent", "4-observed-area"])
+], ids=["4-bilinear", "4-trilinear", "4-anisotropic", "16", "4-depth", "4-transparent", "4-observed-area"])
 def test_the_regular_grid_in_one_pass_is_a_pass_per_sample(monkeypatch, default_scene, changes):
     from rastercli.scene import override
 
@@ -97,8 +99,6 @@ HARD_SCENES = sorted((REPO / "scenes" / "hard").glob("*/*.toml"))
 def test_the_grid_is_a_pass_per_sample_on_every_hard_case(monkeypatch, path):
     # Near-plane and guard-band clipping (the grid's guard band is m times narrower in pixels),
     # slivers, ties, extreme scales: the same pixels.
-    from rastercli import load_scene
-
     scene = load_scene(path)
     scene = with_render(scene, samples=4)
     grid = Renderer(scene)
@@ -314,6 +314,28 @@ def test_every_sample_count_on_the_command_line(tmp_path, default_scene):
         np.testing.assert_array_equal(np.asarray(Image.open(out)), expected)
     result = CliRunner().invoke(main, ["render", "--samples", "8", "-o", str(out)])
     assert result.exit_code == 2 and "'8' is not one of '1', '4', '16', '64'" in result.output
+
+
+def test_anisotropic_on_the_command_line_is_the_scene_keys(tmp_path):
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from rastercli.cli import main
+    from rastercli.scene import override
+
+    out = tmp_path / "a.png"
+    scene = override(load_scene(TEXTURED), size=(96, 72))
+    images = {}
+    for probes in (2, 16):
+        result = CliRunner().invoke(main, ["render", str(TEXTURED), "--size", "96x72", "--filter",
+                                           "anisotropic", "--max-anisotropy", str(probes),
+                                           "-o", str(out)])
+        assert result.exit_code == 0, result.output
+        images[probes] = np.asarray(Image.open(out))
+        expected = Renderer(with_render(scene, filter="anisotropic",
+                                        max_anisotropy=probes)).render()
+        np.testing.assert_array_equal(images[probes], expected)
+    assert (images[2] != images[16]).any()
 
 
 # --- Trilinear ------------------------------------------------------------------------------

@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 from numba import njit
 
-from rastercli.kernels import (FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, KIND_DIFFUSE,
-                               KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
+from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
+                               FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL,
+                               KIND_SPECULAR)
 from rastercli.kernels.texture import sample_map
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
 from rastercli.texture_pool import build_texture_pool
 
 RNG = np.random.default_rng(8)
-FILTERS = (FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR)
+FILTERS = (FILTER_NEAREST, FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC)
 
 
 def random_image(height, width):
@@ -24,22 +25,25 @@ def random_image(height, width):
 # Not cached: numba's cache does not see changes in the functions a cached one inlines, and this
 # must always test the sampler as it is now.
 @njit
-def sample_all(pool_texels, maps, constants, material, kind, u, v, filter_mode, derivatives):
+def sample_all(pool_texels, maps, constants, material, kind, u, v, filter_mode, derivatives,
+               max_anisotropy):
     """sample_map at every (u[i], v[i]) with derivatives[i] = (du_dx, dv_dx, du_dy, dv_dy)."""
     out = np.empty((u.shape[0], 3))
     for i in range(u.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = sample_map(
             pool_texels, maps, constants, material, kind, u[i], v[i], filter_mode,
-            derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3])
+            derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3],
+            max_anisotropy)
     return out
 
 
-def sample(pool, material, kind, u, v, filter_mode, derivatives=(0.0, 0.0, 0.0, 0.0)):
+def sample(pool, material, kind, u, v, filter_mode, derivatives=(0.0, 0.0, 0.0, 0.0),
+           max_anisotropy=16):
     u = np.atleast_1d(np.asarray(u, dtype=np.float64))
     v = np.broadcast_to(np.asarray(v, dtype=np.float64), u.shape).copy()
     derivatives = np.broadcast_to(np.asarray(derivatives, dtype=np.float64), (len(u), 4)).copy()
     return sample_all(pool.texels, pool.maps, pool.constants, material, kind, u, v, filter_mode,
-                      derivatives)
+                      derivatives, max_anisotropy)
 
 
 # The sampling formulas of the shader before the pool, in numpy: nearest and bilinear must give
@@ -321,3 +325,80 @@ def test_trilinear_without_mipmaps_is_bilinear():
     u, v = RNG.uniform(0.0, 1.0, (2, 200))
     assert_same_bits(sample(pool, 0, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, (4.0, 0.0, 0.0, 4.0)),
                      reference_texel(image, u, v, bilinear=True))
+
+
+# --- Anisotropic ------------------------------------------------------------------------------
+
+def probes_mean(image, level, u, v, du, dv, probes):
+    """The mean of `probes` bilinear lookups on one level at uv + d·(i/(N+1) - ½), i = 1…N."""
+    total = 0.0
+    for i in range(1, probes + 1):
+        along = i / (probes + 1) - 0.5
+        total = total + level_bilinear(image, level, u + du * along, v + dv * along)
+    return total / probes
+
+
+@pytest.mark.parametrize("rho", [0.5, 2.0, 2.0 ** 1.3])
+def test_anisotropic_of_a_round_footprint_is_trilinear(mipmapped, rho):
+    image, pool, u, v = mipmapped
+    height, width = image.shape[:2]
+    turned = (0.6 * rho / width, 0.8 * rho / height, -0.8 * rho / width, 0.6 * rho / height)
+    for derivatives in (derivatives_for(image, rho, rho), turned):
+        assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC, derivatives),
+                         sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives))
+
+
+def test_anisotropic_probes_along_the_longer_axis_at_a_finer_level(mipmapped):
+    image, pool, u, v = mipmapped
+    height, width = image.shape[:2]
+    # ρx = 8, ρy = 2: N = 4 probes along x's derivative, at λ = log2(8/4) = 1, level 1 alone.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC,
+                    derivatives_for(image, 8.0, 2.0))
+    levels = len(mipmap_levels(image))
+    expected = probes_mean(image, min(1, levels - 1), u, v, 8.0 / width, 0.0, 4)
+    np.testing.assert_allclose(result, expected, rtol=0.0, atol=1e-12)
+    if width >= 4:  # level 1 varies along u: the probes are not one lookup
+        assert np.abs(result - level_bilinear(image, 1, u, v)).max() > 0.01
+    # The same footprint turned: ρy = 8 is the longer, its derivative (along v) is probed.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC,
+                    (2.0 / width, 0.0, 0.0, 8.0 / height))
+    expected = probes_mean(image, min(1, levels - 1), u, v, 0.0, 8.0 / height, 4)
+    np.testing.assert_allclose(result, expected, rtol=0.0, atol=1e-12)
+
+
+def test_anisotropic_rounds_the_ratio_up_and_caps_it(mipmapped):
+    image, pool, u, v = mipmapped
+    width = image.shape[1]
+    # ρx/ρy = 6/2.5 = 2.4: N = 3, λ = log2(6/3) = 1.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC,
+                    derivatives_for(image, 6.0, 2.5))
+    levels = len(mipmap_levels(image))
+    np.testing.assert_allclose(
+        result, probes_mean(image, min(1, levels - 1), u, v, 6.0 / width, 0.0, 3), atol=1e-12)
+    # ρx/ρy = 8 with at most 2 probes: N = 2 at λ = log2(8/2) = 2.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC,
+                    derivatives_for(image, 8.0, 1.0), max_anisotropy=2)
+    np.testing.assert_allclose(
+        result, probes_mean(image, min(2, levels - 1), u, v, 8.0 / width, 0.0, 2), atol=1e-12)
+
+
+def test_a_footprint_of_no_width_takes_max_anisotropy_probes(mipmapped):
+    image, pool, u, v = mipmapped
+    width = image.shape[1]
+    # ρy = 0: N = max_anisotropy = 3, λ = log2(12/3) = 2.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC,
+                    derivatives_for(image, 12.0, 0.0), max_anisotropy=3)
+    levels = len(mipmap_levels(image))
+    np.testing.assert_allclose(
+        result, probes_mean(image, min(2, levels - 1), u, v, 12.0 / width, 0.0, 3), atol=1e-12)
+
+
+def test_anisotropic_magnified_and_without_a_finite_footprint(mipmapped):
+    image, pool, u, v = mipmapped
+    # No footprint at all: 16 probes at uv itself, the bilinear texel (up to the mean's rounding).
+    np.testing.assert_allclose(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC),
+                               reference_texel(image, u, v, bilinear=True), rtol=0, atol=1e-15)
+    # No footprint to probe along: trilinear's one lookup, level 0 for NaN, the last for inf.
+    for derivatives in ((np.nan, 0.5, 0.0, 0.0), (np.inf, 0.0, 0.0, 0.0), (1e300, 1e300, 0, 0)):
+        assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC, derivatives),
+                         sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives))

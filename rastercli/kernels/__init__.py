@@ -40,10 +40,11 @@ KIND_NORMAL = 1
 KIND_SPECULAR = 2
 KIND_GLOSS = 3
 
-# Texture filters (render spec, "Textures" and "Mipmaps").
+# Texture filters (render spec, "Textures", "Mipmaps" and "Anisotropic").
 FILTER_NEAREST = 0
 FILTER_BILINEAR = 1
 FILTER_TRILINEAR = 2
+FILTER_ANISOTROPIC = 3
 
 
 

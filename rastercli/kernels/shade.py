@@ -11,9 +11,9 @@ import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, \
-    KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
-    helper
+from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, \
+    KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, \
+    MODE_OBSERVED_AREA, MODE_SPECULAR, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -268,6 +268,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "mode",  # a MODE_* tag (not depth)
     "normal_map",  # bool: the normal map is on and some material has one
     "filter_mode",  # a FILTER_* tag
+    "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
     "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
     "needs_uv",  # bool: the mode reads a map
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
@@ -299,7 +300,7 @@ Fragments = namedtuple("Fragments", [
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
     "normal",  # (3, RUN) float64, unit, world space
     "uv",  # (2, RUN) float64
-    "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (trilinear)
+    "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (mipmaps)
     "tangent",  # (3, RUN) float64, unit
     "handedness",  # (RUN,) float64: ±1
     "world",  # (3, RUN) float64: the world position
@@ -448,7 +449,7 @@ def _interpolate(y, attributes, textures, options, fragments, count):
             inv_w = fragments.inv_w[i]
             fragments.uv[0, i] = _at(uv, s, 0, dx, dy, inv_w)
             fragments.uv[1, i] = _at(uv, s, 1, dx, dy, inv_w)
-        if options.filter_mode == FILTER_TRILINEAR:
+        if options.filter_mode == FILTER_TRILINEAR or options.filter_mode == FILTER_ANISOTROPIC:
             # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w and
             # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel. On a grid of
             # samples the planes step per sample: times the samples per pixel side (exact, a
@@ -506,18 +507,20 @@ def _sample_maps(attributes, textures, options, fragments, count):
         return
     for kind in range(options.reads.shape[0]):
         if options.reads[kind]:
-            _sample_kind(textures, kind, options.filter_mode, fragments, count)
+            _sample_kind(textures, kind, options.filter_mode, options.max_anisotropy, fragments,
+                         count)
 
 
 @helper(nogil=True, _nrt=False)
-def _sample_kind(textures, kind, filter_mode, fragments, count):
+def _sample_kind(textures, kind, filter_mode, max_anisotropy, fragments, count):
     """fragments.texel[kind] from each fragment's material, uv and derivatives."""
     texels, maps, constants = textures
     for i in range(count):
         r, g, b = texel_of(texels, maps, constants, fragments.material[i], kind,
                            fragments.uv[0, i], fragments.uv[1, i], filter_mode,
                            fragments.uv_derivatives[0, i], fragments.uv_derivatives[1, i],
-                           fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i])
+                           fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i],
+                           max_anisotropy)
         fragments.texel[kind, 0, i] = r
         fragments.texel[kind, 1, i] = g
         fragments.texel[kind, 2, i] = b

@@ -1,4 +1,4 @@
-"""Texture sampling from the texture pool (render spec, "Textures" and "Mipmaps").
+"""Texture sampling from the texture pool (render spec, "Textures", "Mipmaps", "Anisotropic").
 
 The pool (rastercli.texture_pool) holds every level of every map in one (T, 3) uint8 array; a
 map is a row of the (n_materials, 4, 4) int64 descriptor table, its columns the MAP_* constants.
@@ -18,7 +18,7 @@ import numpy as np
 
 from numba import njit
 
-from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR, helper
+from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, helper
 
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
 Textures = namedtuple("Textures", [
@@ -95,14 +95,20 @@ def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
     """The finer of the two levels trilinear blends, (offset, width, height) with the offset
     counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as
     ½·log2 ρ² (one logarithm, no square root), with ρ the larger footprint in level-0 texels of
-    a pixel step in x and in y. Level 0 alone (weight 0) for λ ≤ 0 and NaN derivatives, the
-    last level alone from λ ≥ levels - 1 on."""
+    a pixel step in x and in y. Level 0 alone (weight 0) for λ ≤ 0 and NaN derivatives."""
     sx = du_dx * width
     tx = dv_dx * height
     sy = du_dy * width
     ty = dv_dy * height
     rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
     lod = 0.5 * math.log2(rho2) if rho2 > 1.0 else 0.0
+    return _level_at(width, height, levels, lod)
+
+
+@njit(inline="always")
+def _level_at(width, height, levels, lod):
+    """_trilinear_level's result for a level of detail lod >= 0: the last level alone from
+    lod >= levels - 1 on."""
     last = levels - 1
     base = last if lod >= last else np.int64(math.floor(lod))
     frac = 0.0 if base == last else lod - base
@@ -112,6 +118,40 @@ def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
         width = max(1, width >> 1)
         height = max(1, height >> 1)
     return offset, width, height, frac
+
+
+@njit(inline="always")
+def _anisotropic_footprint(width, height, levels, max_anisotropy, du_dx, dv_dx, du_dy, dv_dy):
+    """The probes of anisotropic filtering (render spec, "Quality settings beyond the
+    handout"): their count N, the uv derivative d along the longer axis (x on a tie), and the
+    trilinear level of every probe as _trilinear_level gives it, at λ = log2(ρmax / N).
+    N = min(ceil(ρmax/ρmin), max_anisotropy), max_anisotropy when ρmin = 0; a footprint that is
+    not finite (NaN or infinite derivatives, or a square that overflows) is trilinear's one
+    lookup at (u, v)."""
+    sx = du_dx * width
+    tx = dv_dx * height
+    sy = du_dy * width
+    ty = dv_dy * height
+    rho_x = math.sqrt(sx * sx + tx * tx)
+    rho_y = math.sqrt(sy * sy + ty * ty)
+    along_x = rho_x >= rho_y
+    rho_max = rho_x if along_x else rho_y
+    rho_min = rho_y if along_x else rho_x
+    if not (math.isfinite(rho_x) and math.isfinite(rho_y)):  # no footprint to probe along
+        offset, level_width, level_height, frac = _trilinear_level(
+            width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
+        return np.int64(1), 0.0, 0.0, offset, level_width, level_height, frac
+    probes = max_anisotropy
+    if rho_min > 0.0:
+        elongation = rho_max / rho_min
+        if elongation < max_anisotropy:
+            probes = max(1, np.int64(math.ceil(elongation)))
+    ratio = rho_max / probes
+    lod = math.log2(ratio) if ratio > 1.0 else 0.0
+    offset, level_width, level_height, frac = _level_at(width, height, levels, lod)
+    du = du_dx if along_x else du_dy
+    dv = dv_dx if along_x else dv_dy
+    return probes, du, dv, offset, level_width, level_height, frac
 
 
 @njit(inline="always")
@@ -127,15 +167,31 @@ def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
 
 
 @njit(inline="always")
+def _trilinear_at(texels, offset, width, height, frac, u, v):
+    """Bilinear on the level at `offset` (width × height), blended by frac with bilinear on
+    the next level: (1 - frac)·this + frac·next."""
+    t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
+    r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
+    if frac > 0.0:
+        c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
+            offset + width * height, max(1, width >> 1), max(1, height >> 1), u, v)
+        r1, g1, b1 = _gather(texels, c00, c01, c10, c11, v00, v01, v10, v11)
+        r = (1.0 - frac) * r + frac * r1
+        g = (1.0 - frac) * g + frac * g1
+        b = (1.0 - frac) * b + frac * b1
+    return r, g, b
+
+
+@njit(inline="always")
 def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
-             dv_dy):
+             dv_dy, max_anisotropy):
     """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
     constant.
 
     texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
     float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
-    derivatives (uv units per pixel) are read by trilinear only; trilinear on a map without
-    mipmaps is bilinear.
+    derivatives (uv units per pixel) are read by trilinear and anisotropic only, max_anisotropy
+    (1…16) by anisotropic only; trilinear on a map without mipmaps is bilinear.
     """
     offset = maps[material, kind, MAP_OFFSET]
     width = maps[material, kind, MAP_WIDTH]
@@ -155,20 +211,31 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
             level_width = width
             level_height = height
             frac = 0.0
+            probes = 1
+            du = dv = 0.0
             if filter_mode == FILTER_TRILINEAR and levels > 1:
                 level_offset, level_width, level_height, frac = _trilinear_level(
                     width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
-            t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(
-                offset + level_offset, level_width, level_height, u, v)
-            r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
-            if frac > 0.0:  # the next level: (1 - frac)·this + frac·next
-                c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
-                    offset + level_offset + level_width * level_height, max(1, level_width >> 1),
-                    max(1, level_height >> 1), u, v)
-                r1, g1, b1 = _gather(texels, c00, c01, c10, c11, v00, v01, v10, v11)
-                r = (1.0 - frac) * r + frac * r1
-                g = (1.0 - frac) * g + frac * g1
-                b = (1.0 - frac) * b + frac * b1
+            elif filter_mode == FILTER_ANISOTROPIC:
+                probes, du, dv, level_offset, level_width, level_height, frac = \
+                    _anisotropic_footprint(width, height, levels, max_anisotropy, du_dx, dv_dx,
+                                           du_dy, dv_dy)
+            r = g = b = 0.0
+            for i in range(1, probes + 1):  # one probe, at (u, v), but for anisotropic
+                pu, pv = u, v
+                if probes > 1:
+                    along = i / (probes + 1) - 0.5
+                    pu = u + du * along
+                    pv = v + dv * along
+                r0, g0, b0 = _trilinear_at(texels, offset + level_offset, level_width,
+                                           level_height, frac, pu, pv)
+                r += r0
+                g += g0
+                b += b0
+            if probes > 1:
+                r /= probes
+                g /= probes
+                b /= probes
     return r, g, b
 
 
