@@ -107,6 +107,32 @@ GL_TRILINEAR_DEFAULT = Bar("OpenGL trilinear, default scene", tolerance=2, min_s
 GL_TRILINEAR_TEXTURED = Bar("OpenGL trilinear, textured scene", tolerance=2,
                             min_share_within=0.975, min_psnr_db=50.0, max_abs_bias=0.03)
 
+# OpenGL's anisotropic filtering (GL_TEXTURE_MAX_ANISOTROPY 16 on glGenerateMipmap's mipmaps)
+# against rastercli's, which follows the spec's N trilinear probes along the footprint's longer
+# axis. llvmpipe (Mesa 22.3) filters with its own elliptical weighted average, Gaussian weights
+# over the texels of the footprint's ellipse, from per-quad finite differences: a different
+# filter by design, so the pictures agree in the large and part at minified high-frequency detail
+# (the textured scene's 8-texel tyre checker, where the spec's probes at level log2(ρmax/N) keep
+# more of the pattern than llvmpipe's ellipse does). Measured (combined mode, t = 0.5), share
+# within 2/255, PSNR, largest |bias|: default scene 640×480 98.195 %, 38.84 dB, 0.163/255;
+# 1920×1080 99.280 %, 45.67 dB, 0.042/255; textured scene 640×480 90.318 %, 29.22 dB,
+# 0.867/255; 1920×1080 94.923 %, 33.01 dB, 0.484/255. rastercli's bilinear against the same GL
+# frames: 97.938 % / 33.85 dB / 0.277, 99.215 % / 42.61 dB / 0.049, 89.244 % / 22.15 dB / 2.455,
+# 94.623 % / 27.56 dB / 0.938, which each bar rejects. rastercli's trilinear lands as close
+# to llvmpipe's anisotropic as its own anisotropic does (llvmpipe's ellipse keeps about
+# trilinear's detail), so these bars do not tell the two apart: the reference does.
+GL_ANISOTROPIC = {
+    ("default", (640, 480)): Bar("OpenGL anisotropic, default scene, 640×480", tolerance=2,
+                                 min_share_within=0.978, min_psnr_db=38.0, max_abs_bias=0.2),
+    ("default", (1920, 1080)): Bar("OpenGL anisotropic, default scene, 1920×1080", tolerance=2,
+                                   min_share_within=0.99, min_psnr_db=45.0, max_abs_bias=0.06),
+    ("textured", (640, 480)): Bar("OpenGL anisotropic, textured scene, 640×480", tolerance=2,
+                                  min_share_within=0.90, min_psnr_db=28.5, max_abs_bias=1.0),
+    ("textured", (1920, 1080)): Bar("OpenGL anisotropic, textured scene, 1920×1080",
+                                    tolerance=2, min_share_within=0.945, min_psnr_db=32.5,
+                                    max_abs_bias=0.6),
+}
+
 # The ordinary OpenGL program of tests/gl_ordinary.py (the speed comparison's other side) against
 # rastercli, tests/test_gl_ordinary.py, at 640×480, t = 0.5: not exact by design (GL's own
 # sampling, a 24-bit depth buffer, float32, no fallbacks), so these only say it draws the same

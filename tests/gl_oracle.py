@@ -58,7 +58,10 @@ How the spec's conventions map to GL
   GL_LINEAR_MIPMAP_LINEAR on the mipmaps glGenerateMipmap makes (GL 4.6 §8.14: the same λ and the
   same blend of levels floor(λ) and floor(λ) + 1 as the spec, but with llvmpipe's own LOD, taken
   from finite differences over 2×2 pixel quads rather than analytic derivatives, and its own
-  fixed-point filter weights). So these agree with rastercli to a bar, not to the byte.
+  fixed-point filter weights). Anisotropic is that with GL_TEXTURE_MAX_ANISOTROPY set to the
+  scene's max_anisotropy: llvmpipe's own probe count, placement and weights along the footprint
+  (ARB_texture_filter_anisotropic leaves them to the implementation). So these agree with
+  rastercli to a bar, not to the byte.
 - PixelShading as the spec writes it, edge rules included: 0^0 = 1 explicitly (GLSL leaves
   pow(0, 0) undefined); a zero-length interpolated normal falls back to the face normal (the
   object-space cross(p1 - p0, p2 - p0) per triangle in a float texture, fetched by
@@ -91,7 +94,7 @@ _GL_ZERO_TO_ONE = 0x935F
 _GL_CLIP_DEPTH_MODE = 0x935D
 _GL_DEPTH_COMPONENT32F = 0x8CAC
 _FACE_TEXTURE_WIDTH = 1024
-_FILTERS = ("nearest", "bilinear", "trilinear")
+_FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
 _SURFACE_MAPS = {"observed-area": (), "depth": (), "diffuse": ("diffuse",),
                  "specular": ("specular", "gloss"), "combined": ("diffuse", "specular", "gloss")}
 
@@ -441,9 +444,11 @@ class GLRenderer:
                                   dtype=dtype, alignment=1)
             else:
                 tex = ctx.texture((1, 1), 3, bytes(3), dtype=dtype, alignment=1)
-            if texture_filter == "trilinear":
+            if texture_filter in ("trilinear", "anisotropic"):
                 tex.build_mipmaps()  # glGenerateMipmap
                 tex.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+                if texture_filter == "anisotropic":  # GL_TEXTURE_MAX_ANISOTROPY
+                    tex.anisotropy = float(scene.render.max_anisotropy)
             elif texture_filter == "bilinear":
                 tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
             else:

@@ -7,7 +7,10 @@ GL_BLOB (≥ 99.9 %, 54 dB, no bias) on a procedural blob from outside and with 
 to GL's own mipmaps (glGenerateMipmap, GL_LINEAR_MIPMAP_LINEAR) within GL_TRILINEAR_*, a bar the
 two oracles meet against each other (the reference follows the spec's analytic LOD, llvmpipe its
 per-quad one) and bilinear does not; observed area with the normal map is checked oracle against
-oracle as well, so both rules are held by two oracles written apart.
+oracle as well, so both rules are held by two oracles written apart. Anisotropic is held to
+llvmpipe's own (GL_TEXTURE_MAX_ANISOTROPY 16) within GL_ANISOTROPIC, per scene and size: llvmpipe's
+filter is an elliptical weighted average, not the spec's probes, so that bar is loose and set from
+measurements (tests/bars.py); the reference holds the spec's definition.
 
 What is left between the two, and why (each measured; see gl_oracle.py's docstring for the
 conventions): llvmpipe interpolates attributes and depth over the triangle as given, while
@@ -34,7 +37,8 @@ import pytest
 from rastercli import Renderer, load_scene
 from rastercli.compare import difference
 from rastercli.scene import Camera, Light, Scene, Textures, override
-from tests.bars import GL_BLOB, GL_DEFAULT, GL_TRILINEAR_DEFAULT, GL_TRILINEAR_TEXTURED
+from tests.bars import GL_ANISOTROPIC, GL_BLOB, GL_DEFAULT, GL_TRILINEAR_DEFAULT, \
+    GL_TRILINEAR_TEXTURED
 from tests.helpers import (MODES, TEXTURED, blob_scene, reference_of, require_gl,
                            screen_to_view, tiny_scene, with_mode, with_render, write_obj,
                            write_png)
@@ -96,6 +100,26 @@ def test_the_oracles_agree_on_trilinear_and_the_bar_tells_it_from_bilinear(gl, n
 def test_trilinear_agrees_with_gl_mipmaps(gl, name):
     scene = with_render(trilinear_scene(name), filter="trilinear")
     TRILINEAR_BARS[name].check(gl(scene).render(0.5), Renderer(scene).render(0.5))
+
+
+def anisotropic_scene(name: str, size: tuple[int, int]) -> Scene:
+    scene = override(load_scene() if name == "default" else load_scene(TEXTURED), size=size)
+    return with_render(with_mode(scene, "combined", True), filter="anisotropic")
+
+
+@pytest.mark.parametrize("name, size", sorted(GL_ANISOTROPIC))
+def test_anisotropic_agrees_with_gl_anisotropic_filtering(gl, name, size):
+    scene = anisotropic_scene(name, size)
+    expected = gl(scene).render(0.5)  # GL_TEXTURE_MAX_ANISOTROPY = max_anisotropy = 16
+    bar = GL_ANISOTROPIC[(name, size)]
+    bar.check(expected, Renderer(scene).render(0.5))
+    assert bar.failures(expected, Renderer(with_render(scene, filter="bilinear")).render(0.5))
+
+
+@pytest.mark.parametrize("name", ["default", "textured"])
+def test_the_oracles_agree_on_anisotropic(gl, name):
+    scene = anisotropic_scene(name, (640, 480))
+    GL_ANISOTROPIC[(name, (640, 480))].check(gl(scene).render(0.5), reference_of(scene, 0.5))
 
 
 # The blob of tests/models.py: mirrored UVs, n-gon poles, faces without vn, repeating uv.
