@@ -165,6 +165,10 @@ def scene_options(allow_all: bool) -> Callable:
             click.option("--max-anisotropy", "max_anisotropy", type=click.IntRange(1, 16),
                          help="The most probes of --filter anisotropic along a pixel's "
                               "footprint (render.max_anisotropy). Default: the scene's (16)."),
+            click.option("--specular-aa", "specular_aa", type=click.Choice(["none", "toksvig"]),
+                         help="Specular anti-aliasing: toksvig widens the Phong highlight where "
+                              "the filtered normal map's normals spread (render.specular_aa). "
+                              "Default: the scene's (none)."),
             MSAA_OPTION,
             map_option("diffuse", "diffuse map (albedo)"),
             map_option("normal", "tangent-space normal map"),

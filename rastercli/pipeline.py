@@ -44,6 +44,7 @@ CULL_TAGS = {"back": kernels.CULL_BACK, "front": kernels.CULL_FRONT, "none": ker
 FILTER_TAGS = {"nearest": kernels.FILTER_NEAREST, "bilinear": kernels.FILTER_BILINEAR,
                "trilinear": kernels.FILTER_TRILINEAR,
                "anisotropic": kernels.FILTER_ANISOTROPIC}
+SPECULAR_AA_TAGS = {"none": kernels.SPECULAR_AA_NONE, "toksvig": kernels.SPECULAR_AA_TOKSVIG}
 _MAPS_BY_MODE = {
     "observed-area": (),
     "depth": (),
@@ -68,8 +69,8 @@ def sample_grid_side(render: RenderSettings) -> int:
     of that screen, and a corner snapped on the pixels' sub-pixel grid and scaled by m lies on
     the samples' grid (kernels.setup._snap): the same coverage, depth and shading as a pass per
     sample, up to the rounding of the attribute planes' origin, at one vertex, setup and raster
-    pass instead of k (trilinear and anisotropic scale the planes' derivatives by m: their footprint is
-    the pixel's). Not for the rotated grid (no lattice), nor beyond the largest screen (fixedpoint)
+    pass instead of k (trilinear and anisotropic scale the planes' derivatives by m: their
+    footprint is the pixel's). Not for the rotated grid (no lattice), nor beyond the largest screen (fixedpoint)
     or SAMPLE_GRID_BYTES."""
     m = math.isqrt(render.samples)
     if (render.samples == 1 or render.sample_grid != "regular"
@@ -259,6 +260,7 @@ class Renderer:
         self._options = ShadeOptions(
             mode=self.mode, normal_map=self._normal_map, filter_mode=self._filter,
             max_anisotropy=scene.render.max_anisotropy,
+            specular_aa=SPECULAR_AA_TAGS[scene.render.specular_aa],
             reads=read_only(np.array([kind in self.maps for kind in MAP_KINDS])),
             needs_uv=self._needs_uv, needs_world=self._needs_world,
             accumulate=scene.render.samples > 1, grid_shift=self._grid.bit_length() - 1,

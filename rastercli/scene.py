@@ -35,6 +35,7 @@ MSAA_COUNTS = (1, 2, 4, 8)  # 64 (8×8) is for reference renders, such as the be
 SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
 MAX_ANISOTROPY = 16  # the most probes anisotropic filtering takes, and its default
+SPECULAR_AA = ("none", "toksvig")
 COMPAT_MODES = ("none", "course")  # rastercli.compat.DIFFERENCES says what each changes
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
 PIVOTS = ("origin", "center")
@@ -141,6 +142,7 @@ class RenderSettings:
     sample_grid: str = "regular"
     filter: str = "nearest"  # texture sampling; nearest is the render spec's
     max_anisotropy: int = MAX_ANISOTROPY  # the most probes of filter = "anisotropic"
+    specular_aa: str = "none"  # "toksvig": the Phong exponent from the filtered normal's length
     # RGBA output with straight alpha; `background = "transparent"` sets it (and leaves the
     # default gray as the colour for formats without alpha).
     transparent: bool = False
@@ -171,6 +173,7 @@ class RenderSettings:
         _set(self, "filter", _choice("render.filter", self.filter, TEXTURE_FILTERS))
         _set(self, "max_anisotropy", _integer("render.max_anisotropy", self.max_anisotropy, 1,
                                               MAX_ANISOTROPY))
+        _set(self, "specular_aa", _choice("render.specular_aa", self.specular_aa, SPECULAR_AA))
         _set(self, "compat", _choice("render.compat", self.compat, COMPAT_MODES))
 
     def sample_offsets(self) -> list[tuple[float, float]]:
@@ -611,7 +614,7 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
              rotate: bool | None = None, size: tuple[int, int] | None = None,
              samples: int | None = None, filter: str | None = None,
              msaa: int | None = None, compat: str | None = None,
-             max_anisotropy: int | None = None, background: Vec3 | str | None = None,
+             max_anisotropy: int | None = None, specular_aa: str | None = None, background: Vec3 | str | None = None,
              elevation: float | None = None, orbit: bool | None = None,
              textures: dict[str, Path | Vec3] | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it.
@@ -628,6 +631,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
         render = dataclasses.replace(render, filter=filter)
     if max_anisotropy is not None:
         render = dataclasses.replace(render, max_anisotropy=max_anisotropy)
+    if specular_aa is not None:
+        render = dataclasses.replace(render, specular_aa=specular_aa)
     if compat is not None:
         render = dataclasses.replace(render, compat=compat)
     if background is not None:

@@ -649,15 +649,16 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
-                             mesh=None, max_anisotropy=16) -> dict:
+                             mesh=None, max_anisotropy=16, specular_aa="none") -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
     distinct ids), triangle (H,W) int64 source index — with msaa, those three of the first sample —
     and samples_covered (H,W) int64, how many of the pixel's samples a triangle covers.
     ``texture_filter``: "nearest", "bilinear", "trilinear" or "anisotropic" (with
-    ``max_anisotropy`` probes at most). ``msaa``: 1, 2, 4 or 8 samples, at
-    ``msaa_offsets`` (pixels from the centre, y down; default MSAA_OFFSETS[msaa]).
+    ``max_anisotropy`` probes at most). ``specular_aa``: "none" or "toksvig". ``msaa``: 1, 2, 4
+    or 8 samples, at ``msaa_offsets`` (pixels from the centre, y down; default
+    MSAA_OFFSETS[msaa]).
     ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused)."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
@@ -821,7 +822,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         light_intensity=light_intensity, normal_map=normal_map,
                         shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
                         specular=specular, gloss=gloss, texture_filter=texture_filter,
-                        max_anisotropy=max_anisotropy)
+                        max_anisotropy=max_anisotropy, specular_aa=specular_aa)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -883,7 +884,7 @@ def _centre_barycentrics(geom, cols, rows):
 
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
-           texture_filter, max_anisotropy):
+           texture_filter, max_anisotropy, specular_aa):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w."""
     if shade_mode == "depth":
@@ -924,9 +925,14 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         hand = np.where(np.einsum("pk,pk->p", weight, verts[:, :, HAND]) < 0.0, -1.0, 1.0)[:, None]
         binormal = hand * np.cross(n, tan)
         s = 2.0 * normal_tex.sample(uv, duv) - 1.0
+        mean_length = np.linalg.norm(s, axis=1, keepdims=True)  # for specular_aa
         mapped = s[:, 0:1] * tan + s[:, 1:2] * binormal + s[:, 2:3] * n
         m_len = np.linalg.norm(mapped, axis=1, keepdims=True)
         n = np.where(m_len > 0.0, mapped / np.where(m_len > 0.0, m_len, 1.0), n)
+        normal_length = np.where(m_len > 0.0, np.minimum(1.0, mean_length + math.sqrt(3) / 255),
+                                 1.0)
+    else:
+        normal_length = np.ones((len(rows), 1))
 
     light = np.asarray(light_direction, dtype=np.float64)
     light = light / np.linalg.norm(light)
@@ -945,7 +951,15 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         v = _normalize_rows(pixel_world - camera_position)
         r = light - 2.0 * _dot(n, light) * n
         base = np.maximum(0.0, _dot(r, -v))
-        out += ks * np.power(base, g * shininess) * oa
+        exponent = g * shininess
+        energy = 1.0
+        if specular_aa == "toksvig":
+            # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his
+            # energy term (render spec, "Specular anti-aliasing").
+            toksvig = normal_length / (normal_length + 4.0 * exponent * (1.0 - normal_length))
+            energy = (1.0 + toksvig * exponent) / (1.0 + exponent)
+            exponent = toksvig * exponent
+        out += ks * np.power(base, exponent) * oa * energy
     if shade_mode == "combined":
         out += np.asarray(ambient, dtype=np.float64)
     return out
@@ -960,7 +974,7 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
                      background=(0.392, 0.392, 0.392), cull="back",
                      diffuse=None, normal=None, specular=None, gloss=None,
                      texture_filter="nearest", msaa=1, msaa_offsets=None,
-                     max_anisotropy=16) -> np.ndarray:
+                     max_anisotropy=16, specular_aa="none") -> np.ndarray:
     """One frame as (height, width, 3) uint8, row 0 at the top. See the module docstring."""
     return render_reference_buffers(
         obj_path, width=width, height=height, t=t, camera_position=camera_position,
@@ -970,4 +984,4 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
         normal_map=normal_map, shininess=shininess, ambient=ambient, background=background,
         cull=cull, diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
         texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets,
-        max_anisotropy=max_anisotropy)["image"]
+        max_anisotropy=max_anisotropy, specular_aa=specular_aa)["image"]

@@ -5,6 +5,7 @@ plane and every screen edge. The bar is tests/bars.py's REFERENCE, what the READ
 ≥ 99.99 % of pixels within 1/255, PSNR ≥ 80 dB, and no bias (mean signed difference within
 ±0.001/255 per channel)."""
 
+import numpy as np
 import pytest
 
 from rastercli import Renderer, load_scene
@@ -81,3 +82,29 @@ def test_fewer_anisotropic_probes_agree_on_the_textured_scene(max_anisotropy):
 
 def test_multisampled_anisotropic_agrees_on_the_textured_scene():
     assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="anisotropic"), t=0.5)
+
+
+def changed_pixels(scene, t, **settings):
+    """How many pixels these settings change by more than 1/255."""
+    before = Renderer(scene).render(t).astype(int)
+    after = Renderer(with_render(scene, **settings)).render(t).astype(int)
+    return int((np.abs(after - before).max(axis=-1) > 1).sum())
+
+
+# Toksvig changes over a thousand pixels of these frames (a highlight over a minified normal
+# map), and none with nearest sampling, where one texel's length counts as unit.
+@pytest.mark.parametrize("texture_filter, changed", [("nearest", 0), ("trilinear", 1000),
+                                                     ("anisotropic", 1000)])
+def test_toksvig_specular_aa_agrees(texture_filter, changed):
+    scene = with_render(quality_scene("textured"), filter=texture_filter)
+    assert_agrees(with_render(scene, specular_aa="toksvig"), t=0.5)
+    if changed:
+        assert changed_pixels(scene, 0.5, specular_aa="toksvig") > changed
+    else:
+        assert changed_pixels(scene, 0.5, specular_aa="toksvig") == 0
+
+
+def test_toksvig_specular_aa_agrees_on_the_default_scene_with_msaa():
+    scene = with_render(quality_scene("default"), filter="trilinear", msaa=4)
+    assert_agrees(with_render(scene, specular_aa="toksvig"), t=0.5)
+    assert changed_pixels(scene, 0.5, specular_aa="toksvig") > 1000

@@ -59,6 +59,8 @@ def test_mode_all_is_a_labelled_sheet_of_the_four_handout_modes(run, tmp_path):
     (["--max-anisotropy", "17"], 2, "Invalid value for '--max-anisotropy': 17 is not in the "
                                     "range 1<=x<=16."),
     (["--filter", "aniso"], 2, "Invalid value for '--filter': 'aniso' is not one of"),
+    (["--specular-aa", "lean"], 2, "Invalid value for '--specular-aa': 'lean' is not one of "
+                                   "'none', 'toksvig'."),
 ])
 def test_usage_errors(run, tmp_path, args, code, message):
     result = run("render", *args)
@@ -85,6 +87,8 @@ def scene_file(tmp_path, text, name="scene.toml"):
     ('[render]\nfilter = "anisotropc"\n', None,
      "Error: scene.toml: render.filter: must be one of 'nearest', 'bilinear', 'trilinear', "
      "'anisotropic'"),
+    ('[render]\nspecular_aa = "toksvik"\n', None,
+     "Error: scene.toml: render.specular_aa: must be one of 'none', 'toksvig'"),
     ('[vehicle.textures]\ndiffuse = "gone.png"\n', None,
      "Error: scene.toml: vehicle.textures.diffuse: cannot read '"),
     ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 x\n",

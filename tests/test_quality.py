@@ -338,6 +338,23 @@ def test_anisotropic_on_the_command_line_is_the_scene_keys(tmp_path):
     assert (images[2] != images[16]).any()
 
 
+def test_specular_aa_on_the_command_line_is_the_scene_key(tmp_path):
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from rastercli.cli import main
+    from rastercli.scene import override
+
+    out = tmp_path / "t.png"
+    result = CliRunner().invoke(main, ["render", str(TEXTURED), "--size", "96x72", "--filter",
+                                       "trilinear", "--specular-aa", "toksvig", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    scene = with_render(override(load_scene(TEXTURED), size=(96, 72)), filter="trilinear")
+    expected = Renderer(with_render(scene, specular_aa="toksvig")).render()
+    np.testing.assert_array_equal(np.asarray(Image.open(out)), expected)
+    assert (expected != Renderer(scene).render()).any()
+
+
 # --- Trilinear ------------------------------------------------------------------------------
 
 

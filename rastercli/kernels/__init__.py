@@ -46,6 +46,10 @@ FILTER_BILINEAR = 1
 FILTER_TRILINEAR = 2
 FILTER_ANISOTROPIC = 3
 
+# Specular anti-aliasing (render spec, "Specular anti-aliasing").
+SPECULAR_AA_NONE = 0
+SPECULAR_AA_TOKSVIG = 1
+
 
 
 def helper(function=None, **options):

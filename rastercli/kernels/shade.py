@@ -13,7 +13,7 @@ from numba import njit
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, \
     KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, \
-    MODE_OBSERVED_AREA, MODE_SPECULAR, helper
+    MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -269,6 +269,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "normal_map",  # bool: the normal map is on and some material has one
     "filter_mode",  # a FILTER_* tag
     "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
+    "specular_aa",  # a SPECULAR_AA_* tag
     "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
     "needs_uv",  # bool: the mode reads a map
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
@@ -303,15 +304,20 @@ Fragments = namedtuple("Fragments", [
     "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (mipmaps)
     "tangent",  # (3, RUN) float64, unit
     "handedness",  # (RUN,) float64: ±1
+    "normal_length",  # (RUN,) float64: Toksvig's ℓ of the normal map's texel, 1 without one
     "world",  # (3, RUN) float64: the world position
     "texel",  # (4, 3, RUN) float64: each map kind's value (KIND_*)
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
     "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
-    "exponent",  # (RUN,) float64: gloss · shininess
+    "exponent",  # (RUN,) float64: gloss · shininess (with specular AA, Toksvig's e')
+    "specular_scale",  # (RUN,) float64: the specular term's factor, 1 but for Toksvig's energy
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
     "phong",  # (RUN,) float64: cosine^exponent
 ])
+# The most length a unit normal loses to 8-bit rounding, √3/255 (render spec, "Specular
+# anti-aliasing"): a single texel of a normal map counts as unit.
+_BYTE_ROUNDING_LENGTH = math.sqrt(3.0) / 255.0
 # Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
 RUN = 256
 
@@ -325,9 +331,10 @@ def new_fragments():
         dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
-        handedness=np.empty(RUN), world=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)),
-        color=np.empty((3, RUN)), observed_area=np.empty(RUN), cosine=np.empty(RUN),
-        exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
+        handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
+        texel=np.zeros((4, 3, RUN)), color=np.empty((3, RUN)), observed_area=np.empty(RUN),
+        cosine=np.empty(RUN), exponent=np.empty(RUN), specular_scale=np.ones(RUN),
+        specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
 
 @njit(cache=True, nogil=True)
@@ -551,6 +558,9 @@ def _apply_normal_map(fragments, count):
         normal[0, i] = mx if use else nx
         normal[1, i] = my if use else ny
         normal[2, i] = mz if use else nz
+        # Toksvig's ℓ: the length of the filtered texel, a unit one's 8-bit rounding forgiven.
+        length = min(1.0, math.sqrt(sr * sr + sg * sg + sb * sb) + _BYTE_ROUNDING_LENGTH)
+        fragments.normal_length[i] = length if use else 1.0
 
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
@@ -610,6 +620,15 @@ def _light(attributes, lighting, options, fragments, count):
             term = fragments.specular[i]
             cosine[i] = cosine[i] if term else 0.0
             fragments.exponent[i] = texel[KIND_GLOSS, 0, i] * shininess if term else 0.0
+        if options.specular_aa == SPECULAR_AA_TOKSVIG and options.normal_map:
+            # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his
+            # energy term (render spec, "Specular anti-aliasing").
+            for i in range(count):
+                e = fragments.exponent[i]
+                length = fragments.normal_length[i]
+                factor = length / (length + 4.0 * e * (1.0 - length))
+                fragments.exponent[i] = factor * e
+                fragments.specular_scale[i] = (1.0 + factor * e) / (1.0 + e)
     else:
         for i in range(count):
             fragments.specular[i] = False
@@ -625,8 +644,8 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
     branches; the stores, which scatter, come last."""
     phong = fragments.phong
     for i in range(count):
-        phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) if fragments.specular[i] \
-            else 0.0
+        phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) \
+            * fragments.specular_scale[i] if fragments.specular[i] else 0.0
     color = fragments.color
     k = fragments.texel
     ambient_r, ambient_g, ambient_b = (lighting.ambient[0], lighting.ambient[1],
