@@ -9,7 +9,10 @@ later) with what changes in the truth, RMSE of `(frame[i+1] - frame[i]) - (truth
 truth[i])`: shimmering textures and crawling edges show there even when each frame alone is close.
 
 Configurations are listed as the scene accepts them: multisampling (`render.msaa`), trilinear
-filtering and a `render.precision` setting only where this rastercli has them.
+and anisotropic filtering, specular anti-aliasing and a `render.precision` setting only where
+this rastercli has them. Anisotropic filtering (at most 4, 8 and 16 probes) is listed at one
+sample and with msaa 4, each with and without Toksvig's specular anti-aliasing: the
+configurations that shade once per pixel.
 """
 
 from __future__ import annotations
@@ -44,6 +47,9 @@ FRAME_STEP_S = 1.0 / 30.0  # timed frames are 1/30 s apart: a turntable at 30 fp
 
 MSAA_COUNTS = (2, 4, 8)
 FILTERS = ("nearest", "bilinear", "trilinear")
+ANISOTROPY = (4, 8, 16)  # max_anisotropy of the anisotropic configurations
+ANISOTROPIC_MSAA = (1, 4)
+SPECULAR_AA = (None, "toksvig")  # None: the renderer's default, no specular anti-aliasing
 PRECISIONS = ("float32", "float64")
 
 
@@ -56,11 +62,16 @@ class Configuration:
     filter: str = "nearest"
     msaa: int = 1
     precision: str | None = None
+    max_anisotropy: int | None = None  # anisotropic only
+    specular_aa: str | None = None
 
     @property
     def name(self) -> str:
         coverage = f"msaa{self.msaa}" if self.msaa > 1 else f"{self.samples}spp"
-        return f"{coverage}-{self.filter}" + (f"-{self.precision}" if self.precision else "")
+        probes = str(self.max_anisotropy) if self.max_anisotropy is not None else ""
+        return (f"{coverage}-{self.filter}{probes}"
+                + (f"-{self.specular_aa}" if self.specular_aa else "")
+                + (f"-{self.precision}" if self.precision else ""))
 
     def settings(self) -> dict:
         """The render settings this configuration sets (the ones a renderer may lack left out
@@ -70,6 +81,10 @@ class Configuration:
             settings["msaa"] = self.msaa
         if self.precision is not None:
             settings["precision"] = self.precision
+        if self.max_anisotropy is not None:
+            settings["max_anisotropy"] = self.max_anisotropy
+        if self.specular_aa is not None:
+            settings["specular_aa"] = self.specular_aa
         return settings
 
 
@@ -88,11 +103,16 @@ def accepts(scene: Scene, **settings) -> bool:
 
 def configurations_for(scene: Scene) -> list[Configuration]:
     """Every configuration the scene accepts: 1, 4 and 16 samples and msaa 2, 4 and 8, with each
-    texture filter, at each precision when there is a choice."""
+    texture filter but anisotropic; anisotropic with each of ANISOTROPY at one sample and msaa
+    4, with and without specular anti-aliasing; at each precision when there is a choice."""
     filters = [f for f in FILTERS if accepts(scene, filter=f)]
     shapes = [Configuration(samples, f) for f in filters for samples in (1, 4, 16)]
     shapes += [Configuration(1, f, msaa) for f in filters for msaa in MSAA_COUNTS
                if accepts(scene, msaa=msaa)]
+    shapes += [Configuration(1, "anisotropic", msaa, max_anisotropy=probes, specular_aa=aa)
+               for aa in SPECULAR_AA for msaa in ANISOTROPIC_MSAA for probes in ANISOTROPY
+               if accepts(scene, filter="anisotropic", max_anisotropy=probes, msaa=msaa,
+                          **({"specular_aa": aa} if aa else {}))]
     precisions = [p for p in PRECISIONS if accepts(scene, precision=p)]
     if not precisions:
         return shapes
@@ -170,6 +190,8 @@ def measure_configurations(scene: Scene, frames: int, error_frames: int,
         row = {"name": configuration.name, "samples": configuration.samples,
                "filter": configuration.filter, "msaa": configuration.msaa,
                "precision": configuration.precision or "float64",
+               "max_anisotropy": configuration.max_anisotropy,
+               "specular_aa": configuration.specular_aa or "none",
                **_summary(time_frames(renderer.render, times))}
         images = [renderer.render(t) for t in pair_times]
         errors = [(difference(truth, image), _mean_flip(truth, image))
@@ -400,11 +422,11 @@ def format_table(result: dict) -> str:
     lines = [f"{scene['name']}: {scene['width']}×{scene['height']}, {scene['triangles']} "
              f"triangles, {result['machine']['threads']} threads "
              f"({result['machine']['threading_layer']})",
-             f"{'configuration':26} {'median ms':>10} {'min ms':>8} {'RMSE/255':>9} "
+             f"{'configuration':30} {'median ms':>10} {'min ms':>8} {'RMSE/255':>9} "
              f"{'PSNR dB':>8} {'mean FLIP':>10} {'temporal':>9}  Pareto"]
     for row in rows:
         flip = f"{row['mean_flip']:.4f}" if row.get("mean_flip") is not None else "—"
-        lines.append(f"{row['name']:26} {row['median_ms']:10.2f} {row['min_ms']:8.2f} "
+        lines.append(f"{row['name']:30} {row['median_ms']:10.2f} {row['min_ms']:8.2f} "
                      f"{row['rmse']:9.3f} {row['psnr_db']:8.2f} {flip:>10} "
                      f"{row['temporal_rmse']:9.3f}  {'*' if row['name'] in front else ''}")
     truth = result["ground_truth"]
@@ -461,7 +483,8 @@ def write_plot(result: dict, path: Path) -> None:
     front = pareto_front(rows, key)
     figure, axes = plt.subplots(figsize=(7, 4.5), dpi=110)
     for row in rows:
-        marker = {"nearest": "o", "bilinear": "s", "trilinear": "^"}[row["filter"]]
+        marker = {"nearest": "o", "bilinear": "s", "trilinear": "^",
+                  "anisotropic": "D"}[row["filter"]]
         axes.scatter(row["median_ms"], row[key], marker=marker, s=50,
                      color="tab:red" if row["name"] in front else "tab:blue", zorder=3)
         axes.annotate(row["name"], (row["median_ms"], row[key]), textcoords="offset points",

@@ -54,6 +54,12 @@ def test_configurations_follow_what_the_scene_accepts():
     for count in (2, 4, 8):
         assert accepts(scene, msaa=count) and f"msaa{count}-nearest" in names
     assert accepts(scene, filter="trilinear") and "1spp-trilinear" in names
+    anisotropic = [n for n in names if "anisotropic" in n]
+    assert anisotropic == [f"{coverage}-anisotropic{probes}{aa}" for aa in ("", "-toksvig")
+                           for coverage in ("1spp", "msaa4") for probes in (4, 8, 16)]
+    configuration = next(c for c in configurations_for(scene) if c.name == anisotropic[-1])
+    assert configuration.settings() == {"samples": 1, "filter": "anisotropic", "msaa": 4,
+                                        "max_anisotropy": 16, "specular_aa": "toksvig"}
     assert not accepts(scene, msaa=3) and not accepts(scene, filter="cubic")
     assert accepts(scene, filter="bilinear", samples=16)
 
@@ -107,9 +113,13 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     assert "1spp-nearest" in result.output and "wrote out.json" in result.output
     document = json.loads((tmp_path / "out.json").read_text())
     names = [row["name"] for row in document["configurations"]]
-    assert len(names) == 18 and names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
+    assert len(names) == 30 and names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
                                               "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"]
-    assert {"1spp-trilinear", "msaa2-nearest", "msaa4-trilinear", "msaa8-bilinear"} <= set(names)
+    assert {"1spp-trilinear", "msaa2-nearest", "msaa4-trilinear", "msaa8-bilinear",
+            "1spp-anisotropic4", "msaa4-anisotropic16-toksvig"} <= set(names)
+    row = next(r for r in document["configurations"] if r["name"] == "msaa4-anisotropic8-toksvig")
+    assert (row["filter"], row["msaa"], row["max_anisotropy"], row["specular_aa"]) == (
+        "anisotropic", 4, 8, "toksvig")
 
 
 def _round(rastercli_ms, gl_ms):
