@@ -23,7 +23,7 @@ FAILURE_DIR = Path(os.environ.get("RASTERCLI_TEST_OUTPUT", REPO / "test-output")
 REVIEW_DIR = REPO / "golden-review"
 
 _KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time", "samples", "sample_grid",
-         "filter", "msaa"}
+         "filter", "max_anisotropy", "specular_aa", "msaa"}
 
 
 def cases() -> dict[str, dict]:
@@ -41,7 +41,9 @@ def render_case(case: dict) -> np.ndarray:
     size = tuple(case["size"]) if "size" in case else None
     scene = override(scene, mode=case.get("mode"), normal_map=case.get("normal_map"),
                      rotate=case.get("rotate"), size=size, samples=case.get("samples"),
-                     filter=case.get("filter"), msaa=case.get("msaa"))
+                     filter=case.get("filter"), msaa=case.get("msaa"),
+                     max_anisotropy=case.get("max_anisotropy"),
+                     specular_aa=case.get("specular_aa"))
     if "sample_grid" in case:
         scene = dataclasses.replace(scene, render=dataclasses.replace(
             scene.render, sample_grid=case["sample_grid"]))
