@@ -91,24 +91,24 @@ def _bilinear_taps(offset, width, height, u, v):
 
 
 @njit(inline="always")
-def _trilinear_level(width, height, levels, du_dx, dv_dx, du_dy, dv_dy):
-    """The finer of the two levels trilinear blends, (offset, width, height) with the offset
-    counted from the map's first texel, and the weight of the next one. λ = log2 ρ, taken as
-    ½·log2 ρ² (one logarithm, no square root), with ρ the larger footprint in level-0 texels of
-    a pixel step in x and in y. Level 0 alone (weight 0) for λ ≤ 0 and NaN derivatives."""
+def _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy):
+    """Trilinear's level of detail λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square
+    root), with ρ the larger footprint in level-0 texels of a pixel step in x and in y; 0 for
+    λ ≤ 0 and NaN derivatives."""
     sx = du_dx * width
     tx = dv_dx * height
     sy = du_dy * width
     ty = dv_dy * height
     rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
-    lod = 0.5 * math.log2(rho2) if rho2 > 1.0 else 0.0
-    return _level_at(width, height, levels, lod)
+    return 0.5 * math.log2(rho2) if rho2 > 1.0 else 0.0
 
 
 @njit(inline="always")
 def _level_at(width, height, levels, lod):
-    """_trilinear_level's result for a level of detail lod >= 0: the last level alone from
-    lod >= levels - 1 on."""
+    """The finer of the two levels trilinear blends at a level of detail lod >= 0, (offset,
+    width, height) with the offset counted from the map's first texel, and the weight of the
+    next one: level 0 alone (weight 0) for lod 0, the last level alone from lod >= levels - 1
+    on."""
     last = levels - 1
     base = last if lod >= last else np.int64(math.floor(lod))
     frac = 0.0 if base == last else lod - base
@@ -121,10 +121,10 @@ def _level_at(width, height, levels, lod):
 
 
 @njit(inline="always")
-def _anisotropic_footprint(width, height, levels, max_anisotropy, du_dx, dv_dx, du_dy, dv_dy):
+def _anisotropic_footprint(width, height, max_anisotropy, du_dx, dv_dx, du_dy, dv_dy):
     """The probes of anisotropic filtering (render spec, "Quality settings beyond the
     handout"): their count N, the uv derivative d along the longer axis (x on a tie), and the
-    trilinear level of every probe as _trilinear_level gives it, at λ = log2(ρmax / N).
+    level of detail of every probe, λ = log2(ρmax / N) (0 for λ ≤ 0).
     N = min(ceil(ρmax/ρmin), max_anisotropy), max_anisotropy when ρmin = 0; a footprint that is
     not finite (NaN or infinite derivatives, or a square that overflows) is trilinear's one
     lookup at (u, v)."""
@@ -134,13 +134,11 @@ def _anisotropic_footprint(width, height, levels, max_anisotropy, du_dx, dv_dx, 
     ty = dv_dy * height
     rho_x = math.sqrt(sx * sx + tx * tx)
     rho_y = math.sqrt(sy * sy + ty * ty)
+    if not (math.isfinite(rho_x) and math.isfinite(rho_y)):  # no footprint to probe along
+        return np.int64(1), 0.0, 0.0, _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy)
     along_x = rho_x >= rho_y
     rho_max = rho_x if along_x else rho_y
     rho_min = rho_y if along_x else rho_x
-    if not (math.isfinite(rho_x) and math.isfinite(rho_y)):  # no footprint to probe along
-        offset, level_width, level_height, frac = _trilinear_level(
-            width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
-        return np.int64(1), 0.0, 0.0, offset, level_width, level_height, frac
     probes = max_anisotropy
     if rho_min > 0.0:
         elongation = rho_max / rho_min
@@ -148,10 +146,9 @@ def _anisotropic_footprint(width, height, levels, max_anisotropy, du_dx, dv_dx, 
             probes = max(1, np.int64(math.ceil(elongation)))
     ratio = rho_max / probes
     lod = math.log2(ratio) if ratio > 1.0 else 0.0
-    offset, level_width, level_height, frac = _level_at(width, height, levels, lod)
     du = du_dx if along_x else du_dy
     dv = dv_dx if along_x else dv_dy
-    return probes, du, dv, offset, level_width, level_height, frac
+    return probes, du, dv, lod
 
 
 @njit(inline="always")
@@ -207,19 +204,15 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
             g = _UNIT_OF_BYTE[texels[t, 1]]
             b = _UNIT_OF_BYTE[texels[t, 2]]
         else:
-            level_offset = 0  # from the map's first texel
-            level_width = width
-            level_height = height
-            frac = 0.0
+            lod = 0.0
             probes = 1
             du = dv = 0.0
             if filter_mode == FILTER_TRILINEAR and levels > 1:
-                level_offset, level_width, level_height, frac = _trilinear_level(
-                    width, height, levels, du_dx, dv_dx, du_dy, dv_dy)
+                lod = _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy)
             elif filter_mode == FILTER_ANISOTROPIC:
-                probes, du, dv, level_offset, level_width, level_height, frac = \
-                    _anisotropic_footprint(width, height, levels, max_anisotropy, du_dx, dv_dx,
-                                           du_dy, dv_dy)
+                probes, du, dv, lod = _anisotropic_footprint(width, height, max_anisotropy,
+                                                             du_dx, dv_dx, du_dy, dv_dy)
+            level_offset, level_width, level_height, frac = _level_at(width, height, levels, lod)
             r = g = b = 0.0
             for i in range(1, probes + 1):  # one probe, at (u, v), but for anisotropic
                 pu, pv = u, v
