@@ -11,8 +11,9 @@ truth[i])`: shimmering textures and crawling edges show there even when each fra
 Configurations are listed as the scene accepts them: multisampling (`render.msaa`), trilinear
 and anisotropic filtering, specular anti-aliasing and a `render.precision` setting only where
 this rastercli has them. Anisotropic filtering (at most 4, 8 and 16 probes) is listed at one
-sample and with msaa 4, each with and without Toksvig's specular anti-aliasing: the
-configurations that shade once per pixel.
+sample and with msaa 4, each with and without Toksvig's specular anti-aliasing, and trilinear
+one level sharper (`render.lod_bias` = -1) at one sample and msaa 4: the configurations that
+shade once per pixel.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ FILTERS = ("nearest", "bilinear", "trilinear")
 ANISOTROPY = (4, 8, 16)  # max_anisotropy of the anisotropic configurations
 ANISOTROPIC_MSAA = (1, 4)
 SPECULAR_AA = (None, "toksvig")  # None: the renderer's default, no specular anti-aliasing
+LOD_BIAS = -1.0  # of the biased trilinear configurations, at one sample and with msaa 4
 PRECISIONS = ("float32", "float64")
 
 
@@ -64,12 +66,14 @@ class Configuration:
     precision: str | None = None
     max_anisotropy: int | None = None  # anisotropic only
     specular_aa: str | None = None
+    lod_bias: float | None = None
 
     @property
     def name(self) -> str:
         coverage = f"msaa{self.msaa}" if self.msaa > 1 else f"{self.samples}spp"
         probes = str(self.max_anisotropy) if self.max_anisotropy is not None else ""
         return (f"{coverage}-{self.filter}{probes}"
+                + (f"-lod{self.lod_bias:g}" if self.lod_bias is not None else "")
                 + (f"-{self.specular_aa}" if self.specular_aa else "")
                 + (f"-{self.precision}" if self.precision else ""))
 
@@ -85,6 +89,8 @@ class Configuration:
             settings["max_anisotropy"] = self.max_anisotropy
         if self.specular_aa is not None:
             settings["specular_aa"] = self.specular_aa
+        if self.lod_bias is not None:
+            settings["lod_bias"] = self.lod_bias
         return settings
 
 
@@ -104,7 +110,8 @@ def accepts(scene: Scene, **settings) -> bool:
 def configurations_for(scene: Scene) -> list[Configuration]:
     """Every configuration the scene accepts: 1, 4 and 16 samples and msaa 2, 4 and 8, with each
     texture filter but anisotropic; anisotropic with each of ANISOTROPY at one sample and msaa
-    4, with and without specular anti-aliasing; at each precision when there is a choice."""
+    4, with and without specular anti-aliasing; trilinear at LOD_BIAS at one sample and msaa 4;
+    at each precision when there is a choice."""
     filters = [f for f in FILTERS if accepts(scene, filter=f)]
     shapes = [Configuration(samples, f) for f in filters for samples in (1, 4, 16)]
     shapes += [Configuration(1, f, msaa) for f in filters for msaa in MSAA_COUNTS
@@ -113,6 +120,8 @@ def configurations_for(scene: Scene) -> list[Configuration]:
                for aa in SPECULAR_AA for msaa in ANISOTROPIC_MSAA for probes in ANISOTROPY
                if accepts(scene, filter="anisotropic", max_anisotropy=probes, msaa=msaa,
                           **({"specular_aa": aa} if aa else {}))]
+    shapes += [Configuration(1, "trilinear", msaa, lod_bias=LOD_BIAS) for msaa in ANISOTROPIC_MSAA
+               if accepts(scene, filter="trilinear", msaa=msaa, lod_bias=LOD_BIAS)]
     precisions = [p for p in PRECISIONS if accepts(scene, precision=p)]
     if not precisions:
         return shapes
@@ -192,6 +201,7 @@ def measure_configurations(scene: Scene, frames: int, error_frames: int,
                "precision": configuration.precision or "float64",
                "max_anisotropy": configuration.max_anisotropy,
                "specular_aa": configuration.specular_aa or "none",
+               "lod_bias": configuration.lod_bias or 0.0,
                **_summary(time_frames(renderer.render, times))}
         images = [renderer.render(t) for t in pair_times]
         errors = [(difference(truth, image), _mean_flip(truth, image))

@@ -165,6 +165,11 @@ def scene_options(allow_all: bool) -> Callable:
             click.option("--max-anisotropy", "max_anisotropy", type=click.IntRange(1, 16),
                          help="The most probes of --filter anisotropic along a pixel's "
                               "footprint (render.max_anisotropy). Default: the scene's (16)."),
+            click.option("--lod-bias", "lod_bias", metavar="B", callback=finite_float,
+                         type=click.FloatRange(-4.0, 4.0),
+                         help="Add B to the mipmap level of detail of --filter trilinear and "
+                              "anisotropic: < 0 is sharper (render.lod_bias). Default: the "
+                              "scene's (0)."),
             click.option("--specular-aa", "specular_aa", type=click.Choice(["none", "toksvig"]),
                          help="Specular anti-aliasing: toksvig widens the Phong highlight where "
                               "the filtered normal map's normals spread (render.specular_aa). "

@@ -260,6 +260,7 @@ class Renderer:
         self._options = ShadeOptions(
             mode=self.mode, normal_map=self._normal_map, filter_mode=self._filter,
             max_anisotropy=scene.render.max_anisotropy,
+            lod_bias=scene.render.lod_bias,
             specular_aa=SPECULAR_AA_TAGS[scene.render.specular_aa],
             reads=read_only(np.array([kind in self.maps for kind in MAP_KINDS])),
             needs_uv=self._needs_uv, needs_world=self._needs_world,

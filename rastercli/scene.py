@@ -36,6 +36,7 @@ SAMPLE_GRIDS = ("regular", "rotated")
 TEXTURE_FILTERS = ("nearest", "bilinear", "trilinear", "anisotropic")
 MAX_ANISOTROPY = 16  # the most probes anisotropic filtering takes, and its default
 SPECULAR_AA = ("none", "toksvig")
+MAX_LOD_BIAS = 4.0  # |render.lod_bias| at most: 16 times finer or coarser
 COMPAT_MODES = ("none", "course")  # rastercli.compat.DIFFERENCES says what each changes
 TEXTURE_KINDS = ("diffuse", "normal", "specular", "gloss")
 PIVOTS = ("origin", "center")
@@ -142,6 +143,7 @@ class RenderSettings:
     sample_grid: str = "regular"
     filter: str = "nearest"  # texture sampling; nearest is the render spec's
     max_anisotropy: int = MAX_ANISOTROPY  # the most probes of filter = "anisotropic"
+    lod_bias: float = 0.0  # added to the mipmap level of detail (trilinear, anisotropic)
     specular_aa: str = "none"  # "toksvig": the Phong exponent from the filtered normal's length
     # RGBA output with straight alpha; `background = "transparent"` sets it (and leaves the
     # default gray as the colour for formats without alpha).
@@ -173,6 +175,11 @@ class RenderSettings:
         _set(self, "filter", _choice("render.filter", self.filter, TEXTURE_FILTERS))
         _set(self, "max_anisotropy", _integer("render.max_anisotropy", self.max_anisotropy, 1,
                                               MAX_ANISOTROPY))
+        lod_bias = _number("render.lod_bias", self.lod_bias)
+        if not -MAX_LOD_BIAS <= lod_bias <= MAX_LOD_BIAS:
+            raise SceneError("render.lod_bias", f"must be in [-{MAX_LOD_BIAS:g}, "
+                                                f"{MAX_LOD_BIAS:g}], got {lod_bias:g}")
+        _set(self, "lod_bias", float(lod_bias))
         _set(self, "specular_aa", _choice("render.specular_aa", self.specular_aa, SPECULAR_AA))
         _set(self, "compat", _choice("render.compat", self.compat, COMPAT_MODES))
 
@@ -614,7 +621,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
              rotate: bool | None = None, size: tuple[int, int] | None = None,
              samples: int | None = None, filter: str | None = None,
              msaa: int | None = None, compat: str | None = None,
-             max_anisotropy: int | None = None, specular_aa: str | None = None, background: Vec3 | str | None = None,
+             max_anisotropy: int | None = None, specular_aa: str | None = None,
+             lod_bias: float | None = None, background: Vec3 | str | None = None,
              elevation: float | None = None, orbit: bool | None = None,
              textures: dict[str, Path | Vec3] | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it.
@@ -633,6 +641,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
         render = dataclasses.replace(render, max_anisotropy=max_anisotropy)
     if specular_aa is not None:
         render = dataclasses.replace(render, specular_aa=specular_aa)
+    if lod_bias is not None:
+        render = dataclasses.replace(render, lod_bias=lod_bias)
     if compat is not None:
         render = dataclasses.replace(render, compat=compat)
     if background is not None:

@@ -131,6 +131,7 @@ def reference_of(scene: Scene, t: float, texture_filter: str | None = None) -> n
         background=s.render.background, cull=s.render.cull,
         texture_filter=texture_filter or s.render.filter, msaa=s.render.msaa,
         max_anisotropy=s.render.max_anisotropy, specular_aa=s.render.specular_aa,
+        lod_bias=s.render.lod_bias,
         **{kind: getattr(s.vehicle.textures, kind) for kind in ("diffuse", "normal", "specular", "gloss")},
     )
 

@@ -545,8 +545,8 @@ def _level_of_detail(shape, duv):
         return np.log2(np.maximum(along_x, along_y))
 
 
-def _sample_trilinear(levels, uv, duv):
-    return _sample_at_level(levels, uv, _level_of_detail(levels[0].shape, duv))
+def _sample_trilinear(levels, uv, duv, lod_bias=0.0):
+    return _sample_at_level(levels, uv, _level_of_detail(levels[0].shape, duv) + lod_bias)
 
 
 def _sample_at_level(levels, uv, lod):
@@ -570,7 +570,7 @@ def _sample_at_level(levels, uv, lod):
     return out
 
 
-def _sample_anisotropic(levels, uv, duv, max_anisotropy):
+def _sample_anisotropic(levels, uv, duv, max_anisotropy, lod_bias=0.0):
     """The mean of N trilinear lookups along the longer of the screen-x and screen-y
     footprints (render spec, "Anisotropic"): N = min(ceil(ρmax/ρmin), max_anisotropy), or
     max_anisotropy where ρmin is 0, at level log2(ρmax/N), at uv + d·(i/(N+1) - 1/2)."""
@@ -586,7 +586,7 @@ def _sample_anisotropic(levels, uv, duv, max_anisotropy):
         footprint = np.isfinite(along_x) & np.isfinite(along_y)  # else trilinear's lookup
         probes = np.where(footprint, probes, 1)
         lod = np.where(footprint, np.log2(longer / probes),
-                       _level_of_detail(levels[0].shape, duv))
+                       _level_of_detail(levels[0].shape, duv)) + lod_bias
     d = np.where(x_is_longer[:, None], duv[:, :, 0], duv[:, :, 1])  # (P, 2): du, dv
     d[~footprint] = 0.0
     total = np.zeros((len(uv), 3))
@@ -603,12 +603,13 @@ class _Map:
     """One texture as the shader reads it: sample(uv (P, 2), duv (P, 2, 2)) -> (P, 3) in [0, 1].
     A missing map is the constant `missing`."""
 
-    def __init__(self, path, texture_filter, missing=None, max_anisotropy=16):
+    def __init__(self, path, texture_filter, missing=None, max_anisotropy=16, lod_bias=0.0):
         texels = _load_texels(path)
         self.present = texels is not None
         self.filter = texture_filter
         self.missing = missing
         self.max_anisotropy = max_anisotropy
+        self.lod_bias = lod_bias
         if texels is not None:
             self.levels = (mipmap_levels(texels) if texture_filter in ("trilinear", "anisotropic")
                            else [texels])
@@ -621,9 +622,9 @@ class _Map:
         elif self.filter == "bilinear":
             texels = _sample_bilinear(self.levels[0], uv)
         elif self.filter == "trilinear":
-            texels = _sample_trilinear(self.levels, uv, duv)
+            texels = _sample_trilinear(self.levels, uv, duv, self.lod_bias)
         else:
-            texels = _sample_anisotropic(self.levels, uv, duv, self.max_anisotropy)
+            texels = _sample_anisotropic(self.levels, uv, duv, self.max_anisotropy, self.lod_bias)
         return texels / 255.0
 
 
@@ -649,14 +650,16 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
-                             mesh=None, max_anisotropy=16, specular_aa="none") -> dict:
+                             mesh=None, max_anisotropy=16, specular_aa="none",
+                             lod_bias=0.0) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
     distinct ids), triangle (H,W) int64 source index — with msaa, those three of the first sample —
     and samples_covered (H,W) int64, how many of the pixel's samples a triangle covers.
     ``texture_filter``: "nearest", "bilinear", "trilinear" or "anisotropic" (with
-    ``max_anisotropy`` probes at most). ``specular_aa``: "none" or "toksvig". ``msaa``: 1, 2, 4
+    ``max_anisotropy`` probes at most; ``lod_bias`` added to their level of detail).
+    ``specular_aa``: "none" or "toksvig". ``msaa``: 1, 2, 4
     or 8 samples, at ``msaa_offsets`` (pixels from the centre, y down; default
     MSAA_OFFSETS[msaa]).
     ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused)."""
@@ -822,7 +825,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         light_intensity=light_intensity, normal_map=normal_map,
                         shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
                         specular=specular, gloss=gloss, texture_filter=texture_filter,
-                        max_anisotropy=max_anisotropy, specular_aa=specular_aa)
+                        max_anisotropy=max_anisotropy, specular_aa=specular_aa,
+                        lod_bias=lod_bias)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -884,7 +888,7 @@ def _centre_barycentrics(geom, cols, rows):
 
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
-           texture_filter, max_anisotropy, specular_aa):
+           texture_filter, max_anisotropy, specular_aa, lod_bias):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w."""
     if shade_mode == "depth":
@@ -906,7 +910,8 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
     n = np.where(n_len > LENGTH_EPS, n / np.where(n_len > LENGTH_EPS, n_len, 1.0), face_n)
 
     def texture(path, missing=None):
-        return _Map(path, texture_filter, missing=missing, max_anisotropy=max_anisotropy)
+        return _Map(path, texture_filter, missing=missing, max_anisotropy=max_anisotropy,
+                    lod_bias=lod_bias)
 
     normal_tex = texture(normal if normal_map else None)
     need_uv = normal_tex.present or shade_mode != "oa"
@@ -974,7 +979,7 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
                      background=(0.392, 0.392, 0.392), cull="back",
                      diffuse=None, normal=None, specular=None, gloss=None,
                      texture_filter="nearest", msaa=1, msaa_offsets=None,
-                     max_anisotropy=16, specular_aa="none") -> np.ndarray:
+                     max_anisotropy=16, specular_aa="none", lod_bias=0.0) -> np.ndarray:
     """One frame as (height, width, 3) uint8, row 0 at the top. See the module docstring."""
     return render_reference_buffers(
         obj_path, width=width, height=height, t=t, camera_position=camera_position,
@@ -984,4 +989,4 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
         normal_map=normal_map, shininess=shininess, ambient=ambient, background=background,
         cull=cull, diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
         texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets,
-        max_anisotropy=max_anisotropy, specular_aa=specular_aa)["image"]
+        max_anisotropy=max_anisotropy, specular_aa=specular_aa, lod_bias=lod_bias)["image"]

@@ -108,3 +108,10 @@ def test_toksvig_specular_aa_agrees_on_the_default_scene_with_msaa():
     scene = with_render(quality_scene("default"), filter="trilinear", msaa=4)
     assert_agrees(with_render(scene, specular_aa="toksvig"), t=0.5)
     assert changed_pixels(scene, 0.5, specular_aa="toksvig") > 1000
+
+
+@pytest.mark.parametrize("texture_filter, msaa", [("trilinear", 4), ("anisotropic", 1)])
+def test_a_lod_bias_agrees_on_the_textured_scene(texture_filter, msaa):
+    scene = with_render(quality_scene("textured"), filter=texture_filter, msaa=msaa)
+    assert_agrees(with_render(scene, lod_bias=-1.0), t=0.5)
+    assert changed_pixels(scene, 0.5, lod_bias=-1.0) > 5000

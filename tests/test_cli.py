@@ -59,6 +59,8 @@ def test_mode_all_is_a_labelled_sheet_of_the_four_handout_modes(run, tmp_path):
     (["--max-anisotropy", "17"], 2, "Invalid value for '--max-anisotropy': 17 is not in the "
                                     "range 1<=x<=16."),
     (["--filter", "aniso"], 2, "Invalid value for '--filter': 'aniso' is not one of"),
+    (["--lod-bias", "-5"], 2, "Invalid value for '--lod-bias': -5.0 is not in the range "
+                              "-4.0<=x<=4.0."),
     (["--specular-aa", "lean"], 2, "Invalid value for '--specular-aa': 'lean' is not one of "
                                    "'none', 'toksvig'."),
 ])
@@ -87,6 +89,10 @@ def scene_file(tmp_path, text, name="scene.toml"):
     ('[render]\nfilter = "anisotropc"\n', None,
      "Error: scene.toml: render.filter: must be one of 'nearest', 'bilinear', 'trilinear', "
      "'anisotropic'"),
+    ("[render]\nlod_bias = 4.5\n", None,
+     "Error: scene.toml: render.lod_bias: must be in [-4, 4], got 4.5"),
+    ('[render]\nlod_bias = "sharp"\n', None,
+     "Error: scene.toml: render.lod_bias: must be a number, got 'sharp'"),
     ('[render]\nspecular_aa = "toksvik"\n', None,
      "Error: scene.toml: render.specular_aa: must be one of 'none', 'toksvig'"),
     ('[vehicle.textures]\ndiffuse = "gone.png"\n', None,

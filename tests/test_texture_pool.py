@@ -26,24 +26,24 @@ def random_image(height, width):
 # must always test the sampler as it is now.
 @njit
 def sample_all(pool_texels, maps, constants, material, kind, u, v, filter_mode, derivatives,
-               max_anisotropy):
+               max_anisotropy, lod_bias):
     """sample_map at every (u[i], v[i]) with derivatives[i] = (du_dx, dv_dx, du_dy, dv_dy)."""
     out = np.empty((u.shape[0], 3))
     for i in range(u.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = sample_map(
             pool_texels, maps, constants, material, kind, u[i], v[i], filter_mode,
             derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3],
-            max_anisotropy)
+            max_anisotropy, lod_bias)
     return out
 
 
 def sample(pool, material, kind, u, v, filter_mode, derivatives=(0.0, 0.0, 0.0, 0.0),
-           max_anisotropy=16):
+           max_anisotropy=16, lod_bias=0.0):
     u = np.atleast_1d(np.asarray(u, dtype=np.float64))
     v = np.broadcast_to(np.asarray(v, dtype=np.float64), u.shape).copy()
     derivatives = np.broadcast_to(np.asarray(derivatives, dtype=np.float64), (len(u), 4)).copy()
     return sample_all(pool.texels, pool.maps, pool.constants, material, kind, u, v, filter_mode,
-                      derivatives, max_anisotropy)
+                      derivatives, max_anisotropy, lod_bias)
 
 
 # The sampling formulas of the shader before the pool, in numpy: nearest and bilinear must give
@@ -402,3 +402,37 @@ def test_anisotropic_magnified_and_without_a_finite_footprint(mipmapped):
     for derivatives in ((np.nan, 0.5, 0.0, 0.0), (np.inf, 0.0, 0.0, 0.0), (1e300, 1e300, 0, 0)):
         assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_ANISOTROPIC, derivatives),
                          sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_TRILINEAR, derivatives))
+
+
+# --- Level of detail bias ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("filter_mode", [FILTER_TRILINEAR, FILTER_ANISOTROPIC])
+def test_a_lod_bias_moves_the_level(mipmapped, filter_mode):
+    image, pool, u, v = mipmapped
+    last = len(mipmap_levels(image)) - 1
+    # ρ = 4 (λ = 2) biased by -1: level 1 alone; ρ = 2 biased by +0.5: halfway 1…2 when there.
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, filter_mode, derivatives_for(image, 4.0, 4.0),
+                    lod_bias=-1.0)
+    assert_same_bits(result, level_bilinear(image, min(1, last), u, v))
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, filter_mode, derivatives_for(image, 2.0, 2.0),
+                    lod_bias=0.5)
+    if last >= 2:
+        np.testing.assert_allclose(result, 0.5 * level_bilinear(image, 1, u, v)
+                                   + 0.5 * level_bilinear(image, 2, u, v), rtol=0, atol=1e-15)
+    # Magnified past level 0 (λ = -2 + 1): still bilinear on level 0; a positive bias can
+    # minify a magnified footprint (λ = -1 + 1.5).
+    assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, filter_mode,
+                            derivatives_for(image, 0.25, 0.25), lod_bias=1.0),
+                     reference_texel(image, u, v, bilinear=True))
+    result = sample(pool, 1, KIND_DIFFUSE, u, v, filter_mode, derivatives_for(image, 0.5, 0.5),
+                    lod_bias=1.5)
+    np.testing.assert_allclose(result, 0.5 * level_bilinear(image, 0, u, v)
+                               + 0.5 * level_bilinear(image, min(1, last), u, v), rtol=0,
+                               atol=1e-15)
+
+
+def test_a_lod_bias_leaves_bilinear_alone(mipmapped):
+    image, pool, u, v = mipmapped
+    assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_BILINEAR,
+                            derivatives_for(image, 4.0, 4.0), lod_bias=-2.0),
+                     reference_texel(image, u, v, bilinear=True))

@@ -269,6 +269,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "normal_map",  # bool: the normal map is on and some material has one
     "filter_mode",  # a FILTER_* tag
     "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
+    "lod_bias",  # float: added to the level of detail of trilinear and anisotropic
     "specular_aa",  # a SPECULAR_AA_* tag
     "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
     "needs_uv",  # bool: the mode reads a map
@@ -514,20 +515,22 @@ def _sample_maps(attributes, textures, options, fragments, count):
         return
     for kind in range(options.reads.shape[0]):
         if options.reads[kind]:
-            _sample_kind(textures, kind, options.filter_mode, options.max_anisotropy, fragments,
-                         count)
+            _sample_kind(textures, kind, options, fragments, count)
 
 
 @helper(nogil=True, _nrt=False)
-def _sample_kind(textures, kind, filter_mode, max_anisotropy, fragments, count):
+def _sample_kind(textures, kind, options, fragments, count):
     """fragments.texel[kind] from each fragment's material, uv and derivatives."""
     texels, maps, constants = textures
+    filter_mode = options.filter_mode
+    max_anisotropy = options.max_anisotropy
+    lod_bias = options.lod_bias
     for i in range(count):
         r, g, b = texel_of(texels, maps, constants, fragments.material[i], kind,
                            fragments.uv[0, i], fragments.uv[1, i], filter_mode,
                            fragments.uv_derivatives[0, i], fragments.uv_derivatives[1, i],
                            fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i],
-                           max_anisotropy)
+                           max_anisotropy, lod_bias)
         fragments.texel[kind, 0, i] = r
         fragments.texel[kind, 1, i] = g
         fragments.texel[kind, 2, i] = b

@@ -91,16 +91,23 @@ def _bilinear_taps(offset, width, height, u, v):
 
 
 @njit(inline="always")
-def _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy):
-    """Trilinear's level of detail λ = log2 ρ, taken as ½·log2 ρ² (one logarithm, no square
-    root), with ρ the larger footprint in level-0 texels of a pixel step in x and in y; 0 for
-    λ ≤ 0 and NaN derivatives."""
+def _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy, lod_bias):
+    """Trilinear's level of detail λ = log2 ρ + lod_bias, log2 ρ taken as ½·log2 ρ² (one
+    logarithm, no square root), with ρ the larger footprint in level-0 texels of a pixel step in
+    x and in y; 0 for λ ≤ 0 and NaN derivatives."""
     sx = du_dx * width
     tx = dv_dx * height
     sy = du_dy * width
     ty = dv_dy * height
     rho2 = max(sx * sx + tx * tx, sy * sy + ty * ty)
-    return 0.5 * math.log2(rho2) if rho2 > 1.0 else 0.0
+    return _biased(0.5 * math.log2(rho2), lod_bias) if rho2 > 0.0 else 0.0
+
+
+@njit(inline="always")
+def _biased(lod, lod_bias):
+    """lod + lod_bias where that is > 0, else 0 (magnified: level 0)."""
+    lod = lod + lod_bias
+    return lod if lod > 0.0 else 0.0
 
 
 @njit(inline="always")
@@ -121,10 +128,11 @@ def _level_at(width, height, levels, lod):
 
 
 @njit(inline="always")
-def _anisotropic_footprint(width, height, max_anisotropy, du_dx, dv_dx, du_dy, dv_dy):
+def _anisotropic_footprint(width, height, max_anisotropy, du_dx, dv_dx, du_dy, dv_dy,
+                           lod_bias):
     """The probes of anisotropic filtering (render spec, "Quality settings beyond the
     handout"): their count N, the uv derivative d along the longer axis (x on a tie), and the
-    level of detail of every probe, λ = log2(ρmax / N) (0 for λ ≤ 0).
+    level of detail of every probe, λ = log2(ρmax / N) + lod_bias (0 for λ ≤ 0).
     N = min(ceil(ρmax/ρmin), max_anisotropy), max_anisotropy when ρmin = 0; a footprint that is
     not finite (NaN or infinite derivatives, or a square that overflows) is trilinear's one
     lookup at (u, v)."""
@@ -135,7 +143,8 @@ def _anisotropic_footprint(width, height, max_anisotropy, du_dx, dv_dx, du_dy, d
     rho_x = math.sqrt(sx * sx + tx * tx)
     rho_y = math.sqrt(sy * sy + ty * ty)
     if not (math.isfinite(rho_x) and math.isfinite(rho_y)):  # no footprint to probe along
-        return np.int64(1), 0.0, 0.0, _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy)
+        return np.int64(1), 0.0, 0.0, _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy,
+                                                     lod_bias)
     along_x = rho_x >= rho_y
     rho_max = rho_x if along_x else rho_y
     rho_min = rho_y if along_x else rho_x
@@ -145,7 +154,7 @@ def _anisotropic_footprint(width, height, max_anisotropy, du_dx, dv_dx, du_dy, d
         if elongation < max_anisotropy:
             probes = max(1, np.int64(math.ceil(elongation)))
     ratio = rho_max / probes
-    lod = math.log2(ratio) if ratio > 1.0 else 0.0
+    lod = _biased(math.log2(ratio), lod_bias) if ratio > 0.0 else 0.0
     du = du_dx if along_x else du_dy
     dv = dv_dx if along_x else dv_dy
     return probes, du, dv, lod
@@ -181,14 +190,15 @@ def _trilinear_at(texels, offset, width, height, frac, u, v):
 
 @njit(inline="always")
 def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
-             dv_dy, max_anisotropy):
+             dv_dy, max_anisotropy, lod_bias):
     """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
     constant.
 
     texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
     float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
-    derivatives (uv units per pixel) are read by trilinear and anisotropic only, max_anisotropy
-    (1…16) by anisotropic only; trilinear on a map without mipmaps is bilinear.
+    derivatives (uv units per pixel) and lod_bias (added to the level of detail) are read by
+    trilinear and anisotropic only, max_anisotropy (1…16) by anisotropic only; trilinear on a
+    map without mipmaps is bilinear.
     """
     offset = maps[material, kind, MAP_OFFSET]
     width = maps[material, kind, MAP_WIDTH]
@@ -208,10 +218,11 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
             probes = 1
             du = dv = 0.0
             if filter_mode == FILTER_TRILINEAR and levels > 1:
-                lod = _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy)
+                lod = _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy, lod_bias)
             elif filter_mode == FILTER_ANISOTROPIC:
                 probes, du, dv, lod = _anisotropic_footprint(width, height, max_anisotropy,
-                                                             du_dx, dv_dx, du_dy, dv_dy)
+                                                             du_dx, dv_dx, du_dy, dv_dy,
+                                                             lod_bias)
             level_offset, level_width, level_height, frac = _level_at(width, height, levels, lod)
             r = g = b = 0.0
             for i in range(1, probes + 1):  # one probe, at (u, v), but for anisotropic
