@@ -5,6 +5,7 @@ plane and every screen edge. The bar is tests/bars.py's REFERENCE, what the READ
 ≥ 99.99 % of pixels within 1/255, PSNR ≥ 80 dB, and no bias (mean signed difference within
 ±0.001/255 per channel)."""
 
+import numpy as np
 import pytest
 
 from rastercli import Renderer, load_scene
@@ -58,7 +59,7 @@ def quality_scene(name):
 
 
 @pytest.mark.parametrize("name", ["default", "textured"])
-@pytest.mark.parametrize("texture_filter", ["bilinear", "trilinear"])
+@pytest.mark.parametrize("texture_filter", ["bilinear", "trilinear", "anisotropic"])
 def test_texture_filters_agree(name, texture_filter):
     assert_agrees(with_render(quality_scene(name), filter=texture_filter), t=0.5)
 
@@ -70,3 +71,47 @@ def test_multisampling_agrees(msaa):
 
 def test_multisampled_trilinear_agrees_on_the_textured_scene():
     assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="trilinear"), t=0.5)
+
+
+@pytest.mark.parametrize("max_anisotropy", [1, 4])
+def test_fewer_anisotropic_probes_agree_on_the_textured_scene(max_anisotropy):
+    scene = with_render(quality_scene("textured"), filter="anisotropic",
+                        max_anisotropy=max_anisotropy)
+    assert_agrees(scene, t=0.5)
+
+
+def test_multisampled_anisotropic_agrees_on_the_textured_scene():
+    assert_agrees(with_render(quality_scene("textured"), msaa=4, filter="anisotropic"), t=0.5)
+
+
+def changed_pixels(scene, t, **settings):
+    """How many pixels these settings change by more than 1/255."""
+    before = Renderer(scene).render(t).astype(int)
+    after = Renderer(with_render(scene, **settings)).render(t).astype(int)
+    return int((np.abs(after - before).max(axis=-1) > 1).sum())
+
+
+# Toksvig changes over a thousand pixels of these frames (a highlight over a minified normal
+# map), and none with nearest sampling, where one texel's length counts as unit.
+@pytest.mark.parametrize("texture_filter, changed", [("nearest", 0), ("trilinear", 1000),
+                                                     ("anisotropic", 1000)])
+def test_toksvig_specular_aa_agrees(texture_filter, changed):
+    scene = with_render(quality_scene("textured"), filter=texture_filter)
+    assert_agrees(with_render(scene, specular_aa="toksvig"), t=0.5)
+    if changed:
+        assert changed_pixels(scene, 0.5, specular_aa="toksvig") > changed
+    else:
+        assert changed_pixels(scene, 0.5, specular_aa="toksvig") == 0
+
+
+def test_toksvig_specular_aa_agrees_on_the_default_scene_with_msaa():
+    scene = with_render(quality_scene("default"), filter="trilinear", msaa=4)
+    assert_agrees(with_render(scene, specular_aa="toksvig"), t=0.5)
+    assert changed_pixels(scene, 0.5, specular_aa="toksvig") > 1000
+
+
+@pytest.mark.parametrize("texture_filter, msaa", [("trilinear", 4), ("anisotropic", 1)])
+def test_a_lod_bias_agrees_on_the_textured_scene(texture_filter, msaa):
+    scene = with_render(quality_scene("textured"), filter=texture_filter, msaa=msaa)
+    assert_agrees(with_render(scene, lod_bias=-1.0), t=0.5)
+    assert changed_pixels(scene, 0.5, lod_bias=-1.0) > 5000

@@ -11,9 +11,9 @@ import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import FILTER_NEAREST, FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, \
-    KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
-    helper
+from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, \
+    KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, \
+    MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -290,6 +290,9 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "mode",  # a MODE_* tag (not depth)
     "normal_map",  # bool: the normal map is on and some material has one
     "filter_mode",  # a FILTER_* tag
+    "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
+    "lod_bias",  # float: added to the level of detail of trilinear and anisotropic
+    "specular_aa",  # a SPECULAR_AA_* tag
     "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
     "needs_uv",  # bool: the mode reads a map
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
@@ -322,19 +325,24 @@ Fragments = namedtuple("Fragments", [
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
     "normal",  # (3, RUN) float64, unit, world space
     "uv",  # (2, RUN) float64
-    "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (trilinear)
+    "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (mipmaps)
     "tangent",  # (3, RUN) float64, unit
     "handedness",  # (RUN,) float64: ±1
+    "normal_length",  # (RUN,) float64: Toksvig's ℓ of the normal map's texel, 1 without one
     "world",  # (3, RUN) float64: the world position
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
     "texel",  # (4, 3, RUN) float64: each map kind's value (KIND_*)
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
     "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
-    "exponent",  # (RUN,) float64: gloss · shininess
+    "exponent",  # (RUN,) float64: gloss · shininess (with specular AA, Toksvig's e')
+    "specular_scale",  # (RUN,) float64: the specular term's factor, 1 but for Toksvig's energy
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
     "phong",  # (RUN,) float64: cosine^exponent
 ])
+# The most length a unit normal loses to 8-bit rounding, √3/255 (render spec, "Specular
+# anti-aliasing"): a single texel of a normal map counts as unit.
+_BYTE_ROUNDING_LENGTH = math.sqrt(3.0) / 255.0
 # Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
 RUN = 256
 
@@ -348,10 +356,10 @@ def new_fragments():
         dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
-        handedness=np.empty(RUN), world=np.empty((3, RUN)), tint=np.empty((3, RUN)),
-        texel=np.zeros((4, 3, RUN)),
-        color=np.empty((3, RUN)), observed_area=np.empty(RUN), cosine=np.empty(RUN),
-        exponent=np.empty(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
+        handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
+        tint=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)), color=np.empty((3, RUN)),
+        observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
+        specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
 
 @njit(cache=True, nogil=True)
@@ -473,7 +481,7 @@ def _interpolate(y, attributes, textures, options, fragments, count):
             inv_w = fragments.inv_w[i]
             fragments.uv[0, i] = _at(uv, s, 0, dx, dy, inv_w)
             fragments.uv[1, i] = _at(uv, s, 1, dx, dy, inv_w)
-        if options.filter_mode == FILTER_TRILINEAR:
+        if options.filter_mode == FILTER_TRILINEAR or options.filter_mode == FILTER_ANISOTROPIC:
             # Analytic screen derivatives of u = u0 + P/W (P, W the planes of (u - u0)/w and
             # 1/w): ∂u/∂x = (P_x - (u - u0)·W_x) / W, in uv units per pixel. On a grid of
             # samples the planes step per sample: times the samples per pixel side (exact, a
@@ -539,18 +547,22 @@ def _sample_maps(attributes, textures, options, fragments, count):
         return
     for kind in range(options.reads.shape[0]):
         if options.reads[kind]:
-            _sample_kind(textures, kind, options.filter_mode, fragments, count)
+            _sample_kind(textures, kind, options, fragments, count)
 
 
 @helper(nogil=True, _nrt=False)
-def _sample_kind(textures, kind, filter_mode, fragments, count):
+def _sample_kind(textures, kind, options, fragments, count):
     """fragments.texel[kind] from each fragment's material, uv and derivatives."""
     texels, maps, constants = textures
+    filter_mode = options.filter_mode
+    max_anisotropy = options.max_anisotropy
+    lod_bias = options.lod_bias
     for i in range(count):
         r, g, b = texel_of(texels, maps, constants, fragments.material[i], kind,
                            fragments.uv[0, i], fragments.uv[1, i], filter_mode,
                            fragments.uv_derivatives[0, i], fragments.uv_derivatives[1, i],
-                           fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i])
+                           fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i],
+                           max_anisotropy, lod_bias)
         fragments.texel[kind, 0, i] = r
         fragments.texel[kind, 1, i] = g
         fragments.texel[kind, 2, i] = b
@@ -581,6 +593,9 @@ def _apply_normal_map(fragments, count):
         normal[0, i] = mx if use else nx
         normal[1, i] = my if use else ny
         normal[2, i] = mz if use else nz
+        # Toksvig's ℓ: the length of the filtered texel, a unit one's 8-bit rounding forgiven.
+        length = min(1.0, math.sqrt(sr * sr + sg * sg + sb * sb) + _BYTE_ROUNDING_LENGTH)
+        fragments.normal_length[i] = length if use else 1.0
 
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
@@ -651,6 +666,15 @@ def _light(attributes, lighting, options, fragments, count):
             term = fragments.specular[i]
             cosine[i] = cosine[i] if term else 0.0
             fragments.exponent[i] = texel[KIND_GLOSS, 0, i] * shininess if term else 0.0
+        if options.specular_aa == SPECULAR_AA_TOKSVIG and options.normal_map:
+            # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his
+            # energy term (render spec, "Specular anti-aliasing").
+            for i in range(count):
+                e = fragments.exponent[i]
+                length = fragments.normal_length[i]
+                factor = length / (length + 4.0 * e * (1.0 - length))
+                fragments.exponent[i] = factor * e
+                fragments.specular_scale[i] = (1.0 + factor * e) / (1.0 + e)
     else:
         for i in range(count):
             fragments.specular[i] = False
@@ -666,8 +690,8 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
     branches; the stores, which scatter, come last."""
     phong = fragments.phong
     for i in range(count):
-        phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) if fragments.specular[i] \
-            else 0.0
+        phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) \
+            * fragments.specular_scale[i] if fragments.specular[i] else 0.0
     color = fragments.color
     k = fragments.texel
     ambient_r, ambient_g, ambient_b = (lighting.ambient[0], lighting.ambient[1],
