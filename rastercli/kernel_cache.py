@@ -18,12 +18,19 @@ from an index it read without a lock).
   nothing half-written (numba removes its temporary file when a write fails);
 - saves under a lock on the folder, the data file before the index entry that names it, so
   concurrent processes never pair an index entry with other code and a reader never finds an
-  entry whose file is still to come.
+  entry whose file is still to come;
+- is stale when any file the kernels' code comes from changed, not only the kernel's own:
+  numba's stamp is the decorated function's file (its time and size), so a new version of an
+  inlined helper or of a constant in another module (kernels/texture.py's into the shader,
+  fixedpoint's everywhere) left the old code in the cache, and an upgrade that touched only
+  those files would have run it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import inspect
 import itertools
 import os
@@ -113,8 +120,9 @@ class KernelCache(FunctionCache):
 
     def __init__(self, py_func):
         super().__init__(py_func)
+        stamp = (self._impl.locator.get_source_stamp(), kernel_sources_digest())
         self._cache_file = _LockedIndexDataFile(self._cache_path, self._impl.filename_base,
-                                                self._impl.locator.get_source_stamp())
+                                                stamp)
 
     def load_overload(self, sig, target_context):
         try:
@@ -149,6 +157,23 @@ class KernelCache(FunctionCache):
         except Exception as exc:
             _saving_stopped = True
             _cannot_write(self._cache_path, exc)
+
+
+@functools.cache
+def kernel_sources_digest() -> str:
+    """The SHA-256 of every file the compiled kernels' code comes from: the modules of
+    rastercli/kernels and rastercli/fixedpoint.py, whose constants they read."""
+    package = os.path.dirname(os.path.abspath(__file__))
+    kernels = os.path.join(package, "kernels")
+    names = sorted(os.path.join(kernels, name) for name in os.listdir(kernels)
+                   if name.endswith(".py"))
+    digest = hashlib.sha256()
+    for path in names + [os.path.join(package, "fixedpoint.py")]:
+        with open(path, "rb") as source:
+            data = source.read()
+        digest.update(f"{os.path.basename(path)} {len(data)}\n".encode())
+        digest.update(data)
+    return digest.hexdigest()
 
 
 class _MismatchedEntry(Exception):

@@ -231,3 +231,30 @@ def test_two_saves_of_other_signatures_at_once_keep_apart(tmp_path, monkeypatch)
     second_saves.join()
     assert (first.load("A"), first.load("B")) == ("code of A", "code of B")
     assert sorted(p.name for p in tmp_path.glob("*.nbc")) == ["kernel.1.nbc", "kernel.2.nbc"]
+
+
+def test_a_changed_helper_in_another_file_is_not_run_from_the_cache(tmp_path):
+    """numba's cache stamp is the kernel's own file: a new version of a helper inlined from
+    another file (here the shader's texel values, kernels/texture.py) must not be served the
+    old code from the cache (kernel_cache.kernel_sources_digest)."""
+    tree = tmp_path / "tree"
+    shutil.copytree(REPO / "rastercli", tree / "rastercli",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    cache = tmp_path / "cache"
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(tree))
+
+    def picture(name: str) -> np.ndarray:
+        out = tmp_path / name
+        subprocess.run([sys.executable, "-m", "rastercli", "render", "--size",
+                        "{}x{}".format(*SIZE), "-o", str(out)], env=env, cwd=tmp_path,
+                       check=True, capture_output=True)
+        return np.asarray(Image.open(out))
+
+    before = picture("before.png")
+    texture = tree / "rastercli" / "kernels" / "texture.py"
+    source = texture.read_text()
+    assert source.count("_UNIT_OF_BYTE = np.arange(256) / 255.0") == 1
+    texture.write_text(source.replace("_UNIT_OF_BYTE = np.arange(256) / 255.0",
+                                      "_UNIT_OF_BYTE = np.arange(256)[::-1] / 255.0"))
+    after = picture("after.png")  # the same cache folder
+    assert (before != after).any(axis=2).sum() > 20  # the maps read inverted: the new code ran
