@@ -617,6 +617,11 @@ def scene_to_toml(scene: Scene, folder: Path, header: str = "",
     return "\n".join(lines) + "\n"
 
 
+def _given(**values):
+    """The keyword arguments that are not None."""
+    return {name: value for name, value in values.items() if value is not None}
+
+
 def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None = None,
              rotate: bool | None = None, size: tuple[int, int] | None = None,
              samples: int | None = None, filter: str | None = None,
@@ -632,26 +637,16 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
     before anything the scene or the .mtl files give.
     """
     shading, vehicle, render, camera = scene.shading, scene.vehicle, scene.render, scene.camera
-    if samples is not None or msaa is not None:
-        render = dataclasses.replace(render, samples=render.samples if samples is None else samples,
-                                     msaa=render.msaa if msaa is None else msaa)
-    if filter is not None:
-        render = dataclasses.replace(render, filter=filter)
-    if max_anisotropy is not None:
-        render = dataclasses.replace(render, max_anisotropy=max_anisotropy)
-    if specular_aa is not None:
-        render = dataclasses.replace(render, specular_aa=specular_aa)
-    if lod_bias is not None:
-        render = dataclasses.replace(render, lod_bias=lod_bias)
-    if compat is not None:
-        render = dataclasses.replace(render, compat=compat)
-    if background is not None:
-        render = dataclasses.replace(render, background=background,
-                                     transparent=background == "transparent")
-    if mode is not None:
-        shading = dataclasses.replace(shading, mode=mode)
-    if normal_map is not None:
-        shading = dataclasses.replace(shading, normal_map=normal_map)
+    transparent = None if background is None else background == "transparent"
+    width, height = size if size is not None else (None, None)
+    # One replace per table: each validates its fields once, on the values they end up with.
+    render = dataclasses.replace(render, **_given(
+        samples=samples, msaa=msaa, filter=filter, max_anisotropy=max_anisotropy,
+        specular_aa=specular_aa, lod_bias=lod_bias, compat=compat, background=background,
+        transparent=transparent, width=width, height=height))
+    shading = dataclasses.replace(shading, **_given(mode=mode, normal_map=normal_map))
+    camera = dataclasses.replace(camera, **_given(
+        frame=True if elevation is not None else None, elevation=elevation, orbit=orbit))
     if rotate is not None:
         vehicle = dataclasses.replace(vehicle, rotate=rotate)
     if textures:
@@ -659,11 +654,5 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
             vehicle, textures=dataclasses.replace(vehicle.textures, **textures),
             parts=tuple(dataclasses.replace(part, textures=dataclasses.replace(
                 part.textures, **dict.fromkeys(textures))) for part in vehicle.parts))
-    if size is not None:
-        render = dataclasses.replace(render, width=size[0], height=size[1])
-    if elevation is not None:
-        camera = dataclasses.replace(camera, frame=True, elevation=elevation)
-    if orbit is not None:
-        camera = dataclasses.replace(camera, orbit=orbit)
     return dataclasses.replace(scene, shading=shading, vehicle=vehicle, render=render,
                                camera=camera)
