@@ -521,21 +521,21 @@ def _interpolate(y, attributes, textures, options, fragments, count):
             h = _at(handedness, s, 0, dx, dy, inv_w)
             fragments.handedness[i] = -1.0 if h < 0.0 else 1.0
     if options.needs_world:
-        world = attributes.world
-        for i in range(count):
-            px, py, pz = _at3(world, fragments.triangle[i], fragments.dx[i], fragments.dy[i],
-                              fragments.inv_w[i])
-            fragments.world[0, i] = px
-            fragments.world[1, i] = py
-            fragments.world[2, i] = pz
+        _interpolate3(attributes.world, fragments, fragments.world, count)
     if options.vertex_colors:
-        color = attributes.color
-        for i in range(count):
-            r, g, b = _at3(color, fragments.triangle[i], fragments.dx[i], fragments.dy[i],
-                           fragments.inv_w[i])
-            fragments.tint[0, i] = r
-            fragments.tint[1, i] = g
-            fragments.tint[2, i] = b
+        _interpolate3(attributes.color, fragments, fragments.tint, count)
+
+
+@helper(nogil=True, _nrt=False)
+def _interpolate3(plane, fragments, out, count):
+    """A 3-component attribute's planes (S, 3, 4) at each fragment into out (3, RUN), as is
+    (no normalization): the world position, the vertex colour."""
+    for i in range(count):
+        x, y, z = _at3(plane, fragments.triangle[i], fragments.dx[i], fragments.dy[i],
+                       fragments.inv_w[i])
+        out[0, i] = x
+        out[1, i] = y
+        out[2, i] = z
 
 
 @helper(nogil=True, _nrt=False)
