@@ -27,13 +27,15 @@ def unwelded(mesh: Mesh) -> Mesh:
     """The mesh with three vertices of its own per triangle (positions, uvs and normals copied
     from the corners it had): the tangents computed on it are each triangle's own. Triangle
     order, and so every triangle id, stays; the positions are the same numbers, so coverage and
-    depth are the same too."""
+    depth are the same too. A model file's own tangents are dropped (the course computed every
+    tangent per face), its vertex colours copied like the rest."""
     corners = mesh.triangles.reshape(-1)
     triangles = np.arange(corners.size, dtype=np.int32).reshape(-1, 3)
+    colors = None if mesh.colors is None else np.ascontiguousarray(mesh.colors[corners])
     return dataclasses.replace(mesh, positions=np.ascontiguousarray(mesh.positions[corners]),
                                uvs=np.ascontiguousarray(mesh.uvs[corners]),
                                normals=np.ascontiguousarray(mesh.normals[corners]),
-                               triangles=triangles)
+                               triangles=triangles, tangents=None, colors=colors)
 
 
 def without_handedness(handedness: np.ndarray) -> np.ndarray:

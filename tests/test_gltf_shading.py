@@ -216,3 +216,20 @@ def test_vertex_colours_agree_with_the_reference(colored, model, mode):
     REFERENCE.check(reference_frame(scene, mesh), ours)
     plain = reference_frame(scene, load_obj_reference(folder / "colored.obj"))
     assert (plain != ours).any(axis=2).sum() > 2000  # the colours are in the picture
+
+
+def test_the_course_compat_draws_a_gltf_with_its_own_per_face_tangents(boxes):
+    """--compat course computes every tangent per face, as the course did: a file's TANGENT
+    and vertex colours follow the unwelded mesh (the file's tangents dropped), so the .glb
+    draws as its OBJ does."""
+    folder, _ = boxes
+
+    def course(scene):
+        return dataclasses.replace(scene, render=dataclasses.replace(scene.render,
+                                                                     compat="course"))
+
+    ours = Renderer(course(scene_of(folder, "normal_mapped.glb", "observed-area",
+                                    "front"))).render(0.0)
+    obj = Renderer(course(scene_of(folder, "normal_mapped.obj", "observed-area", "front",
+                                   "normal_mapped_y_down.png"))).render(0.0)
+    np.testing.assert_array_equal(ours, obj)
