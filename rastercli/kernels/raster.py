@@ -62,7 +62,7 @@ def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_
 
 
 @helper(_nrt=False)
-def _corner_uvs(alpha_test, screen, s, corner_uv):
+def corner_uvs(alpha_test, screen, s, corner_uv):
     """The uv of screen triangle s's three corners into corner_uv (3, 2): its mesh triangle's
     vertices', or for a clipped piece their blend by its clip weights."""
     f = screen.mesh_triangle[s]
@@ -79,11 +79,10 @@ def _corner_uvs(alpha_test, screen, s, corner_uv):
 
 
 @helper(_nrt=False)
-def _alpha_passes(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
-    """Whether the sample with edge values f0, f1, f2 (corner k's barycentric times the area)
-    passes its material's alpha test; q_k is 1/w of corner k. A call, not inlined: it runs
-    for masked triangles only, and inlined twice (one and several samples per pixel) it cost
-    the raster stage 2.3 s more compile time on every cold start."""
+def alpha_at(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
+    """The alpha of the material at the sample with edge values f0, f1, f2 (corner k's
+    barycentric times the area), q_k being 1/w of corner k: its alpha map's nearest texel at
+    the sample's perspective-correct uv, or its constant."""
     w0 = f0 * q0
     w1 = f1 * q1
     w2 = f2 * q2
@@ -92,11 +91,18 @@ def _alpha_passes(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
     v = (w0 * corner_uv[0, 1] + w1 * corner_uv[1, 1] + w2 * corner_uv[2, 1]) / total
     width = alpha_test.maps[material, 1]
     if width == 0:
-        alpha = alpha_test.constants[material]
-    else:
-        t = alpha_test.maps[material, 0] + nearest_texel(width, alpha_test.maps[material, 2], u, v)
-        alpha = alpha_test.texels[t] / 255.0
-    return alpha >= alpha_test.cutoff[material]
+        return alpha_test.constants[material]
+    t = alpha_test.maps[material, 0] + nearest_texel(width, alpha_test.maps[material, 2], u, v)
+    return alpha_test.texels[t] / 255.0
+
+
+@helper(_nrt=False)
+def _alpha_passes(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
+    """Whether the sample passes its material's alpha test (alpha_at). A call, not inlined:
+    it runs for masked triangles only, and inlined twice (one and several samples per pixel)
+    it would add seconds to the raster stage's compile on every cold start."""
+    return (alpha_at(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2)
+            >= alpha_test.cutoff[material])
 
 
 @helper(nogil=True)
@@ -135,7 +141,7 @@ def _rasterize_band(band, band_start, band_triangles, screen, band_rows, sample_
             material = alpha_test.triangle_materials[screen.mesh_triangle[s]]
             tested = alpha_test.cutoff[material] >= 0.0
             if tested:
-                _corner_uvs(alpha_test, screen, s, corner_uv)
+                corner_uvs(alpha_test, screen, s, corner_uv)
         q0, q1, q2 = zw[s, 1, 0], zw[s, 1, 1], zw[s, 1, 2]
         x0, x1 = screen.x0[s], screen.x1[s]
         y_first = max(screen.y0[s], row0)
