@@ -430,9 +430,6 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
     by_source: dict[str, set[str]] = {}
     for material, (index, _) in zip(materials, geometry.slots):
         found = by_source.setdefault(geometry.parts[index].source, set())
-        if material.alpha_mode == "BLEND":
-            found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
-                      is not None else "MTL d/map_d transparency")
         if material.emissive is not None:
             found.add("emissive")
         if isinstance(material.exponent, np.ndarray) and material.gloss is not None:

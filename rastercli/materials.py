@@ -15,8 +15,8 @@ so that the exponent is shading.shininess. Without a normal map a material is sh
 interpolated normal.
 
 A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
-four maps (see `Material`); the Renderer applies doubleSided and MASK, not the others yet, and
-the readers say so.
+four maps (see `Material`); the Renderer applies doubleSided, MASK and BLEND, not the others
+yet, and the readers say so.
 """
 
 from __future__ import annotations
@@ -40,8 +40,8 @@ class Material:
     Beyond the maps (render spec, "glTF 2.0, STL and PLY, as read"), applied by the Renderer:
       - double_sided: no culling, the normal flipped on back faces;
       - alpha_mode "OPAQUE", "MASK" or "BLEND", with `alpha` (an (h, w) uint8 image, row 0 at the
-        top, /255, or a float constant; None: 1) and alpha_cutoff for MASK (BLEND is drawn
-        opaque yet);
+        top, /255, or a float constant; None: 1) and alpha_cutoff for MASK (BLEND: laid over
+        the opaque triangles, kernels.blend);
     and, not applied by the shading stage yet:
       - emissive: an (h, w, 3) uint8 image (/255, times emissive_scale) or an (r, g, b)
         constant, added before MaxToOne in combined mode;

@@ -20,6 +20,8 @@ from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
 from rastercli.framing import orbiting_camera
+from rastercli.kernels.blend import SampleColors, accumulate_colors, composite, new_layer, \
+    opaque_layer, peel, start_colors
 from rastercli.kernels.raster import AlphaTest, rasterize
 from rastercli.kernels.setup import bin_triangles, plan_setup, setup_chunks
 from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
@@ -144,9 +146,11 @@ def _available_memory() -> int | None:
 
 
 def alpha_test_of(materials: list[Material], triangles: np.ndarray,
-                  triangle_materials: np.ndarray, uv: np.ndarray) -> AlphaTest:
+                  triangle_materials: np.ndarray, uv: np.ndarray,
+                  alpha_mode: str = "MASK") -> AlphaTest:
     """The raster stage's AlphaTest: a cutoff and an alpha map (or constant) per MASK
-    material, -1 for the others; inactive when no material is MASK."""
+    material, -1 for the others; inactive when no material is MASK. With alpha_mode "BLEND",
+    the alphas of the BLEND materials instead (cutoff 0), which kernels.blend reads."""
     count = max(1, len(materials))
     cutoff = np.full(count, -1.0)
     maps = np.zeros((count, 3), np.int64)
@@ -154,9 +158,9 @@ def alpha_test_of(materials: list[Material], triangles: np.ndarray,
     images = []
     offset = 0
     for index, material in enumerate(materials):
-        if material.alpha_mode != "MASK":
+        if material.alpha_mode != alpha_mode:
             continue
-        cutoff[index] = material.alpha_cutoff
+        cutoff[index] = material.alpha_cutoff if alpha_mode == "MASK" else 0.0
         alpha = material.alpha
         if isinstance(alpha, np.ndarray):
             maps[index] = (offset, alpha.shape[1], alpha.shape[0])
@@ -324,6 +328,23 @@ class Renderer:
             double_sided=self._double_sided)
         self._alpha_test = alpha_test_of(material_list, self.mesh.triangles,
                                          read_only(materials), read_only(uv))
+        # BLEND materials (render spec, "glTF 2.0, STL and PLY, as read"): their triangles are
+        # left out of the opaque pass and composited after it (kernels.blend); in depth mode,
+        # which has no colour to composite, they are drawn as opaque.
+        blended = np.array([material.alpha_mode == "BLEND" for material in material_list],
+                           np.bool_)
+        self._blended = None
+        if blended.any() and self.mode != kernels.MODE_DEPTH:
+            self._blended = read_only(blended[materials])
+            self._blend_alpha = alpha_test_of(material_list, self.mesh.triangles,
+                                              read_only(materials), read_only(uv),
+                                              alpha_mode="BLEND")
+            samples_per_pixel = (self._screen_height, self._screen_width, msaa)
+            self._layers = (new_layer(*samples_per_pixel), new_layer(*samples_per_pixel))
+            self._sample_colors = SampleColors(
+                color=np.empty((msaa, self._screen_height, self._screen_width, 3)),
+                coverage=np.empty((msaa, self._screen_height, self._screen_width)))
+            self._shaded = np.empty((self._screen_height, self._screen_width, 3))
 
     def render(self, t: float = 0.0) -> np.ndarray:
         """The frame at time t seconds: a new (height, width, 3) uint8 array, or (height, width,
@@ -418,7 +439,7 @@ class Renderer:
         # The course's truncation rounds the float colour its own way (compat.truncated).
         truncate = compat.TRUNCATE in self._differences and self.mode != kernels.MODE_DEPTH
         float_color = truncate or (float_color and self.mode != kernels.MODE_DEPTH)
-        accumulated = samples > 1 or float_color
+        accumulated = samples > 1 or float_color or self._blended is not None
         accumulator = np.zeros((self.height, self.width, channels) if accumulated
                                else (0, 0, channels))
         coverage = _NO_COVERAGE
@@ -426,6 +447,10 @@ class Renderer:
         triangles_in = mesh.triangles
         if compat.NEAR_CULL in self._differences:
             triangles_in = read_only(compat.culled_at_near_plane(mesh.triangles, self._outcodes))
+        blended_in = None
+        if self._blended is not None:  # each pass draws its own triangles, the others a point
+            blended_in = _collapsed(triangles_in, ~self._blended)
+            triangles_in = _collapsed(triangles_in, self._blended)
         for offset_x, offset_y in offsets:
             before = clock()
             screen, band_start, band_triangles = self._setup(triangles_in, offset_x, offset_y,
@@ -440,8 +465,12 @@ class Renderer:
                 self._alpha_test),
                 band_shares)
             after_raster = clock()
-            self._shade(band_shares, screen, visible, lighting, image, accumulator, z_range,
-                        self._options._replace(accumulate=accumulated))
+            if blended_in is None:
+                self._shade(band_shares, screen, visible, lighting, image, accumulator,
+                            z_range, self._options._replace(accumulate=accumulated))
+            else:
+                self._shade_blended(band_shares, screen, visible, blended_in, offset_x,
+                                    offset_y, threads, lighting, image, accumulator)
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
@@ -476,7 +505,7 @@ class Renderer:
         covered = accumulator[..., 3:]
         color = accumulator[..., :3] * np.where(covered > 0.0, 1.0 / np.maximum(covered, 1.0),
                                                 0.0)
-        if samples > 1:
+        if samples > 1 or self._blended is not None:  # composited: alpha is accumulated
             alpha = covered / samples
         else:
             alpha = (self._triangle_ids >= 0).mean(axis=-1, keepdims=True)
@@ -535,6 +564,67 @@ class Renderer:
         run_parts(lambda bands: shade(bands, self._triangle_ids, attributes, self._textures,
                                       lighting, options, image, accumulator),
                   shares)
+
+    def _shade_blended(self, band_shares, screen, visible, blended_in, offset_x, offset_y,
+                       threads, lighting, image, accumulator) -> None:
+        """Shade one pass with blended triangles (kernels.blend): the opaque colour of every
+        sample, then the blended triangles (blended_in, the others a point) set up, peeled in
+        layers and composited far to near, and each pixel's samples into the accumulator."""
+        colors = self._sample_colors
+        shaded = self._shaded
+        transparent = self._transparent
+        rows = [np.array(part, np.int64) for part in contiguous(self._screen_height, threads)]
+        # One multisample at a time, each alone: a fragment is shaded at the pixel centre
+        # whatever sample it covers, so this is the colour multisampling gives that sample.
+        alone = self._options._replace(accumulate=True, grid_shift=0, transparent=False)
+
+        def shade_samples(triangle_ids, attributes, spans, then) -> None:
+            shares = [Bands(order=share, rows=BAND_ROWS, spans=spans) for share in band_shares]
+            for j in range(triangle_ids.shape[2]):
+                sample_ids = (triangle_ids if triangle_ids.shape[2] == 1
+                              else np.ascontiguousarray(triangle_ids[:, :, j:j + 1]))
+                shaded.fill(0.0)
+                run_parts(lambda bands: shade(bands, sample_ids, attributes, self._textures,
+                                              lighting, alone, image, shaded), shares)
+                run_parts(lambda part: then(j, part), rows)
+
+        attributes = self._attributes(len(screen.areas))
+        setup_attributes(visible, screen, self._world_mesh, alone, attributes)
+        shade_samples(self._triangle_ids, attributes, self._band_spans,
+                      lambda j, part: start_colors(j, self._triangle_ids, shaded, transparent,
+                                                   part, colors))
+        blend_screen, band_start, band_triangles = self._setup(blended_in, offset_x, offset_y,
+                                                               threads)
+        attributes = self._attributes(len(blend_screen.areas))
+        spans = np.empty((self._bands, 2), np.int64)
+        behind, layer = opaque_layer(self._depth), self._layers[0]
+        spare = self._layers[1]
+        while True:
+            visible = np.zeros(len(blend_screen.areas), np.uint8)
+            covered = [0] * len(band_shares)
+
+            def peel_share(index: int) -> None:
+                covered[index] = peel(band_shares[index], band_start, band_triangles,
+                                      blend_screen, BAND_ROWS, self._msaa_offsets, behind,
+                                      layer, self._blend_alpha, visible, spans)
+
+            run_parts(peel_share, range(len(band_shares)))
+            if sum(covered) == 0:
+                break
+            setup_attributes(visible, blend_screen, self._world_mesh, alone, attributes)
+            shade_samples(layer.triangle_ids, attributes, spans,
+                          lambda j, part: composite(j, layer, shaded, part, colors))
+            behind, layer, spare = layer, spare, layer
+        out_rows = [np.array(part, np.int64) for part in contiguous(self.height, threads)]
+        run_parts(lambda part: accumulate_colors(colors, self._grid, transparent, part,
+                                                 accumulator), out_rows)
+
+
+def _collapsed(triangles: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """triangles (M, 3) int32 with those in mask made a point at their first corner: setup
+    rejects them, and the others keep their index."""
+    return read_only(np.where(mask[:, None], triangles[:, :1], triangles).astype(np.int32))
+
 
 def render(scene: Scene, t: float = 0.0) -> np.ndarray:
     """Render one frame of a scene (builds a Renderer; use Renderer for many frames)."""

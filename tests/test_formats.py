@@ -139,7 +139,7 @@ def test_alpha_double_sided_and_emissive_are_carried(run, tmp_path, formats):
     result = run("render", tmp_path / "alpha.gltf", *SIZE)
     assert result.exit_code == 0
     assert result.stderr.count("not applied yet") == 1
-    assert "alpha.gltf: not applied yet, drawn opaque: alphaMode BLEND, emissive\n" \
+    assert "alpha.gltf: not applied yet, drawn opaque: emissive\n" \
         in result.stderr
 
 
