@@ -726,7 +726,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
                              mesh=None, max_anisotropy=16, specular_aa="none",
-                             lod_bias=0.0, double_sided=None, alpha_test=None) -> dict:
+                             lod_bias=0.0, double_sided=None, alpha_test=None,
+                             blend=()) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -743,7 +744,11 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     back is seen the shading normal (after the normal map) points the other way.
     ``alpha_test``: (mask (M,) bool, alpha (h, w) float64 in [0, 1] or a float, cutoff), or
     None: a sample of a masked triangle where the alpha (its nearest texel at the sample's
-    perspective-correct uv) is below the cutoff is not covered."""
+    perspective-correct uv) is below the cutoff is not covered.
+    ``blend``: (mask (M,) bool, alpha) pairs, alpha as for ``alpha_test``: those triangles are
+    blended. Each of their fragments in front of the opaque depth of its sample is shaded (at the
+    pixel centre, as any), and a sample's are laid over its opaque colour farthest first (equal
+    depths: the lower triangle index first), c = α·c_t + (1 − α)·c, after MaxToOne."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
     if texture_filter not in ("nearest", "bilinear", "trilinear", "anisotropic"):
@@ -826,6 +831,10 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     prim_geom: list = []  # (X0, X1, X2, Y0, Y1, Y2, area) snapped, clockwise, per primitive
     prim_z: list = []  # the three z/w
     prim_flip: list = []  # a double-sided triangle seen from the back
+    blended_alpha = {}  # triangle index → the alpha of its blend pair
+    for mask, alpha in blend:
+        blended_alpha.update(dict.fromkeys(np.flatnonzero(mask).tolist(), alpha))
+    fragments: list = []  # blended: (sample, row, column, z, primitive, triangle, alpha) arrays
     extra_rows: list = []  # table rows made by clipping
 
     def row_of(r):
@@ -861,6 +870,17 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                     continue
             z = l0 * Z[0] + l1 * Z[1] + l2 * Z[2]
             box = (slice(bj0, bj1 + 1), slice(bi0, bi1 + 1))
+            if tri_index in blended_alpha:  # every fragment kept, none writes depth
+                keep = inside & (z <= 1.0)
+                if keep.any():
+                    rows_k, cols_k = np.nonzero(keep)
+                    alpha = _alpha_at(blended_alpha[tri_index], [row_of(r) for r in rows_idx],
+                                      (l0, l1, l2))
+                    fragments.append((np.full(len(rows_k), s_index), rows_k + bj0, cols_k + bi0,
+                                      z[keep], np.full(len(rows_k), pid),
+                                      np.full(len(rows_k), tri_index), alpha[keep]))
+                    won = True
+                continue
             win = inside & (z <= 1.0) & (z < depth[s_index][box])
             if not win.any():
                 continue
@@ -928,6 +948,15 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
         sample_final[covered] = np.clip(final, 0.0, 1.0)[inverse]
+    if fragments:
+        _composite(sample_final, depth, [np.concatenate(f) for f in zip(*fragments)], table,
+                   prim_rows, prim_geom, prim_z, prim_tri, prim_flip, face_normals, width,
+                   dict(shade_mode=shade_mode, camera_position=camera_position,
+                        light_direction=light_direction, light_intensity=light_intensity,
+                        normal_map=normal_map, shininess=shininess, ambient=ambient,
+                        diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
+                        texture_filter=texture_filter, max_anisotropy=max_anisotropy,
+                        specular_aa=specular_aa, lod_bias=lod_bias))
     image = _to_bytes(sample_final.mean(axis=0))
     first = prim_img[0]
     tri_img = np.full((height, width), -1, dtype=np.int64)
@@ -936,6 +965,45 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     return {"image": image, "color": sample_color.mean(axis=0), "depth": depth[0],
             "primitive": first, "triangle": tri_img,
             "samples_covered": covered.sum(axis=0).astype(np.int64)}
+
+
+def _composite(sample_final, depth, fragments, table, prim_rows, prim_geom, prim_z, prim_tri,
+               prim_flip, face_normals, width, shading):
+    """Lay the blended fragments over sample_final (samples, H, W, 3) in place: those in front of
+    their sample's opaque depth, shaded at their pixel centre, farthest first per sample."""
+    sample, row, col, z, pid, tri, alpha = fragments
+    front = z < depth[sample, row, col]
+    sample, row, col, z, pid, tri, alpha = (a[front] for a in (sample, row, col, z, pid, tri,
+                                                              alpha))
+    if not len(z):
+        return
+    n_prims = len(prim_rows)
+    keys = (row * width + col) * n_prims + pid
+    unique, inverse = np.unique(keys, return_inverse=True)
+    upid = unique % n_prims
+    pixel = unique // n_prims
+    lam, grads = _centre_barycentrics(np.array(prim_geom, dtype=np.int64)[upid], pixel % width,
+                                      pixel // width)
+    zc = np.einsum("pk,pk->p", lam, np.array(prim_z, dtype=np.float64)[upid])
+    prim_tri_arr = np.array(prim_tri, dtype=np.int64)
+    shade_mode = shading.pop("shade_mode")
+    shaded = _shade(shade_mode, table, np.array(prim_rows, dtype=np.int64)[upid], lam, grads, zc,
+                    face_normals[prim_tri_arr[upid]], flip=np.array(prim_flip, dtype=bool)[upid],
+                    **shading)
+    peak = shaded.max(axis=1, keepdims=True)
+    final = np.clip(np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded),
+                    0.0, 1.0)[inverse]
+    # Per sample, farthest first, equal depths in triangle order: sort, then lay them rank by rank.
+    order = np.lexsort((tri, -z, col, row, sample))
+    sample, row, col, alpha, final = sample[order], row[order], col[order], alpha[order], final[order]
+    place = (sample * depth.shape[1] + row) * depth.shape[2] + col
+    start = np.r_[True, place[1:] != place[:-1]]
+    group = np.cumsum(start) - 1
+    rank = np.arange(len(place)) - np.flatnonzero(start)[group]
+    for r in range(rank.max() + 1):
+        at = rank == r
+        s, y, x, a = sample[at], row[at], col[at], alpha[at][:, None]
+        sample_final[s, y, x] = a * final[at] + (1.0 - a) * sample_final[s, y, x]
 
 
 # Multisample positions in 1/16 pixel from the pixel centre, y down: the standard patterns of
