@@ -65,7 +65,7 @@ def reference_mesh(folder, formats):
     return mesh
 
 
-def reference_frame(scene, mesh, double_sided=None, alpha_test=None):
+def reference_frame(scene, mesh, double_sided=None, alpha_test=None, blend=()):
     c, s = scene.camera, scene
     return render_reference_buffers(
         None, mesh=mesh, width=s.render.width, height=s.render.height, camera_position=c.position,
@@ -74,7 +74,7 @@ def reference_frame(scene, mesh, double_sided=None, alpha_test=None):
         light_direction=s.light.direction, light_intensity=s.light.intensity,
         mode=s.shading.mode, normal_map=True, shininess=s.shading.shininess,
         ambient=s.shading.ambient, background=s.render.background, double_sided=double_sided,
-        alpha_test=alpha_test, msaa=s.render.msaa,
+        alpha_test=alpha_test, blend=blend, msaa=s.render.msaa,
         **{kind: getattr(s.vehicle.textures, kind)
            for kind in ("diffuse", "normal", "specular", "gloss")})["image"]
 
@@ -233,3 +233,87 @@ def test_the_course_compat_draws_a_gltf_with_its_own_per_face_tangents(boxes):
     obj = Renderer(course(scene_of(folder, "normal_mapped.obj", "observed-area", "front",
                                    "normal_mapped_y_down.png"))).render(0.0)
     np.testing.assert_array_equal(ours, obj)
+
+
+@pytest.fixture(scope="module")
+def blended(boxes):
+    folder, formats = boxes
+    formats.write_blend(folder)
+    return folder
+
+
+def blend_scene(folder, mesh, mode, **render):
+    scene = scene_of(folder, mesh, mode, "masked", target=(0.1, 0.1, 0.0))
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render, **render))
+
+
+@pytest.mark.parametrize("msaa", [1, 4])
+def test_blend_agrees_with_the_reference(blended, msaa):
+    """BLEND: the glass box (alpha 0.5) and the lace box behind it (the texture's alpha) are
+    laid over the opaque box and the background, farthest first, per sample."""
+    ours = Renderer(blend_scene(blended, "blend.glb", "observed-area", msaa=msaa)).render(0.0)
+    mesh = load_obj_reference(blended / "blend.obj")
+    index = np.arange(len(mesh["triangles"]))
+    alpha = np.asarray(Image.open(blended / "blend_alpha.png"), np.float64) / 255.0
+    reference = reference_frame(blend_scene(blended, "blend.obj", "observed-area", msaa=msaa),
+                                mesh, blend=[(index < 12, 0.5), ((index >= 12) & (index < 24),
+                                                                 alpha)])
+    REFERENCE.check(reference, ours)
+    opaque = reference_frame(blend_scene(blended, "blend.obj", "observed-area", msaa=msaa), mesh)
+    assert (opaque != ours).any(axis=2).sum() > 10000  # the blending is in the picture
+
+
+@pytest.mark.parametrize("render", [{}, {"msaa": 4}, {"samples": 4}, {"samples": 16}])
+def test_mtl_opacity_draws_as_the_gltf_blend(blended, render):
+    """MTL d 0.5 and map_d are the glTF's BLEND alphas: the same pixels in diffuse mode, where
+    the two files' materials agree, with multisampling and supersampling too."""
+    ours = Renderer(blend_scene(blended, "blend.glb", "diffuse", **render)).render(0.0)
+    obj = Renderer(blend_scene(blended, "blend.obj", "diffuse", **render)).render(0.0)
+    np.testing.assert_array_equal(ours, obj)
+
+
+def test_blended_triangles_at_one_depth_are_laid_in_mesh_order(tmp_path):
+    """Two coplanar quads of alpha 0.5: the later one in the file is laid last, over the other,
+    c = ½·c₂ + ½·(½·c₁ + ½·background), to floating-point rounding; swapped, the other way."""
+    quad = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]])
+    kd = {"red": (0.9, 0.1, 0.1), "blue": (0.1, 0.2, 0.9)}
+
+    def frame(names, alpha):
+        lines = ["mtllib quads.mtl"] + [f"v {x} {y} {z}" for x, y, z in quad] + ["vn 0 0 1"]
+        for name in names:
+            lines += [f"usemtl {name}", "f 1//1 2//1 3//1", "f 1//1 3//1 4//1"]
+        (tmp_path / "quads.obj").write_text("\n".join(lines) + "\n")
+        (tmp_path / "quads.mtl").write_text("".join(
+            f"newmtl {name}\nKd {' '.join(map(str, c))}\nd {alpha}\n" for name, c in kd.items()))
+        (tmp_path / "quads.toml").write_text(
+            '[render]\nwidth = 32\nheight = 32\nbackground = [0.3, 0.6, 0.1]\ncull = "none"\n'
+            '[camera]\nposition = [0.0, 0.0, -3.0]\ntarget = [0.0, 0.0, 0.0]\nfov = 20.0\n'
+            '[light]\ndirection = [0.0, 0.0, 1.0]\n'
+            '[vehicle]\nmesh = "quads.obj"\nposition = [0.0, 0.0, 0.0]\nrotate = false\n'
+            '[shading]\nmode = "diffuse"\nnormal_map = false\n')
+        return Renderer(load_scene(tmp_path / "quads.toml")).render_frame(0.0, float_color=True)
+
+    red = frame(["red"], 1.0).color[16, 16]
+    blue = frame(["blue"], 1.0).color[16, 16]
+    background = np.array([0.3, 0.6, 0.1])
+    blue_on_top = frame(["red", "blue"], 0.5)
+    red_on_top = frame(["blue", "red"], 0.5)
+    np.testing.assert_allclose(blue_on_top.color[16, 16],
+                               0.5 * blue + 0.5 * (0.5 * red + 0.5 * background), atol=1e-12)
+    np.testing.assert_allclose(red_on_top.color[16, 16],
+                               0.5 * red + 0.5 * (0.5 * blue + 0.5 * background), atol=1e-12)
+    assert (blue_on_top.image[16, 16] != red_on_top.image[16, 16]).any()
+    # The whole quad is covered, each pixel the same colour as its centre's.
+    assert (blue_on_top.image == blue_on_top.image[16, 16]).all(axis=2).sum() > 400
+
+
+def test_a_transparent_background_accumulates_the_alpha(blended):
+    """With a transparent background a blended triangle over nothing gives its alpha, and its
+    colour straight (not premultiplied); over the opaque box, alpha 1."""
+    scene = blend_scene(blended, "blend.glb", "observed-area", transparent=True)
+    frame = Renderer(scene).render_frame(0.0)
+    glass = frame.image[frame.triangle_ids < 0]
+    glass = glass[glass[:, 3] > 0]
+    assert len(glass) > 2000
+    assert (glass[:, 3] == 128).sum() > 1000  # the glass alone: 0.5
+    assert (frame.image[frame.triangle_ids >= 0][:, 3] == 255).all()

@@ -608,6 +608,40 @@ def write_stl_ply(folder: Path) -> dict[str, Path]:
     return paths
 
 
+def write_blend(folder: Path) -> Path:
+    """Two BLEND boxes in front of an opaque one, not metallic: "glass", alpha 0.5 from its
+    baseColorFactor, and behind it "lace", its alpha from its base colour texture (an 8 × 8
+    checker), overlapping the glass in part. Beside it blend.obj, the same boxes with MTL
+    `d 0.5` and `map_d blend_alpha.png` (the texture's alpha), blend_rgb.png its colours."""
+    b = Builder()
+    p, n, uv, t = box((0.4, 0.4, 0.4))
+    pixels = checker(8, seed=8, alpha=True)
+    texture = b.image(pixels, "buffer", folder, "")
+    glass = b.material(name="glass", alphaMode="BLEND", pbrMetallicRoughness={
+        "baseColorFactor": [0.9, 0.3, 0.2, 0.5], "metallicFactor": 0.0})
+    lace = b.material(name="lace", alphaMode="BLEND", pbrMetallicRoughness={
+        "baseColorTexture": {"index": texture}, "metallicFactor": 0.0})
+    solid = b.material(name="solid", pbrMetallicRoughness={
+        "baseColorFactor": [0.2, 0.5, 0.9, 1.0], "metallicFactor": 0.0})
+    attributes = {"POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+                  "TEXCOORD_0": b.accessor(uv)}
+    indices = b.accessor(t.reshape(-1), USHORT)
+    placed = (((0.0, 0.0, 0.0), glass, "glass"), ((0.35, 0.25, -0.6), lace, "lace"),
+              ((0.1, 0.1, -1.5), solid, "solid"))
+    for offset, material, _ in placed:
+        b.node(translation=list(offset), mesh=b.mesh([{
+            "attributes": attributes, "indices": indices, "material": material}]))
+    (folder / "blend_rgb.png").write_bytes(png_bytes(pixels[:, :, :3]))
+    (folder / "blend_alpha.png").write_bytes(png_bytes(pixels[:, :, 3]))
+    write_obj(folder / "blend.obj", [(p + offset, n, uv, t, name) for offset, _, name in placed],
+              {"glass": (0.9, 0.3, 0.2), "lace": (1.0, 1.0, 1.0), "solid": (0.2, 0.5, 0.9)},
+              {"lace": "blend_rgb.png"})
+    mtl = folder / "blend.mtl"
+    mtl.write_text(mtl.read_text().replace("newmtl lace",
+                                           "d 0.5\nnewmtl lace\nmap_d blend_alpha.png"))
+    return b.write(folder / "blend.glb")
+
+
 def write_all(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     write_hierarchy(folder)
@@ -621,6 +655,7 @@ def write_all(folder: Path) -> None:
     write_double_sided(folder)
     write_mask(folder)
     write_colored(folder)
+    write_blend(folder)
     write_stl_ply(folder)
 
 
