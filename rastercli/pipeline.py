@@ -146,7 +146,7 @@ def _available_memory() -> int | None:
 
 
 def alpha_test_of(materials: list[Material], triangles: np.ndarray,
-                  triangle_materials: np.ndarray, uv: np.ndarray,
+                  triangle_materials: np.ndarray, vertex: np.ndarray,
                   alpha_mode: str = "MASK") -> AlphaTest:
     """The raster stage's AlphaTest: a cutoff and an alpha map (or constant) per MASK
     material, -1 for the others; inactive when no material is MASK. With alpha_mode "BLEND",
@@ -172,7 +172,8 @@ def alpha_test_of(materials: list[Material], triangles: np.ndarray,
     return AlphaTest(active=bool((cutoff >= 0.0).any()), cutoff=read_only(cutoff),
                      maps=read_only(maps), constants=read_only(constants),
                      texels=read_only(np.ascontiguousarray(texels, dtype=np.uint8)),
-                     triangles=triangles, triangle_materials=triangle_materials, uv=uv)
+                     triangles=triangles, triangle_materials=triangle_materials,
+                     vertex=vertex)
 
 
 def check_buffer_memory(width: int, height: int, images: int = 1) -> None:
@@ -326,8 +327,12 @@ class Renderer:
             color=(self.mesh.colors[:, :3].astype(np.float64) if self._vertex_colors
                    else _NO_COLORS),
             double_sided=self._double_sided)
+        # The alpha tests read uv and the vertex colours' alpha (render spec: alpha is base.a).
+        vertex_alpha = (self.mesh.colors[:, 3:4].astype(np.float64)
+                        if self.mesh.colors is not None else np.ones((len(uv), 1)))
+        vertex = read_only(np.concatenate([uv, vertex_alpha], axis=1))
         self._alpha_test = alpha_test_of(material_list, self.mesh.triangles,
-                                         read_only(materials), read_only(uv))
+                                         read_only(materials), vertex)
         # BLEND materials (render spec, "glTF 2.0, STL and PLY, as read"): their triangles are
         # left out of the opaque pass and composited after it (kernels.blend); in depth mode,
         # which has no colour to composite, they are drawn as opaque.
@@ -337,8 +342,7 @@ class Renderer:
         if blended.any() and self.mode != kernels.MODE_DEPTH:
             self._blended = read_only(blended[materials])
             self._blend_alpha = alpha_test_of(material_list, self.mesh.triangles,
-                                              read_only(materials), read_only(uv),
-                                              alpha_mode="BLEND")
+                                              read_only(materials), vertex, alpha_mode="BLEND")
             samples_per_pixel = (self._screen_height, self._screen_width, msaa)
             self._layers = (new_layer(*samples_per_pixel), new_layer(*samples_per_pixel))
             self._sample_colors = SampleColors(

@@ -317,3 +317,35 @@ def test_a_transparent_background_accumulates_the_alpha(blended):
     assert len(glass) > 2000
     assert (glass[:, 3] == 128).sum() > 1000  # the glass alone: 0.5
     assert (frame.image[frame.triangle_ids >= 0][:, 3] == 255).all()
+
+
+@pytest.mark.parametrize("alpha_mode", ["BLEND", "MASK"])
+def test_the_vertex_colours_alpha_is_the_materials_too(boxes, alpha_mode):
+    """alpha is base.a, COLOR_0's alpha included: a box whose vertex colours have alpha 0.4
+    draws as the same box with baseColorFactor alpha 0.4 (BLEND), and is cut away whole below
+    MASK's cutoff 0.5."""
+    folder, formats = boxes
+    p, n, uv, t = formats.box((0.4, 0.4, 0.4))
+
+    def write(name, factor_alpha, vertex_alpha):
+        b = formats.Builder()
+        material = b.material(name="m", alphaMode=alpha_mode, pbrMetallicRoughness={
+            "baseColorFactor": [0.9, 0.3, 0.2, factor_alpha], "metallicFactor": 0.0})
+        colors = np.tile([1.0, 1.0, 1.0, vertex_alpha], (len(p), 1))
+        b.node(mesh=b.mesh([{"attributes": {
+            "POSITION": b.accessor(p), "NORMAL": b.accessor(n), "COLOR_0": b.accessor(colors)},
+            "indices": b.accessor(t.reshape(-1), formats.USHORT), "material": material}]))
+        return b.write(folder / f"{name}-{alpha_mode}.glb").name
+
+    def image(mesh):
+        return Renderer(scene_of(folder, mesh, "diffuse", "colored",
+                                 target=(0.0, 0.0, 0.0))).render_frame(0.0)
+
+    by_vertex = image(write("vertex-alpha", 1.0, 0.4))
+    by_factor = image(write("factor-alpha", 0.4, 1.0))
+    opaque = image(write("opaque-alpha", 1.0, 1.0))
+    if alpha_mode == "BLEND":
+        np.testing.assert_array_equal(by_vertex.image, by_factor.image)
+        assert (by_vertex.image != opaque.image).any(axis=2).sum() > 5000
+    else:
+        assert (by_vertex.triangle_ids >= 0).sum() == 0 < (opaque.triangle_ids >= 0).sum()

@@ -68,7 +68,7 @@ def peel(band_order, band_start, band_triangles, screen, band_rows, sample_offse
     sample_offsets (K, 2) int64: sub-pixel offsets from the pixel centre; alpha_source:
     kernels.raster.AlphaTest, read for its alpha maps and constants (its cutoffs are not used).
     """
-    corner_uv = np.empty((3, 2))
+    corner_uv = np.empty((3, 3))
     covered = 0
     for k in range(band_order.shape[0]):
         covered += _peel_band(band_order[k], band_start, band_triangles, screen, band_rows,

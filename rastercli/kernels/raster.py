@@ -21,7 +21,8 @@ from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import helper
 from rastercli.kernels.texture import nearest_texel
 
-# What the alpha test reads: the MASK materials' cutoffs and alpha maps, and the mesh's uvs.
+# What the alpha test reads: the MASK materials' cutoffs and alpha maps, and the mesh's uvs and
+# vertex alphas (alpha is base.a: the material's alpha times the vertex colour's).
 AlphaTest = namedtuple("AlphaTest", [
     "active",  # bool: some material has the test (else none of the rest is read)
     "cutoff",  # (n_materials,) float64: alphaCutoff, or -1 for a material without the test
@@ -30,7 +31,7 @@ AlphaTest = namedtuple("AlphaTest", [
     "texels",  # (T,) uint8: every alpha map, row-major, row 0 at the top
     "triangles",  # (M, 3) int32: the mesh's
     "triangle_materials",  # (M,) int32
-    "uv",  # (N, 2) float64: the mesh's
+    "vertex",  # (N, 3) float64: the mesh's uv and its vertex colours' alpha (1 without them)
 ])
 
 
@@ -54,7 +55,7 @@ def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_
 
     alpha_test: AlphaTest, the coverage test of MASK materials.
     """
-    corner_uv = np.empty((3, 2))
+    corner_uv = np.empty((3, 3))
     for k in range(band_order.shape[0]):
         _rasterize_band(band_order[k], band_start, band_triangles, screen, band_rows,
                         sample_offsets, depth, triangle_ids, coverage, visible, band_spans,
@@ -63,18 +64,19 @@ def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_
 
 @helper(_nrt=False)
 def corner_uvs(alpha_test, screen, s, corner_uv):
-    """The uv of screen triangle s's three corners into corner_uv (3, 2): its mesh triangle's
-    vertices', or for a clipped piece their blend by its clip weights."""
+    """The uv and vertex alpha of screen triangle s's three corners into corner_uv (3, 3): its
+    mesh triangle's vertices', or for a clipped piece their blend by its clip weights."""
     f = screen.mesh_triangle[s]
     row = screen.clip_row[s]
+    vertex = alpha_test.vertex
     for k in range(3):
-        for c in range(2):
+        for c in range(3):
             if row < 0:
-                corner_uv[k, c] = alpha_test.uv[alpha_test.triangles[f, k], c]
+                corner_uv[k, c] = vertex[alpha_test.triangles[f, k], c]
             else:
                 value = 0.0
                 for j in range(3):
-                    value += screen.weights[row, k, j] * alpha_test.uv[alpha_test.triangles[f, j], c]
+                    value += screen.weights[row, k, j] * vertex[alpha_test.triangles[f, j], c]
                 corner_uv[k, c] = value
 
 
@@ -82,18 +84,21 @@ def corner_uvs(alpha_test, screen, s, corner_uv):
 def alpha_at(alpha_test, material, corner_uv, q0, q1, q2, f0, f1, f2):
     """The alpha of the material at the sample with edge values f0, f1, f2 (corner k's
     barycentric times the area), q_k being 1/w of corner k: its alpha map's nearest texel at
-    the sample's perspective-correct uv, or its constant."""
+    the sample's perspective-correct uv, or its constant, times the vertex alpha there (taken
+    relative to corner 0's, so that one alpha at all three corners is exactly it)."""
     w0 = f0 * q0
     w1 = f1 * q1
     w2 = f2 * q2
     total = w0 + w1 + w2
     u = (w0 * corner_uv[0, 0] + w1 * corner_uv[1, 0] + w2 * corner_uv[2, 0]) / total
     v = (w0 * corner_uv[0, 1] + w1 * corner_uv[1, 1] + w2 * corner_uv[2, 1]) / total
+    a0 = corner_uv[0, 2]
+    vertex_alpha = a0 + (w1 * (corner_uv[1, 2] - a0) + w2 * (corner_uv[2, 2] - a0)) / total
     width = alpha_test.maps[material, 1]
     if width == 0:
-        return alpha_test.constants[material]
+        return alpha_test.constants[material] * vertex_alpha
     t = alpha_test.maps[material, 0] + nearest_texel(width, alpha_test.maps[material, 2], u, v)
-    return alpha_test.texels[t] / 255.0
+    return alpha_test.texels[t] / 255.0 * vertex_alpha
 
 
 @helper(_nrt=False)
