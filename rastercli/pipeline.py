@@ -234,8 +234,6 @@ class Renderer:
             vehicle_mesh, vehicle_materials = load_vehicle(scene, self.maps)
             mesh = vehicle_mesh if mesh is None else mesh
             materials = vehicle_materials if materials is None else materials
-        sided = np.array([material.double_sided for material in materials], np.bool_)
-        material_list = materials
         if "normal" in self.maps and all(material.normal is None for material in materials):
             self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
         self._differences = compat.DIFFERENCES[scene.render.compat]
@@ -307,13 +305,14 @@ class Renderer:
             accumulate=scene.render.samples > 1, grid_shift=self._grid.bit_length() - 1,
             vertex_colors=self._vertex_colors, transparent=self._transparent,
             background=self._background)
-        materials = getattr(self.mesh, "triangle_materials", None)
-        if materials is None:
-            materials = np.zeros(self.mesh.triangles.shape[0], np.int32)
+        per_triangle = getattr(self.mesh, "triangle_materials", None)
+        if per_triangle is None:
+            per_triangle = np.zeros(self.mesh.triangles.shape[0], np.int32)
         # Per mesh triangle: its material's doubleSided (render spec, "glTF 2.0, STL and PLY, as
         # read").
-        self._double_sided = read_only(sided[materials] if sided.any()
-                                       else np.zeros(len(materials), np.bool_))
+        sided = np.array([material.double_sided for material in materials], np.bool_)
+        self._double_sided = read_only(sided[per_triangle] if sided.any()
+                                       else np.zeros(len(per_triangle), np.bool_))
         # Writable float64 copies of the read-only float32 uv and handedness, for the attribute
         # setup: the planes are float64 either way, and with the world positions' and normals'
         # type they compile _set_planes once instead of twice.
@@ -321,7 +320,7 @@ class Renderer:
                       if self._handedness is not None else _NO_HANDEDNESS)
         uv = self.mesh.uvs.astype(np.float64)
         self._world_mesh = WorldMesh(
-            triangles=self.mesh.triangles, triangle_materials=read_only(materials),
+            triangles=self.mesh.triangles, triangle_materials=read_only(per_triangle),
             world=self._world, normal=self._world_normals, tangent=self._world_tangents,
             handedness=handedness, uv=uv,
             color=(self.mesh.colors[:, :3].astype(np.float64) if self._vertex_colors
@@ -331,18 +330,18 @@ class Renderer:
         vertex_alpha = (self.mesh.colors[:, 3:4].astype(np.float64)
                         if self.mesh.colors is not None else np.ones((len(uv), 1)))
         vertex = read_only(np.concatenate([uv, vertex_alpha], axis=1))
-        self._alpha_test = alpha_test_of(material_list, self.mesh.triangles,
-                                         read_only(materials), vertex)
+        self._alpha_test = alpha_test_of(materials, self.mesh.triangles,
+                                         read_only(per_triangle), vertex)
         # BLEND materials (render spec, "glTF 2.0, STL and PLY, as read"): their triangles are
         # left out of the opaque pass and composited after it (kernels.blend); in depth mode,
         # which has no colour to composite, they are drawn as opaque.
-        blended = np.array([material.alpha_mode == "BLEND" for material in material_list],
+        blended = np.array([material.alpha_mode == "BLEND" for material in materials],
                            np.bool_)
         self._blended = None
         if blended.any() and self.mode != kernels.MODE_DEPTH:
-            self._blended = read_only(blended[materials])
-            self._blend_alpha = alpha_test_of(material_list, self.mesh.triangles,
-                                              read_only(materials), vertex, alpha_mode="BLEND")
+            self._blended = read_only(blended[per_triangle])
+            self._blend_alpha = alpha_test_of(materials, self.mesh.triangles,
+                                              read_only(per_triangle), vertex, alpha_mode="BLEND")
             samples_per_pixel = (self._screen_height, self._screen_width, msaa)
             self._layers = (new_layer(*samples_per_pixel), new_layer(*samples_per_pixel))
             self._sample_colors = SampleColors(
