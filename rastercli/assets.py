@@ -355,7 +355,9 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
             result.append(_embedded_material(scene, index, part, kinds, given, embedded))
             continue
         definition = None
-        if any(kind not in given for kind in kinds) and mesh.material_libraries:
+        # (A .mtl gives no emissive map: only the kinds a scene can name are looked up there.)
+        if any(kind not in given for kind in kinds if kind in TEXTURE_KINDS) \
+                and mesh.material_libraries:
             if index not in libraries:
                 libraries[index] = _libraries(scene, index, part, mesh)
             definition = libraries[index].get(name)
@@ -370,7 +372,7 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
             if values[kind] is None and kind == "diffuse" \
                     and geometry.models[index].colors is not None:
                 values[kind] = (1.0, 1.0, 1.0)  # the vertex colours are the albedo
-            elif values[kind] is None:  # without a normal map: flat
+            elif values[kind] is None:  # without a normal map: flat; emissive: none
                 values[kind] = DEFAULTS.get(kind)
         result.append(Material(name=name, **values, **_mtl_alpha(definition)))
     _say_what_is_not_applied(result, geometry)
@@ -433,8 +435,6 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
         if material.alpha_mode == "BLEND":
             found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
                       is not None else "MTL d/map_d transparency")
-        if material.emissive is not None:
-            found.add("emissive")
         if isinstance(material.exponent, np.ndarray) and material.gloss is not None:
             found.add("per-texel roughness (its median is used)")
         if material.normal_scale != 1.0 and material.normal is not None:

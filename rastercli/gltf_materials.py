@@ -178,16 +178,18 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
         normal[:, :, 1] = 255 - normal[:, :, 1]
         normal_scale = float(infos["normalTexture"].get("scale", 1.0))
 
+    # The texture as stored and factor · strength apart: a strength above 1 would make the
+    # 8-bit rounding of a baked product visible.
     emissive_factor = np.asarray(material.get("emissiveFactor", (0.0, 0.0, 0.0)), dtype=float)
     strength = float(material.get("extensions", {}).get("KHR_materials_emissive_strength", {})
                      .get("emissiveStrength", 1.0))
     emissive: np.ndarray | tuple[float, float, float] | None = None
-    if emissive_factor.any():
+    emissive_scale = (1.0, 1.0, 1.0)
+    if (emissive_factor * strength).any():
+        emissive = (1.0, 1.0, 1.0)
         if "emissiveTexture" in infos:
-            rgb, _ = _decode(gltf, infos["emissiveTexture"]["index"], image_bytes, cache)
-            emissive = _to_uint8(rgb / 255.0 * emissive_factor)
-        else:
-            emissive = tuple(float(v) for v in emissive_factor)  # type: ignore[assignment]
+            emissive, _ = _decode(gltf, infos["emissiveTexture"]["index"], image_bytes, cache)
+        emissive_scale = tuple(float(v) * strength for v in emissive_factor)
 
     exponent = phong_exponent(roughness)
     return Material(
@@ -197,7 +199,7 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
         alpha=_to_uint8(alpha) if isinstance(alpha, np.ndarray) else alpha,
         alpha_cutoff=float(material.get("alphaCutoff", 0.5)),
         double_sided=bool(material.get("doubleSided", False)),
-        emissive=emissive, emissive_scale=strength,
+        emissive=emissive, emissive_scale=emissive_scale,  # type: ignore[arg-type]
         exponent=exponent.astype(np.float32) if exponent.ndim else float(exponent),
         normal_scale=normal_scale,
         metallic=_to_uint8(metallic) if metallic.ndim else float(metallic))

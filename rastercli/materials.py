@@ -12,7 +12,7 @@ The normal map is an image or None (a constant normal map is the unmapped normal
 A kind the mode needs that a material does not give is DEFAULTS' constant: the diffuse albedo
 and the specular colour of OpenGL's default material (0.8 grey, no highlight) and a gloss of 1,
 so that the exponent is shading.shininess. Without a normal map a material is shaded with its
-interpolated normal.
+interpolated normal; without an emissive map it emits nothing.
 
 A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
 four maps (see `Material`); the Renderer applies doubleSided and MASK, not the others yet, and
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MAP_KINDS = ("diffuse", "normal", "specular", "gloss")
+MAP_KINDS = ("diffuse", "normal", "specular", "gloss", "emissive")
 
 MapValue = np.ndarray | tuple[float, float, float] | None
 
@@ -42,9 +42,10 @@ class Material:
       - alpha_mode "OPAQUE", "MASK" or "BLEND", with `alpha` (an (h, w) uint8 image, row 0 at the
         top, /255, or a float constant; None: 1) and alpha_cutoff for MASK (BLEND is drawn
         opaque yet);
+      - emissive: the glTF emissiveTexture, an (h, w, 3) uint8 image (/255), or the constant
+        (1, 1, 1) without one; None: no emission. Times emissive_scale, the (r, g, b)
+        emissiveFactor · emissiveStrength, it is added before MaxToOne in combined mode;
     and, not applied by the shading stage yet:
-      - emissive: an (h, w, 3) uint8 image (/255, times emissive_scale) or an (r, g, b)
-        constant, added before MaxToOne in combined mode;
       - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32
         array per texel; None: gloss × shading.shininess, as for OBJ. Where it varies per texel
         the gloss map is a constant that stands in for it;
@@ -64,7 +65,7 @@ class Material:
     alpha_cutoff: float = 0.5
     double_sided: bool = False
     emissive: MapValue = None
-    emissive_scale: float = 1.0
+    emissive_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     exponent: np.ndarray | float | None = None
     normal_scale: float = 1.0
     metallic: np.ndarray | float | None = None

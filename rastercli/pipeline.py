@@ -50,7 +50,7 @@ _MAPS_BY_MODE = {
     "depth": (),
     "diffuse": ("diffuse",),
     "specular": ("specular", "gloss"),
-    "combined": ("diffuse", "specular", "gloss"),
+    "combined": ("diffuse", "specular", "gloss", "emissive"),
 }
 # Buffer bytes per pixel: depth (8), triangle id (4), the image (3), the caller's copy (3), and
 # room for PNG encoding.
@@ -104,7 +104,9 @@ def maps_needed(scene: Scene) -> tuple[str, ...]:
     """The texture kinds the scene's shading mode reads (render spec, "PixelShading"): every
     mode that shades with n, observed area included, reads the normal map when it is on. A
     material without a normal map is flat: it shades the interpolated normal (kernels.shade), and
-    when no material has one the Renderer computes no tangents."""
+    when no material has one the Renderer computes no tangents. Combined mode reads the emissive
+    map (render spec, "glTF 2.0, STL and PLY, as read"); when no material glows, the Renderer
+    reads none."""
     kinds = _MAPS_BY_MODE[scene.shading.mode]
     if scene.shading.mode != "depth" and scene.shading.normal_map:
         kinds += ("normal",)
@@ -233,6 +235,8 @@ class Renderer:
         material_list = materials
         if "normal" in self.maps and all(material.normal is None for material in materials):
             self.maps = tuple(kind for kind in self.maps if kind != "normal")  # all flat
+        if "emissive" in self.maps and all(material.emissive is None for material in materials):
+            self.maps = tuple(kind for kind in self.maps if kind != "emissive")  # none glows
         self._differences = compat.DIFFERENCES[scene.render.compat]
         if "normal" in self.maps and compat.FACE_TANGENTS in self._differences:
             mesh = compat.unwelded(mesh)
@@ -272,7 +276,7 @@ class Renderer:
         self._filter = FILTER_TAGS[scene.render.filter]
         pool = build_texture_pool(materials, self.maps,
                                   mipmaps=scene.render.filter in ("trilinear", "anisotropic"))
-        self._textures = Textures(texels=pool.texels, maps=pool.maps, constants=pool.constants)
+        self._textures = Textures(**{name: getattr(pool, name) for name in Textures._fields})
         self._background = read_only(np.asarray(scene.render.background, dtype=np.float64))
         self._cull = CULL_TAGS[scene.render.cull]
         self._transparent = scene.render.transparent

@@ -27,14 +27,17 @@ _chains: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
 
 @dataclass(frozen=True)
 class TexturePool:
-    """texels (T, 3) uint8: every level of every map, read-only. maps (n_materials, 4, 4) int64:
-    per material and kind (in MAP_KINDS order) the offset into texels, width, height and number
-    of levels; width 0 means "the constant". constants (n_materials, 4, 3) float64: the constant
-    where width is 0 (0 for kinds not asked for or not given)."""
+    """texels (T, 3) uint8: every level of every map, read-only. maps (n_materials, K, 4) int64,
+    K = len(MAP_KINDS): per material and kind (in MAP_KINDS order) the offset into texels,
+    width, height and number of levels; width 0 means "the constant". constants (n_materials,
+    K, 3) float64: the constant where width is 0 (0 for kinds not asked for or not given).
+    Per material, what its maps are multiplied by: emissive_scale (n_materials, 3) float64,
+    Material.emissive_scale (1 where the emissive kind is not asked for)."""
 
     texels: np.ndarray
     maps: np.ndarray
     constants: np.ndarray
+    emissive_scale: np.ndarray
 
 
 def _content_key(image: np.ndarray) -> bytes:
@@ -103,6 +106,9 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
                 texel_count += len(chunk)
             maps[m, k] = placed[key]
     texels = np.concatenate(chunks) if chunks else np.zeros((0, 3), np.uint8)
-    for array in (texels, maps, constants):
+    emissive_scale = np.array([material.emissive_scale if "emissive" in kinds else (1.0,) * 3
+                               for material in materials]).reshape(-1, 3)
+    for array in (texels, maps, constants, emissive_scale):
         array.flags.writeable = False
-    return TexturePool(texels=texels, maps=maps, constants=constants)
+    return TexturePool(texels=texels, maps=maps, constants=constants,
+                       emissive_scale=emissive_scale)

@@ -127,6 +127,11 @@ Quality settings
      so they may be negative); a sample's colour is that shade after MaxToOne, clamped to [0, 1]
      and not yet quantized (the background's for a sample no triangle covers); the pixel is the
      mean of its samples, then 8-bit. Depth mode ranges over the z/w of every shaded point.
+
+glTF materials (render spec, "glTF 2.0, STL and PLY, as read")
+ 29. Every texture of a material is filtered on its own (nearest unless told), as stored; the
+     factors multiply the filtered values, in float64 (no 8-bit baking of any product).
+ 30. Emission is added in combined mode only, after ambient, before MaxToOne.
 """
 
 from __future__ import annotations
@@ -726,7 +731,9 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
                              mesh=None, max_anisotropy=16, specular_aa="none",
-                             lod_bias=0.0, double_sided=None, alpha_test=None) -> dict:
+                             lod_bias=0.0, double_sided=None, alpha_test=None,
+                             emissive=None, emissive_factor=(1.0, 1.0, 1.0),
+                             emissive_strength=1.0) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -743,7 +750,10 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     back is seen the shading normal (after the normal map) points the other way.
     ``alpha_test``: (mask (M,) bool, alpha (h, w) float64 in [0, 1] or a float, cutoff), or
     None: a sample of a masked triangle where the alpha (its nearest texel at the sample's
-    perspective-correct uv) is below the cutoff is not covered."""
+    perspective-correct uv) is below the cutoff is not covered.
+    ``emissive``: a texture (path or constant (r, g, b), filtered like the others) or None;
+    combined mode adds ``emissive_factor · emissive · emissive_strength`` (glTF's emissive)
+    before MaxToOne."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
     if texture_filter not in ("nearest", "bilinear", "trilinear", "anisotropic"):
@@ -923,7 +933,9 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
                         specular=specular, gloss=gloss, texture_filter=texture_filter,
                         max_anisotropy=max_anisotropy, specular_aa=specular_aa,
-                        lod_bias=lod_bias, flip=np.array(prim_flip, dtype=bool)[pid])
+                        lod_bias=lod_bias, flip=np.array(prim_flip, dtype=bool)[pid],
+                        emissive=emissive, emissive_factor=emissive_factor,
+                        emissive_strength=emissive_strength)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -999,7 +1011,8 @@ def _centre_barycentrics(geom, cols, rows):
 
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
-           texture_filter, max_anisotropy, specular_aa, lod_bias, flip=None):
+           texture_filter, max_anisotropy, specular_aa, lod_bias, flip=None, emissive=None,
+           emissive_factor=(1.0, 1.0, 1.0), emissive_strength=1.0):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w; flip (P,) bool, or
     None: the points whose shading normal turns round (the back of a double-sided triangle)."""
@@ -1082,6 +1095,9 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         out += ks * np.power(base, exponent) * oa * energy
     if shade_mode == "combined":
         out += np.asarray(ambient, dtype=np.float64)
+        if emissive is not None:  # glTF: emissiveFactor · emissiveTexture · emissiveStrength
+            out += (np.asarray(emissive_factor, dtype=np.float64)
+                    * texture(emissive).sample(uv, duv) * emissive_strength)
     return out
 
 

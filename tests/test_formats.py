@@ -135,11 +135,11 @@ def test_alpha_double_sided_and_emissive_are_carried(run, tmp_path, formats):
     assert blend.diffuse == (0.0, 0.0, 0.0)
     assert blend.specular == pytest.approx((0.2, 0.9, 0.2))
     assert two_sides.double_sided and not mask.double_sided
-    assert glow.emissive == (1.0, 0.5, 0.0) and glow.emissive_scale == 3.0
+    assert glow.emissive == (1.0, 1.0, 1.0) and glow.emissive_scale == (3.0, 1.5, 0.0)
     result = run("render", tmp_path / "alpha.gltf", *SIZE)
     assert result.exit_code == 0
     assert result.stderr.count("not applied yet") == 1
-    assert "alpha.gltf: not applied yet, drawn opaque: alphaMode BLEND, emissive\n" \
+    assert "alpha.gltf: not applied yet, drawn opaque: alphaMode BLEND\n" \
         in result.stderr
 
 

@@ -65,7 +65,15 @@ def reference_mesh(folder, formats):
     return mesh
 
 
-def reference_frame(scene, mesh, double_sided=None, alpha_test=None):
+def with_maps(scene, **maps):
+    """The scene with these [vehicle.textures] (constants or paths)."""
+    textures = dataclasses.replace(scene.vehicle.textures, **maps)
+    return dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
+                                                                  textures=textures))
+
+
+def reference_frame(scene, mesh, double_sided=None, alpha_test=None, **material):
+    """The reference's frame of the scene and mesh; material: its glTF options (emissive, ...)."""
     c, s = scene.camera, scene
     return render_reference_buffers(
         None, mesh=mesh, width=s.render.width, height=s.render.height, camera_position=c.position,
@@ -74,9 +82,9 @@ def reference_frame(scene, mesh, double_sided=None, alpha_test=None):
         light_direction=s.light.direction, light_intensity=s.light.intensity,
         mode=s.shading.mode, normal_map=True, shininess=s.shading.shininess,
         ambient=s.shading.ambient, background=s.render.background, double_sided=double_sided,
-        alpha_test=alpha_test, msaa=s.render.msaa,
+        alpha_test=alpha_test, msaa=s.render.msaa, texture_filter=s.render.filter,
         **{kind: getattr(s.vehicle.textures, kind)
-           for kind in ("diffuse", "normal", "specular", "gloss")})["image"]
+           for kind in ("diffuse", "normal", "specular", "gloss")}, **material)["image"]
 
 
 MODES = ["observed-area", "diffuse", "combined"]
@@ -233,3 +241,42 @@ def test_the_course_compat_draws_a_gltf_with_its_own_per_face_tangents(boxes):
     obj = Renderer(course(scene_of(folder, "normal_mapped.obj", "observed-area", "front",
                                    "normal_mapped_y_down.png"))).render(0.0)
     np.testing.assert_array_equal(ours, obj)
+
+
+@pytest.fixture(scope="module")
+def glowing(boxes):
+    folder, formats = boxes
+    formats.write_emissive(folder)
+    return folder, formats
+
+
+@pytest.mark.parametrize("mode", ["diffuse", "combined"])
+def test_emission_agrees_with_the_reference(glowing, mode):
+    """Combined mode adds emissiveFactor · emissiveTexture · emissiveStrength before MaxToOne
+    (strength 2.5: MaxToOne at work on the bright texels); the other modes do not emit."""
+    folder, formats = glowing
+    target = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, "emissive.glb", mode, "colored", target=target)).render(0.0)
+    scene = with_maps(scene_of(folder, "emissive.obj", mode, "colored", target=target),
+                      diffuse=(0.3, 0.5, 0.7), specular=(0.04, 0.04, 0.04),
+                      gloss=(float(phong_exponent(0.5)) / SHININESS, 0.0, 0.0))
+    mesh = load_obj_reference(folder / "emissive.obj")
+    REFERENCE.check(reference_frame(scene, mesh, emissive=folder / "emissive.png",
+                                    emissive_factor=formats.EMISSIVE_FACTOR,
+                                    emissive_strength=formats.EMISSIVE_STRENGTH), ours)
+    if mode == "combined":  # the emission is in the picture
+        assert (reference_frame(scene, mesh) != ours).any(axis=2).sum() > 2000
+
+
+def test_a_black_box_that_emits_is_its_emission_after_max_to_one(glowing):
+    """No diffuse, no specular colour: each pixel of the box is emissiveFactor ·
+    emissiveStrength + ambient, after MaxToOne, to the byte."""
+    folder, formats = glowing
+    scene = scene_of(folder, "emissive_black.glb", "combined", "colored", target=(0.0, 0.0, 0.0))
+    frame = Renderer(scene).render_frame(0.0)
+    *factor, strength = formats.BLACK_EMISSION
+    colour = np.asarray(factor) * strength + np.asarray(scene.shading.ambient)
+    colour = colour / colour.max() if colour.max() > 1.0 else colour
+    covered = frame.triangle_ids >= 0
+    assert covered.sum() > 2000
+    assert (frame.image[covered] == np.rint(colour * 255.0)).all()

@@ -97,14 +97,15 @@ def test_descriptors_point_at_each_map_and_its_levels():
                  Material("b", diffuse=(0.1, 0.2, 0.3), normal=gloss)]
     pool = build_texture_pool(materials, ("diffuse", "specular", "gloss"), mipmaps=True)
     assert pool.texels.dtype == np.uint8 and pool.texels.shape == (8 + 2 + 1 + 15 + 2 + 1, 3)
-    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, 4, 4)
-    assert pool.constants.dtype == np.float64 and pool.constants.shape == (2, 4, 3)
+    kinds = len(MAP_KINDS)
+    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, kinds, 4)
+    assert pool.constants.dtype == np.float64 and pool.constants.shape == (2, kinds, 3)
     assert not (pool.texels.flags.writeable or pool.maps.flags.writeable
                 or pool.constants.flags.writeable)
     # (offset, width, height, levels); the normal kind was not asked for.
     np.testing.assert_array_equal(pool.maps, [
-        [[0, 4, 2, 3], [0, 0, 0, 0], [0, 0, 0, 0], [11, 5, 3, 3]],
-        [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],
+        [[0, 4, 2, 3], [0, 0, 0, 0], [0, 0, 0, 0], [11, 5, 3, 3], [0, 0, 0, 0]],
+        [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],
     ])
     np.testing.assert_array_equal(pool.constants[0, KIND_SPECULAR], (0.25, 0.5, 0.75))
     np.testing.assert_array_equal(pool.constants[1, KIND_DIFFUSE], (0.1, 0.2, 0.3))

@@ -39,6 +39,7 @@ KIND_DIFFUSE = 0
 KIND_NORMAL = 1
 KIND_SPECULAR = 2
 KIND_GLOSS = 3
+KIND_EMISSIVE = 4
 
 # Texture filters (render spec, "Textures", "Mipmaps" and "Anisotropic").
 FILTER_NEAREST = 0

@@ -12,9 +12,10 @@ from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, \
-    KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, \
-    MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
+    KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, \
+    MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
+from rastercli.materials import MAP_KINDS
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -293,7 +294,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
     "lod_bias",  # float: added to the level of detail of trilinear and anisotropic
     "specular_aa",  # a SPECULAR_AA_* tag
-    "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
+    "reads",  # (K,) bool: whether the shader reads each map kind (KIND_*, K = len(MAP_KINDS))
     "needs_uv",  # bool: the mode reads a map
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
@@ -331,7 +332,7 @@ Fragments = namedtuple("Fragments", [
     "normal_length",  # (RUN,) float64: Toksvig's ℓ of the normal map's texel, 1 without one
     "world",  # (3, RUN) float64: the world position
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
-    "texel",  # (4, 3, RUN) float64: each map kind's value (KIND_*)
+    "texel",  # (K, 3, RUN) float64: each map kind's value (KIND_*; emissive times its scale)
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
     "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
@@ -357,7 +358,8 @@ def new_fragments():
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
-        tint=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)), color=np.empty((3, RUN)),
+        tint=np.empty((3, RUN)), texel=np.zeros((len(MAP_KINDS), 3, RUN)),
+        color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
@@ -540,20 +542,29 @@ def _interpolate3(plane, fragments, out, count):
 
 @helper(nogil=True, _nrt=False)
 def _sample_maps(attributes, textures, options, fragments, count):
-    """Each map kind the options read (options.reads), for every fragment (texel_of)."""
+    """Each map kind the options read (options.reads), for every fragment (texel_of); the
+    emissive map times its material's scale."""
     if options.filter_mode == FILTER_NEAREST:
         sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
                        fragments.uv[1], fragments.texel, count)
-        return
-    for kind in range(options.reads.shape[0]):
-        if options.reads[kind]:
-            _sample_kind(textures, kind, options, fragments, count)
+    else:
+        for kind in range(options.reads.shape[0]):
+            if options.reads[kind]:
+                _sample_kind(textures, kind, options, fragments, count)
+    if options.reads[KIND_EMISSIVE]:
+        scale = textures.emissive_scale
+        texel = fragments.texel
+        for i in range(count):
+            m = fragments.material[i]
+            texel[KIND_EMISSIVE, 0, i] *= scale[m, 0]
+            texel[KIND_EMISSIVE, 1, i] *= scale[m, 1]
+            texel[KIND_EMISSIVE, 2, i] *= scale[m, 2]
 
 
 @helper(nogil=True, _nrt=False)
 def _sample_kind(textures, kind, options, fragments, count):
     """fragments.texel[kind] from each fragment's material, uv and derivatives."""
-    texels, maps, constants = textures
+    texels, maps, constants = textures.texels, textures.maps, textures.constants
     filter_mode = options.filter_mode
     max_anisotropy = options.max_anisotropy
     lod_bias = options.lod_bias
@@ -684,10 +695,10 @@ def _light(attributes, lighting, options, fragments, count):
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
 def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
-    """Phong's pow, the specular term, ambient and MaxToOne per fragment, then each pixel from
-    the sum of its fragments' colours (in gather order) and its background samples. pow is a
-    library call, in a loop of its own; the colour arithmetic after it is a loop without
-    branches; the stores, which scatter, come last."""
+    """Phong's pow, the specular term, ambient, emission and MaxToOne per fragment, then each
+    pixel from the sum of its fragments' colours (in gather order) and its background samples.
+    pow is a library call, in a loop of its own; the colour arithmetic after it is a loop
+    without branches; the stores, which scatter, come last."""
     phong = fragments.phong
     for i in range(count):
         phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) \
@@ -697,6 +708,8 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
     ambient_r, ambient_g, ambient_b = (lighting.ambient[0], lighting.ambient[1],
                                        lighting.ambient[2])
     combined = options.mode == MODE_COMBINED
+    # Emission, in combined mode only, is read only where some material has it (Renderer).
+    emits = combined & options.reads[KIND_EMISSIVE]
     for i in range(count):
         r, g, b = color[0, i], color[1, i], color[2, i]
         term = fragments.specular[i]
@@ -707,6 +720,9 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
         r = r + ambient_r if combined else r
         g = g + ambient_g if combined else g
         b = b + ambient_b if combined else b
+        r = r + k[KIND_EMISSIVE, 0, i] if emits else r
+        g = g + k[KIND_EMISSIVE, 1, i] if emits else g
+        b = b + k[KIND_EMISSIVE, 2, i] if emits else b
         # MaxToOne: if the largest channel exceeds 1, divide all three by it.
         top = max(r, max(g, b))
         over = top > 1.0

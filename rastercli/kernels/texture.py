@@ -1,7 +1,8 @@
 """Texture sampling from the texture pool (render spec, "Textures", "Mipmaps", "Anisotropic").
 
 The pool (rastercli.texture_pool) holds every level of every map in one (T, 3) uint8 array; a
-map is a row of the (n_materials, 4, 4) int64 descriptor table, its columns the MAP_* constants.
+map is a row of the (n_materials, K, 4) int64 descriptor table (K map kinds), its columns the
+MAP_* constants.
 Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major with row 0 at the
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
@@ -23,8 +24,9 @@ from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINE
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
 Textures = namedtuple("Textures", [
     "texels",  # (T, 3) uint8: every level of every map
-    "maps",  # (n_materials, 4, 4) int64: per material and kind, the MAP_* columns below
-    "constants",  # (n_materials, 4, 3) float64: the value of a map of width 0
+    "maps",  # (n_materials, K, 4) int64: per material and kind, the MAP_* columns below
+    "constants",  # (n_materials, K, 3) float64: the value of a map of width 0
+    "emissive_scale",  # (n_materials, 3) float64: what the emissive map is multiplied by
 ])
 
 # Columns of the descriptor table.
@@ -194,7 +196,7 @@ def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, 
     """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
     constant.
 
-    texels (T, 3) uint8, maps (n_materials, 4, 4) int64 and constants (n_materials, 4, 3)
+    texels (T, 3) uint8, maps (n_materials, K, 4) int64 and constants (n_materials, K, 3)
     float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
     derivatives (uv units per pixel) and lod_bias (added to the level of detail) are read by
     trilinear and anisotropic only, max_anisotropy (1…16) by anisotropic only; trilinear on a
@@ -249,15 +251,15 @@ sample_map = texel_of
 
 @helper(nogil=True, _nrt=False)
 def sample_nearest(textures, reads, materials, u, v, out, count):
-    """texel_of with the nearest filter for each map kind in reads (4,) bool at (u[i], v[i]),
-    i < count, of material materials[i], into out (4, 3, n) float64: the maps of a material
+    """texel_of with the nearest filter for each map kind in reads (K,) bool at (u[i], v[i]),
+    i < count, of material materials[i], into out (K, 3, n) float64: the maps of a material
     that have one size share one texel address, found once (the same texels as one by one)."""
-    texels, maps, constants = textures
+    texels, maps, constants = textures.texels, textures.maps, textures.constants
     for i in range(count):
         material = materials[i]
         width_found = height_found = -1
         at = 0
-        for kind in range(4):
+        for kind in range(reads.shape[0]):
             if not reads[kind]:
                 continue
             width = maps[material, kind, MAP_WIDTH]

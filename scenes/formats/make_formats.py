@@ -23,6 +23,8 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      tangents)
   box_binary.stl, box_ascii.stl, box_binary.ply, box_ascii.ply, and l_shape.ply (a concave
                      polygon)
+  emissive.glb       an emissive texture with a factor and KHR_materials_emissive_strength (and
+                     its OBJ); emissive_black.glb a black box that only emits
 Each *.obj beside a file is the same model: world positions, normals and uvs written out, and an
 .mtl with Kd for each base colour.
 """
@@ -608,6 +610,46 @@ def write_stl_ply(folder: Path) -> dict[str, Path]:
     return paths
 
 
+EMISSIVE_FACTOR, EMISSIVE_STRENGTH = (1.0, 0.6, 0.3), 2.5
+BLACK_EMISSION = (1.0, 0.6, 0.2, 5.0)  # emissive_black.glb's factor and strength
+
+
+def write_emissive(folder: Path) -> tuple[Path, Path]:
+    """A box with an emissive texture (an 8 × 8 checker) times EMISSIVE_FACTOR and
+    EMISSIVE_STRENGTH, its base colour a constant, not metallic, roughness 0.5; beside it
+    emissive.obj (Kd the base colour) and the texture as emissive.png. And emissive_black.glb:
+    the box black and fully metallic (no diffuse, no specular colour), emitting BLACK_EMISSION's
+    factor times its strength, without a texture."""
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    pixels = checker(8, seed=12)
+    base = (0.3, 0.5, 0.7)
+    b = Builder(("KHR_materials_emissive_strength",))
+    texture = b.image(pixels, "buffer", folder, "")
+    mat = b.material(name="glowing", emissiveTexture={"index": texture},
+                     emissiveFactor=list(EMISSIVE_FACTOR),
+                     extensions={"KHR_materials_emissive_strength": {
+                         "emissiveStrength": EMISSIVE_STRENGTH}},
+                     pbrMetallicRoughness={"baseColorFactor": [*base, 1.0],
+                                           "metallicFactor": 0.0, "roughnessFactor": 0.5})
+    attributes = {"POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+                  "TEXCOORD_0": b.accessor(uv)}
+    indices = b.accessor(t.reshape(-1), USHORT)
+    b.node(mesh=b.mesh([{"attributes": attributes, "indices": indices, "material": mat}]))
+    path = b.write(folder / "emissive.glb")
+    (folder / "emissive.png").write_bytes(png_bytes(pixels))
+    write_obj(folder / "emissive.obj", [(p, n, uv, t, "glowing")], {"glowing": base})
+    black = Builder(("KHR_materials_emissive_strength",))
+    mat = black.material(name="black", emissiveFactor=list(BLACK_EMISSION[:3]),
+                         extensions={"KHR_materials_emissive_strength": {
+                             "emissiveStrength": BLACK_EMISSION[3]}},
+                         pbrMetallicRoughness={"baseColorFactor": [0.0, 0.0, 0.0, 1.0],
+                                               "metallicFactor": 1.0})
+    black.node(mesh=black.mesh([{"attributes": {
+        "POSITION": black.accessor(p), "NORMAL": black.accessor(n)},
+        "indices": black.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    return path, black.write(folder / "emissive_black.glb")
+
+
 def write_all(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     write_hierarchy(folder)
@@ -622,6 +664,7 @@ def write_all(folder: Path) -> None:
     write_mask(folder)
     write_colored(folder)
     write_stl_ply(folder)
+    write_emissive(folder)
 
 
 if __name__ == "__main__":
