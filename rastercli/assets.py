@@ -312,8 +312,7 @@ def _is_gray(image: np.ndarray) -> bool:
 
 
 def _gloss_of_exponent(scene: Scene, exponent: float, name: str, where: object) -> Vec3:
-    """Ns (or a glTF roughness's exponent) is the Phong exponent itself; the renderer's exponent
-    is gloss × shininess."""
+    """Ns is the Phong exponent itself; the renderer's exponent is gloss × shininess."""
     shininess = scene.shading.shininess
     if shininess == 0.0:
         if exponent == 0.0:
@@ -393,21 +392,18 @@ def _embedded(geometry: Geometry, slot: int) -> Material | None:
 def _embedded_material(scene: Scene, index: int, part: Part, kinds: tuple[str, ...],
                        given: dict[str, Path | Vec3], material: Material) -> Material:
     """A glTF material with the scene's textures in place of its own, and only `kinds` kept.
-    Its gloss is its exponent over shading.shininess (render spec: the scene's shininess does
-    not apply to glTF materials); a per-texel exponent stands as its median for now."""
+    Its metallic_roughness stands in the gloss map's place (render spec: the scene's shininess
+    does not apply to glTF materials), unless the scene gives a gloss map."""
     values: dict[str, MapValue] = {}
     for kind in MAP_KINDS:
         if kind not in kinds:
             values[kind] = None
         elif kind in given:
             values[kind] = _value(scene, index, part, kind, given, None)
-        elif kind == "gloss":
-            exponent = material.exponent
-            typical = float(np.median(exponent)) if isinstance(exponent, np.ndarray) else exponent
-            values[kind] = _gloss_of_exponent(scene, float(typical or 0.0), material.name,
-                                              part.mesh)
         else:
             values[kind] = material.map_of(kind)
+    if "gloss" in given:
+        values["metallic_roughness"] = None
     return dataclasses.replace(material, **values)
 
 
@@ -435,8 +431,6 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
         if material.alpha_mode == "BLEND":
             found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
                       is not None else "MTL d/map_d transparency")
-        if isinstance(material.exponent, np.ndarray) and material.gloss is not None:
-            found.add("per-texel roughness (its median is used)")
         if material.normal_scale != 1.0 and material.normal is not None:
             found.add("normal texture scale")
         metallic = material.metallic

@@ -6,9 +6,10 @@ roughness = roughnessFactor · G of the metallicRoughnessTexture; albedo = (1 - 
 and ks = mix(0.04, base.rgb, metallic) are baked into the diffuse and specular maps here (exact
 where the factors are 1 and metallic 0 or 1 per texel; otherwise rounded to 8 bits, half a level
 at most). The normal map's s.y negation is its green channel replaced by 255 - g, which is exact.
-The Phong exponent (2/α² - 2)/4, α = max(roughness, 0.05)², is kept as `Material.exponent`; what
-the shading stage cannot apply yet (a per-texel exponent, alpha, double sides, emissive, the
-normal scale, vertex colours) is carried in the Material and said once on stderr by the caller.
+Roughness and metallic are kept as `Material.metallic_roughness`, from which the shader makes the
+Phong exponent per texel after filtering; what the shading stage cannot apply yet (alpha BLEND,
+the normal scale, vertex colours in the specular colour) is carried in the Material and said
+once on stderr by the caller.
 """
 
 from __future__ import annotations
@@ -25,19 +26,12 @@ from rastercli.notices import say_once
 from rastercli.textures import decode_texture
 
 _DIELECTRIC_KS = 0.04
-_MIN_ROUGHNESS = 0.05
 # Texture slots of a material, as the spec lists them.
 _TEXTURES = ("baseColorTexture", "metallicRoughnessTexture", "normalTexture", "emissiveTexture",
              "occlusionTexture")
 
 UvTransform = tuple[int, tuple[float, float], float, tuple[float, float]]
 _IDENTITY: UvTransform = (0, (0.0, 0.0), 0.0, (1.0, 1.0))
-
-
-def phong_exponent(roughness: np.ndarray | float) -> np.ndarray:
-    """The spec's Beckmann-matched Phong exponent of a glTF roughness (array or scalar)."""
-    alpha = np.maximum(np.asarray(roughness, dtype=np.float64), _MIN_ROUGHNESS) ** 2
-    return (2.0 / (alpha * alpha) - 2.0) / 4.0
 
 
 def _texture_infos(material: dict) -> dict[str, dict]:
@@ -130,8 +124,8 @@ def _image_or_constant(values: np.ndarray) -> np.ndarray | tuple[float, float, f
 
 def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
     """materials[slot] (the glTF default material when slot is past the list) as a Material:
-    diffuse and specular baked, normal map with s.y negated, `exponent` a float or an (h, w)
-    float32 array, and the rest carried as the render spec names it."""
+    diffuse and specular baked, normal map with s.y negated, metallic_roughness an image or a
+    constant, and the rest carried as the render spec names it."""
     document = gltf.document
     materials = document.get("materials", [])
     material = materials[slot] if slot < len(materials) else {}
@@ -191,7 +185,11 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
             emissive, _ = _decode(gltf, infos["emissiveTexture"]["index"], image_bytes, cache)
         emissive_scale = tuple(float(v) * strength for v in emissive_factor)
 
-    exponent = phong_exponent(roughness)
+    if metallic.ndim:  # as glTF stores them: roughness in green, metallic in blue
+        metallic_roughness: np.ndarray | tuple[float, float, float] = _to_uint8(
+            np.stack([np.zeros_like(roughness), roughness, metallic], axis=-1))
+    else:
+        metallic_roughness = (0.0, float(roughness), float(metallic))
     return Material(
         name=name, diffuse=_image_or_constant(albedo), normal=normal,
         specular=_image_or_constant(ks),
@@ -200,6 +198,6 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
         alpha_cutoff=float(material.get("alphaCutoff", 0.5)),
         double_sided=bool(material.get("doubleSided", False)),
         emissive=emissive, emissive_scale=emissive_scale,  # type: ignore[arg-type]
-        exponent=exponent.astype(np.float32) if exponent.ndim else float(exponent),
+        metallic_roughness=metallic_roughness,
         normal_scale=normal_scale,
         metallic=_to_uint8(metallic) if metallic.ndim else float(metallic))

@@ -45,10 +45,12 @@ class Material:
       - emissive: the glTF emissiveTexture, an (h, w, 3) uint8 image (/255), or the constant
         (1, 1, 1) without one; None: no emission. Times emissive_scale, the (r, g, b)
         emissiveFactor · emissiveStrength, it is added before MaxToOne in combined mode;
+      - metallic_roughness: glTF's metallic-roughness in the render spec's terms, roughness in
+        the green channel and metallic in the blue (red 0), an (h, w, 3) uint8 image (/255) or
+        an (r, g, b) constant; None: not glTF. It takes the gloss map's place: the shader
+        filters it like any map and makes the Phong exponent of its roughness per texel, so the
+        scene's shininess does not apply;
     and, not applied by the shading stage yet:
-      - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32
-        array per texel; None: gloss × shading.shininess, as for OBJ. Where it varies per texel
-        the gloss map is a constant that stands in for it;
       - normal_scale: the glTF normal texture's scale on s.x and s.y;
       - metallic: the glTF metallic value, an (h, w) uint8 image (/255) or a float (None: not
         glTF), which the diffuse and specular maps have baked in already; kept for what cannot
@@ -66,7 +68,7 @@ class Material:
     double_sided: bool = False
     emissive: MapValue = None
     emissive_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    exponent: np.ndarray | float | None = None
+    metallic_roughness: MapValue = None
     normal_scale: float = 1.0
     metallic: np.ndarray | float | None = None
 

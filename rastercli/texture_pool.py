@@ -31,13 +31,15 @@ class TexturePool:
     K = len(MAP_KINDS): per material and kind (in MAP_KINDS order) the offset into texels,
     width, height and number of levels; width 0 means "the constant". constants (n_materials,
     K, 3) float64: the constant where width is 0 (0 for kinds not asked for or not given).
-    Per material, what its maps are multiplied by: emissive_scale (n_materials, 3) float64,
-    Material.emissive_scale (1 where the emissive kind is not asked for)."""
+    Per material, how its maps are read: emissive_scale (n_materials, 3) float64,
+    Material.emissive_scale (1 where the emissive kind is not asked for); metallic_roughness
+    (n_materials,) bool, whether its gloss kind is its Material.metallic_roughness."""
 
     texels: np.ndarray
     maps: np.ndarray
     constants: np.ndarray
     emissive_scale: np.ndarray
+    metallic_roughness: np.ndarray
 
 
 def _content_key(image: np.ndarray) -> bytes:
@@ -84,6 +86,8 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
         for kind in kinds:
             k = MAP_KINDS.index(kind)
             value = material.map_of(kind)
+            if kind == "gloss" and material.metallic_roughness is not None:
+                value = material.metallic_roughness
             if value is None:
                 continue
             if not isinstance(value, np.ndarray):
@@ -108,7 +112,9 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
     texels = np.concatenate(chunks) if chunks else np.zeros((0, 3), np.uint8)
     emissive_scale = np.array([material.emissive_scale if "emissive" in kinds else (1.0,) * 3
                                for material in materials]).reshape(-1, 3)
-    for array in (texels, maps, constants, emissive_scale):
+    metallic_roughness = np.array([material.metallic_roughness is not None and "gloss" in kinds
+                                   for material in materials], np.bool_)
+    for array in (texels, maps, constants, emissive_scale, metallic_roughness):
         array.flags.writeable = False
     return TexturePool(texels=texels, maps=maps, constants=constants,
-                       emissive_scale=emissive_scale)
+                       emissive_scale=emissive_scale, metallic_roughness=metallic_roughness)

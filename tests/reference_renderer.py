@@ -17,6 +17,7 @@ Public API
   ``load_obj_reference`` result to skip re-reading the OBJ.
 - ``coverage_reference_screen(xs, ys, width, height)``: the fixed-point coverage of one screen-space
   triangle (floats in pixels, y down), no culling; for exact top-left-rule tests.
+- ``phong_exponent(roughness)``: glTF's roughness as the Phong exponent.
 
 Readings of the spec
 --------------------
@@ -130,8 +131,11 @@ Quality settings
 
 glTF materials (render spec, "glTF 2.0, STL and PLY, as read")
  29. Every texture of a material is filtered on its own (nearest unless told), as stored; the
-     factors multiply the filtered values, in float64 (no 8-bit baking of any product).
+     factors multiply the filtered values, in float64 (no 8-bit baking of any product), and
+     the roughness is filtered before it becomes an exponent.
  30. Emission is added in combined mode only, after ambient, before MaxToOne.
+ 31. The vertex colour is part of the base colour wherever that is used: in the albedo and in
+     the specular colour of a metallic material, in every mode that has those terms.
 """
 
 from __future__ import annotations
@@ -712,6 +716,13 @@ class _Map:
 # Render
 
 
+def phong_exponent(roughness):
+    """glTF's roughness as a Phong exponent (render spec, Materials): (2/α² - 2)/4 with
+    α = max(roughness, 0.05)²."""
+    alpha = np.maximum(np.asarray(roughness, dtype=np.float64), 0.05) ** 2
+    return (2.0 / alpha ** 2 - 2.0) / 4.0
+
+
 def _dot(a, b):
     return np.sum(a * b, axis=-1, keepdims=True)
 
@@ -733,7 +744,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              mesh=None, max_anisotropy=16, specular_aa="none",
                              lod_bias=0.0, double_sided=None, alpha_test=None,
                              emissive=None, emissive_factor=(1.0, 1.0, 1.0),
-                             emissive_strength=1.0) -> dict:
+                             emissive_strength=1.0, metallic_roughness=None,
+                             metallic_factor=1.0, roughness_factor=1.0) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -753,7 +765,12 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     perspective-correct uv) is below the cutoff is not covered.
     ``emissive``: a texture (path or constant (r, g, b), filtered like the others) or None;
     combined mode adds ``emissive_factor · emissive · emissive_strength`` (glTF's emissive)
-    before MaxToOne."""
+    before MaxToOne.
+    ``metallic_roughness``: glTF's metallicRoughnessTexture (path or constant) or None; given,
+    the material is glTF's: ``diffuse`` is its base colour, metallic = ``metallic_factor`` · B
+    and roughness = ``roughness_factor`` · G of it, albedo = (1 - metallic)·base, ks =
+    mix(0.04, base, metallic) with base times the vertex colours, the Phong exponent
+    (2/α² - 2)/4 with α = max(roughness, 0.05)²; specular, gloss and shininess are unused."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
     if texture_filter not in ("nearest", "bilinear", "trilinear", "anisotropic"):
@@ -935,7 +952,9 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         max_anisotropy=max_anisotropy, specular_aa=specular_aa,
                         lod_bias=lod_bias, flip=np.array(prim_flip, dtype=bool)[pid],
                         emissive=emissive, emissive_factor=emissive_factor,
-                        emissive_strength=emissive_strength)
+                        emissive_strength=emissive_strength,
+                        metallic_roughness=metallic_roughness, metallic_factor=metallic_factor,
+                        roughness_factor=roughness_factor)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -1012,7 +1031,8 @@ def _centre_barycentrics(geom, cols, rows):
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
            texture_filter, max_anisotropy, specular_aa, lod_bias, flip=None, emissive=None,
-           emissive_factor=(1.0, 1.0, 1.0), emissive_strength=1.0):
+           emissive_factor=(1.0, 1.0, 1.0), emissive_strength=1.0, metallic_roughness=None,
+           metallic_factor=1.0, roughness_factor=1.0):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w; flip (P,) bool, or
     None: the points whose shading normal turns round (the back of a double-sided triangle)."""
@@ -1072,19 +1092,28 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
     if shade_mode == "oa":
         return np.repeat(oa, 3, axis=1)
 
+    colour = interp(COLOR)  # a mesh's vertex colours (1 without)
+    if metallic_roughness is None:  # only the maps the mode reads
+        if shade_mode in ("diffuse", "combined"):
+            albedo = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv) * colour
+        if shade_mode in ("specular", "combined"):
+            ks = texture(specular, (1.0, 1.0, 1.0)).sample(uv, duv)
+            exponent = texture(gloss, (1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1] * shininess
+    else:  # glTF's metallic-roughness, `diffuse` its base colour (render spec, Materials)
+        base_colour = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv) * colour
+        stored = texture(metallic_roughness).sample(uv, duv)
+        metal = metallic_factor * stored[:, 2:3]
+        albedo = (1.0 - metal) * base_colour
+        ks = 0.04 * (1.0 - metal) + metal * base_colour
+        exponent = phong_exponent(roughness_factor * stored[:, 1:2])
     out = np.zeros((len(rows), 3))
     if shade_mode in ("diffuse", "combined"):
-        albedo = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv)
-        albedo = albedo * interp(COLOR)  # a mesh's vertex colours tint it
         out += light_intensity * albedo / math.pi * oa
     if shade_mode in ("specular", "combined"):
-        ks = texture(specular, (1.0, 1.0, 1.0)).sample(uv, duv)
-        g = texture(gloss, (1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1]
         pixel_world = interp(WORLD)
         v = _normalize_rows(pixel_world - camera_position)
         r = light - 2.0 * _dot(n, light) * n
         base = np.maximum(0.0, _dot(r, -v))
-        exponent = g * shininess
         energy = 1.0
         if specular_aa == "toksvig":
             # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his

@@ -2,6 +2,7 @@
 scenes/formats/make_formats.py renders like the same model written as OBJ, and what OBJ cannot
 say is checked by its own values."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -10,7 +11,6 @@ from PIL import Image
 
 from rastercli.assets import load_geometry, load_vehicle
 from rastercli.errors import MeshError
-from rastercli.gltf_materials import phong_exponent
 from rastercli.model_formats import parse_model
 from rastercli.mtl import parse_mtl
 from rastercli.scene import load_scene
@@ -159,13 +159,20 @@ def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):
     assert np.array_equal(material.diffuse, np.rint(base * 0.5).astype(np.uint8))
     assert np.array_equal(material.specular,
                           np.rint((0.02 + 0.5 * base / 255.0) * 255.0).astype(np.uint8))
-    assert material.exponent == pytest.approx((2 / 0.09 ** 2 - 2) / 4)
+    assert material.metallic_roughness == (0.0, 0.3, 0.5) and material.gloss is None
     assert material.metallic == 0.5
-    # The scene's shininess does not change a glTF material's exponent.
+    # The scene's shininess does not make a glTF material's exponent: its roughness does, in
+    # the gloss map's place; a gloss the scene gives replaces it.
     (tmp_path / "s.toml").write_text('[vehicle]\nmesh = "metal.glb"\n[shading]\nmode = '
-                                     '"combined"\nshininess = 8.0\nnormal_map = false\n')
-    _, (loaded,) = load_vehicle(load_scene(tmp_path / "s.toml"), ("diffuse", "specular", "gloss"))
-    assert loaded.gloss[0] * 8.0 == pytest.approx(float(phong_exponent(0.3)))
+                                     '"combined"\nshininess = 0.0\nnormal_map = false\n')
+    scene = load_scene(tmp_path / "s.toml")
+    _, (loaded,) = load_vehicle(scene, ("diffuse", "specular", "gloss"))
+    assert loaded.metallic_roughness == (0.0, 0.3, 0.5) and loaded.gloss is None
+    glossy = dataclasses.replace(scene, vehicle=dataclasses.replace(
+        scene.vehicle, textures=dataclasses.replace(scene.vehicle.textures,
+                                                    gloss=(2.0, 2.0, 2.0))))
+    _, (loaded,) = load_vehicle(glossy, ("diffuse", "specular", "gloss"))
+    assert loaded.metallic_roughness is None and loaded.gloss == (2.0, 2.0, 2.0)
 
 
 def test_normal_textures_are_turned_y_down_and_given_tangents_kept(tmp_path, formats):

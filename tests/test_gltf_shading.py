@@ -17,10 +17,9 @@ from PIL import Image
 
 from rastercli import Renderer, load_scene
 from rastercli.assets import load_vehicle
-from rastercli.gltf_materials import phong_exponent
 from tests.bars import GL_DEFAULT, REFERENCE
 from tests.helpers import REPO, load_module, require_gl
-from tests.reference_renderer import load_obj_reference, render_reference_buffers
+from tests.reference_renderer import load_obj_reference, phong_exponent, render_reference_buffers
 
 SHININESS = 12.5  # the gloss 7.5 / 12.5 = 0.6 is 153/255, a byte as OpenGL's texture holds it
 VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
@@ -29,7 +28,9 @@ VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
          # mask.glb: the holed box in front of the solid one
          "masked": ((-0.6, 0.7, -2.4), 0.5),
          # colored.ply and colored.glb: three faces of the box
-         "colored": ((1.3, 1.1, -1.6), 0.3)}
+         "colored": ((1.3, 1.1, -1.6), 0.3),
+         # rough.glb: the light's mirror image on the top face
+         "highlight": ((1.3, 1.5, 1.4), 0.2)}
 
 
 @pytest.fixture(scope="module")
@@ -280,3 +281,45 @@ def test_a_black_box_that_emits_is_its_emission_after_max_to_one(glowing):
     covered = frame.triangle_ids >= 0
     assert covered.sum() > 2000
     assert (frame.image[covered] == np.rint(colour * 255.0)).all()
+
+
+@pytest.fixture(scope="module")
+def rough(boxes):
+    folder, formats = boxes
+    formats.write_rough(folder)
+    return folder, formats
+
+
+def rough_scene(folder, mesh, mode, filter_mode="nearest"):
+    scene = scene_of(folder, mesh, mode, "highlight", target=(0.0, 0.0, 0.0))
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render,
+                                                                 filter=filter_mode))
+
+
+@pytest.mark.parametrize("filter_mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("mode", ["specular", "combined"])
+def test_a_roughness_per_texel_agrees_with_the_reference(rough, mode, filter_mode):
+    """The Phong exponent per texel: the metallicRoughnessTexture's green filtered as every map
+    is (bilinear: between texels of different roughness), then (2/α² - 2)/4 with
+    α = max(roughness, 0.05)²."""
+    folder, _ = rough
+    ours = Renderer(rough_scene(folder, "rough.glb", mode, filter_mode)).render(0.0)
+    scene = with_maps(rough_scene(folder, "rough.obj", mode, filter_mode), diffuse=(0.2, 0.4, 0.8))
+    REFERENCE.check(reference_frame(scene, load_obj_reference(folder / "rough.obj"),
+                                    metallic_roughness=folder / "rough.png"), ours)
+
+
+def test_each_roughness_texel_draws_as_that_roughness_would_alone(rough):
+    """Nearest: every pixel is, to the byte, the pixel of the same material with the constant
+    roughness of its texel, and each of the texture's roughnesses is in the picture."""
+    folder, formats = rough
+    scene = rough_scene(folder, "rough.glb", "specular")
+    mesh, (material,) = load_vehicle(scene, ("specular", "gloss"))
+    ours = Renderer(scene, mesh, [material]).render(0.0)
+    matches = np.stack([
+        (Renderer(scene, mesh, [dataclasses.replace(
+            material, metallic_roughness=(0.0, level / 255.0, 0.0))]).render(0.0) == ours)
+        .all(axis=2) for level in formats.ROUGHNESS_LEVELS])
+    assert matches.any(axis=0).all()
+    only = matches & (matches.sum(axis=0) == 1)
+    assert (only.sum(axis=(1, 2)) > 100).all(), only.sum(axis=(1, 2))

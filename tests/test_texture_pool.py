@@ -7,8 +7,8 @@ import pytest
 from numba import njit
 
 from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
-                               FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL,
-                               KIND_SPECULAR)
+                               FILTER_TRILINEAR, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS,
+                               KIND_NORMAL, KIND_SPECULAR)
 from rastercli.kernels.texture import sample_map
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
@@ -148,6 +148,31 @@ def test_same_bytes_in_another_shape_are_another_image():
     pool = build_texture_pool([Material(diffuse=image), Material(diffuse=image.reshape(8, 2, 3))],
                               ("diffuse",), mipmaps=False)
     np.testing.assert_array_equal(pool.maps[:, KIND_DIFFUSE], [[0, 8, 2, 1], [16, 2, 8, 1]])
+
+
+def test_a_gltf_metallic_roughness_stands_in_the_gloss_maps_place():
+    """Its image is the material's gloss kind, flagged (the shader makes the exponent of its
+    green); without gloss asked for, neither."""
+    packed, gloss = random_image(2, 2), random_image(2, 2)
+    materials = [Material("gltf", gloss=gloss, metallic_roughness=packed),
+                 Material("obj", gloss=gloss)]
+    pool = build_texture_pool(materials, ("gloss",), mipmaps=False)
+    assert pool.metallic_roughness.tolist() == [True, False]
+    np.testing.assert_array_equal(pool.texels[pool.maps[0, KIND_GLOSS, 0]:][:4],
+                                  packed.reshape(-1, 3))
+    np.testing.assert_array_equal(pool.texels[pool.maps[1, KIND_GLOSS, 0]:][:4],
+                                  gloss.reshape(-1, 3))
+    unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
+    assert unread.metallic_roughness.tolist() == [False, False] and len(unread.texels) == 0
+
+
+def test_the_emissive_scale_comes_with_the_emissive_kind():
+    materials = [Material(emissive=(1.0, 1.0, 1.0), emissive_scale=(2.0, 0.5, 0.0)), Material()]
+    pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
+    np.testing.assert_array_equal(pool.emissive_scale, [(2.0, 0.5, 0.0), (1.0, 1.0, 1.0)])
+    np.testing.assert_array_equal(pool.constants[0, KIND_EMISSIVE], (1.0, 1.0, 1.0))
+    unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
+    np.testing.assert_array_equal(unread.emissive_scale, np.ones((2, 3)))
 
 
 def test_a_map_that_is_not_an_rgb_byte_image_is_refused():

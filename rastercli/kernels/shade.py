@@ -333,10 +333,11 @@ Fragments = namedtuple("Fragments", [
     "world",  # (3, RUN) float64: the world position
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
     "texel",  # (K, 3, RUN) float64: each map kind's value (KIND_*; emissive times its scale)
+    "metallic_roughness",  # (RUN,) bool: the gloss texel is glTF's metallic-roughness
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
     "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
-    "exponent",  # (RUN,) float64: gloss · shininess (with specular AA, Toksvig's e')
+    "exponent",  # (RUN,) float64: gloss · shininess or glTF's of roughness (Toksvig's e')
     "specular_scale",  # (RUN,) float64: the specular term's factor, 1 but for Toksvig's energy
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
     "phong",  # (RUN,) float64: cosine^exponent
@@ -344,6 +345,9 @@ Fragments = namedtuple("Fragments", [
 # The most length a unit normal loses to 8-bit rounding, √3/255 (render spec, "Specular
 # anti-aliasing"): a single texel of a normal map counts as unit.
 _BYTE_ROUNDING_LENGTH = math.sqrt(3.0) / 255.0
+# The least roughness of glTF's Phong exponent (2/α² - 2)/4, α = max(roughness, 0.05)² (render
+# spec, "glTF 2.0, STL and PLY, as read"): 79999.5 at most.
+_MIN_ROUGHNESS = 0.05
 # Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
 RUN = 256
 
@@ -359,7 +363,7 @@ def new_fragments():
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
         tint=np.empty((3, RUN)), texel=np.zeros((len(MAP_KINDS), 3, RUN)),
-        color=np.empty((3, RUN)),
+        metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
@@ -543,7 +547,8 @@ def _interpolate3(plane, fragments, out, count):
 @helper(nogil=True, _nrt=False)
 def _sample_maps(attributes, textures, options, fragments, count):
     """Each map kind the options read (options.reads), for every fragment (texel_of); the
-    emissive map times its material's scale."""
+    emissive map times its material's scale; with the gloss map, whether it is the material's
+    metallic-roughness."""
     if options.filter_mode == FILTER_NEAREST:
         sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
                        fragments.uv[1], fragments.texel, count)
@@ -559,6 +564,9 @@ def _sample_maps(attributes, textures, options, fragments, count):
             texel[KIND_EMISSIVE, 0, i] *= scale[m, 0]
             texel[KIND_EMISSIVE, 1, i] *= scale[m, 1]
             texel[KIND_EMISSIVE, 2, i] *= scale[m, 2]
+    if options.reads[KIND_GLOSS]:
+        for i in range(count):
+            fragments.metallic_roughness[i] = textures.metallic_roughness[fragments.material[i]]
 
 
 @helper(nogil=True, _nrt=False)
@@ -676,7 +684,12 @@ def _light(attributes, lighting, options, fragments, count):
         for i in range(count):
             term = fragments.specular[i]
             cosine[i] = cosine[i] if term else 0.0
-            fragments.exponent[i] = texel[KIND_GLOSS, 0, i] * shininess if term else 0.0
+            # gloss · shininess, or glTF's exponent of the filtered roughness (its green).
+            roughness = max(texel[KIND_GLOSS, 1, i], _MIN_ROUGHNESS)
+            alpha = roughness * roughness
+            exponent = ((2.0 / (alpha * alpha) - 2.0) / 4.0 if fragments.metallic_roughness[i]
+                        else texel[KIND_GLOSS, 0, i] * shininess)
+            fragments.exponent[i] = exponent if term else 0.0
         if options.specular_aa == SPECULAR_AA_TOKSVIG and options.normal_map:
             # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his
             # energy term (render spec, "Specular anti-aliasing").

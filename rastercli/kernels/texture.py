@@ -27,6 +27,7 @@ Textures = namedtuple("Textures", [
     "maps",  # (n_materials, K, 4) int64: per material and kind, the MAP_* columns below
     "constants",  # (n_materials, K, 3) float64: the value of a map of width 0
     "emissive_scale",  # (n_materials, 3) float64: what the emissive map is multiplied by
+    "metallic_roughness",  # (n_materials,) bool: the gloss kind is glTF's metallic-roughness
 ])
 
 # Columns of the descriptor table.

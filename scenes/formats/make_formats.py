@@ -25,6 +25,7 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      polygon)
   emissive.glb       an emissive texture with a factor and KHR_materials_emissive_strength (and
                      its OBJ); emissive_black.glb a black box that only emits
+  rough.glb          a roughness that varies per texel (and its OBJ)
 Each *.obj beside a file is the same model: world positions, normals and uvs written out, and an
 .mtl with Kd for each base colour.
 """
@@ -650,6 +651,34 @@ def write_emissive(folder: Path) -> tuple[Path, Path]:
     return path, black.write(folder / "emissive_black.glb")
 
 
+ROUGHNESS_LEVELS = (40, 90, 160, 255)  # the green bytes of rough.glb's metallicRoughnessTexture
+
+
+def write_rough(folder: Path) -> tuple[Path, Path]:
+    """A box whose metallicRoughnessTexture (8 × 8) has a green (roughness) of one of
+    ROUGHNESS_LEVELS per texel, a blue of 255 (metallic: the specular colour is the base
+    colour, no 8-bit rounding of 0.04 in it) and a random red (which glTF leaves to occlusion),
+    a constant base colour of whole bytes; beside it rough.obj (Kd the base colour) and the
+    texture as rough.png."""
+    rng = np.random.default_rng(13)
+    pixels = np.zeros((8, 8, 3), np.uint8)
+    pixels[:, :, 0] = rng.integers(0, 256, (8, 8))
+    pixels[:, :, 1] = rng.choice(ROUGHNESS_LEVELS, (8, 8))
+    pixels[:, :, 2] = 255
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    base = (0.2, 0.4, 0.8)
+    b = Builder()
+    texture = b.image(pixels, "buffer", folder, "")
+    mat = b.material(name="rough", pbrMetallicRoughness={
+        "baseColorFactor": [*base, 1.0], "metallicRoughnessTexture": {"index": texture}})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n), "TEXCOORD_0": b.accessor(uv)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    (folder / "rough.png").write_bytes(png_bytes(pixels))
+    obj = write_obj(folder / "rough.obj", [(p, n, uv, t, "rough")], {"rough": base})
+    return b.write(folder / "rough.glb"), obj
+
+
 def write_all(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     write_hierarchy(folder)
@@ -665,6 +694,7 @@ def write_all(folder: Path) -> None:
     write_colored(folder)
     write_stl_ply(folder)
     write_emissive(folder)
+    write_rough(folder)
 
 
 if __name__ == "__main__":
