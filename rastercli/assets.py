@@ -431,8 +431,6 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
         if material.alpha_mode == "BLEND":
             found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
                       is not None else "MTL d/map_d transparency")
-        if material.normal_scale != 1.0 and material.normal is not None:
-            found.add("normal texture scale")
         metallic = material.metallic
         if geometry.models[index].colors is not None and metallic is not None and (
                 np.any(np.asarray(metallic) > 0)):

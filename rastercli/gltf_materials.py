@@ -7,9 +7,9 @@ and ks = mix(0.04, base.rgb, metallic) are baked into the diffuse and specular m
 where the factors are 1 and metallic 0 or 1 per texel; otherwise rounded to 8 bits, half a level
 at most). The normal map's s.y negation is its green channel replaced by 255 - g, which is exact.
 Roughness and metallic are kept as `Material.metallic_roughness`, from which the shader makes the
-Phong exponent per texel after filtering; what the shading stage cannot apply yet (alpha BLEND,
-the normal scale, vertex colours in the specular colour) is carried in the Material and said
-once on stderr by the caller.
+Phong exponent per texel after filtering, and the normal texture's scale as
+`Material.normal_scale`; what the shading stage cannot apply yet (alpha BLEND, vertex colours in
+the specular colour) is carried in the Material and said once on stderr by the caller.
 """
 
 from __future__ import annotations

@@ -50,8 +50,8 @@ class Material:
         an (r, g, b) constant; None: not glTF. It takes the gloss map's place: the shader
         filters it like any map and makes the Phong exponent of its roughness per texel, so the
         scene's shininess does not apply;
+      - normal_scale: the glTF normal texture's scale, which multiplies s.x and s.y;
     and, not applied by the shading stage yet:
-      - normal_scale: the glTF normal texture's scale on s.x and s.y;
       - metallic: the glTF metallic value, an (h, w) uint8 image (/255) or a float (None: not
         glTF), which the diffuse and specular maps have baked in already; kept for what cannot
         be baked (ks = mix(0.04, base·COLOR_0, metallic) with vertex colours).

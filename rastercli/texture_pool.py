@@ -33,13 +33,15 @@ class TexturePool:
     K, 3) float64: the constant where width is 0 (0 for kinds not asked for or not given).
     Per material, how its maps are read: emissive_scale (n_materials, 3) float64,
     Material.emissive_scale (1 where the emissive kind is not asked for); metallic_roughness
-    (n_materials,) bool, whether its gloss kind is its Material.metallic_roughness."""
+    (n_materials,) bool, whether its gloss kind is its Material.metallic_roughness; normal_scale
+    (n_materials,) float64, Material.normal_scale (1 where the normal kind is not asked for)."""
 
     texels: np.ndarray
     maps: np.ndarray
     constants: np.ndarray
     emissive_scale: np.ndarray
     metallic_roughness: np.ndarray
+    normal_scale: np.ndarray
 
 
 def _content_key(image: np.ndarray) -> bytes:
@@ -114,7 +116,10 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
                                for material in materials]).reshape(-1, 3)
     metallic_roughness = np.array([material.metallic_roughness is not None and "gloss" in kinds
                                    for material in materials], np.bool_)
-    for array in (texels, maps, constants, emissive_scale, metallic_roughness):
+    normal_scale = np.array([material.normal_scale if "normal" in kinds else 1.0
+                             for material in materials], np.float64)
+    for array in (texels, maps, constants, emissive_scale, metallic_roughness, normal_scale):
         array.flags.writeable = False
     return TexturePool(texels=texels, maps=maps, constants=constants,
-                       emissive_scale=emissive_scale, metallic_roughness=metallic_roughness)
+                       emissive_scale=emissive_scale, metallic_roughness=metallic_roughness,
+                       normal_scale=normal_scale)

@@ -136,6 +136,8 @@ glTF materials (render spec, "glTF 2.0, STL and PLY, as read")
  30. Emission is added in combined mode only, after ambient, before MaxToOne.
  31. The vertex colour is part of the base colour wherever that is used: in the albedo and in
      the specular colour of a metallic material, in every mode that has those terms.
+ 32. The normal scale multiplies s.x and s.y before the tangent-space transform; Toksvig's
+     length (specular_aa) is that of the unscaled s, whose texels are unit.
 """
 
 from __future__ import annotations
@@ -745,7 +747,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              lod_bias=0.0, double_sided=None, alpha_test=None,
                              emissive=None, emissive_factor=(1.0, 1.0, 1.0),
                              emissive_strength=1.0, metallic_roughness=None,
-                             metallic_factor=1.0, roughness_factor=1.0) -> dict:
+                             metallic_factor=1.0, roughness_factor=1.0,
+                             normal_scale=1.0) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -770,7 +773,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     the material is glTF's: ``diffuse`` is its base colour, metallic = ``metallic_factor`` · B
     and roughness = ``roughness_factor`` · G of it, albedo = (1 - metallic)·base, ks =
     mix(0.04, base, metallic) with base times the vertex colours, the Phong exponent
-    (2/α² - 2)/4 with α = max(roughness, 0.05)²; specular, gloss and shininess are unused."""
+    (2/α² - 2)/4 with α = max(roughness, 0.05)²; specular, gloss and shininess are unused.
+    ``normal_scale``: glTF's normal texture scale, on s.x and s.y of the normal map."""
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}")
     if texture_filter not in ("nearest", "bilinear", "trilinear", "anisotropic"):
@@ -954,7 +958,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                         emissive=emissive, emissive_factor=emissive_factor,
                         emissive_strength=emissive_strength,
                         metallic_roughness=metallic_roughness, metallic_factor=metallic_factor,
-                        roughness_factor=roughness_factor)
+                        roughness_factor=roughness_factor, normal_scale=normal_scale)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -1032,7 +1036,7 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
            texture_filter, max_anisotropy, specular_aa, lod_bias, flip=None, emissive=None,
            emissive_factor=(1.0, 1.0, 1.0), emissive_strength=1.0, metallic_roughness=None,
-           metallic_factor=1.0, roughness_factor=1.0):
+           metallic_factor=1.0, roughness_factor=1.0, normal_scale=1.0):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w; flip (P,) bool, or
     None: the points whose shading normal turns round (the back of a double-sided triangle)."""
@@ -1076,6 +1080,7 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         binormal = hand * np.cross(n, tan)
         s = 2.0 * normal_tex.sample(uv, duv) - 1.0
         mean_length = np.linalg.norm(s, axis=1, keepdims=True)  # for specular_aa
+        s[:, :2] *= normal_scale  # glTF's normal scale
         mapped = s[:, 0:1] * tan + s[:, 1:2] * binormal + s[:, 2:3] * n
         m_len = np.linalg.norm(mapped, axis=1, keepdims=True)
         n = np.where(m_len > 0.0, mapped / np.where(m_len > 0.0, m_len, 1.0), n)

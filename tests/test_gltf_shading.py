@@ -323,3 +323,34 @@ def test_each_roughness_texel_draws_as_that_roughness_would_alone(rough):
     assert matches.any(axis=0).all()
     only = matches & (matches.sum(axis=0) == 1)
     assert (only.sum(axis=(1, 2)) > 100).all(), only.sum(axis=(1, 2))
+
+
+@pytest.fixture(scope="module")
+def scaled(boxes):
+    folder, formats = boxes
+    formats.write_normal_scaled(folder)
+    return folder, formats
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_normal_scale_agrees_with_the_reference(scaled, mode):
+    """The normal texture's scale multiplies s.x and s.y before the tangent frame, so the map's
+    bumps are flatter (scale 0.4)."""
+    folder, formats = scaled
+    centre = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, "normal_scaled.glb", mode, "front", target=centre)).render(0.0)
+    obj = scene_of(folder, "normal_scaled.obj", mode, "front", "normal_scaled_y_down.png", centre)
+    mesh = load_obj_reference(folder / "normal_scaled.obj")
+    REFERENCE.check(reference_frame(obj, mesh, normal_scale=formats.NORMAL_SCALE), ours)
+    assert (reference_frame(obj, mesh) != ours).any(axis=2).sum() > 1000  # scale 1 is not it
+
+
+def test_a_normal_scale_of_zero_draws_the_unmapped_normal(scaled):
+    """s = (0, 0, s.z) with s.z > 0: the interpolated normal, to the byte."""
+    folder, _ = scaled
+    scene = scene_of(folder, "normal_scaled.glb", "combined", "front", target=(0.0, 0.0, 0.0))
+    mesh, (material,) = load_vehicle(scene, ("diffuse", "specular", "gloss", "normal"))
+    flat = Renderer(scene, mesh, [dataclasses.replace(material, normal=None)]).render(0.0)
+    zero = Renderer(scene, mesh, [dataclasses.replace(material, normal_scale=0.0)]).render(0.0)
+    np.testing.assert_array_equal(zero, flat)
+    assert (Renderer(scene, mesh, [material]).render(0.0) != flat).any(axis=2).sum() > 1000

@@ -321,6 +321,7 @@ Fragments = namedtuple("Fragments", [
     "count",  # (RUN,) float64: how many of the pixel's samples it covers
     "material",  # (RUN,) int64
     "mapped",  # (RUN,) bool: the material has a normal map (when the normal map is on)
+    "normal_scale",  # (RUN,) float64: the material's scale of s.x and s.y (normal map on)
     "dx",  # (RUN,) float64: the pixel's offset from the triangle's planes' origin
     "dy",
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
@@ -358,6 +359,7 @@ def new_fragments():
     return Fragments(
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
         material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
+        normal_scale=np.ones(RUN),
         dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
@@ -510,6 +512,7 @@ def _interpolate(y, attributes, textures, options, fragments, count):
         maps = textures.maps
         for i in range(count):  # a normal map of width 0 is a constant: the unmapped normal
             fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, 1] > 0
+            fragments.normal_scale[i] = textures.normal_scale[fragments.material[i]]
         tangent = attributes.tangent
         handedness = attributes.handedness
         for i in range(count):
@@ -589,10 +592,10 @@ def _sample_kind(textures, kind, options, fragments, count):
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
 def _apply_normal_map(fragments, count):
-    """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 and binormal = h ·
-    cross(n, tangent) (render spec, "PixelShading"), for the fragments whose material has a
-    normal map (fragments.mapped). Computed for every fragment and selected, so that the loop
-    has no branch."""
+    """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 with s.x and s.y times
+    the material's normal scale, and binormal = h · cross(n, tangent) (render spec,
+    "PixelShading"), for the fragments whose material has a normal map (fragments.mapped).
+    Computed for every fragment and selected, so that the loop has no branch."""
     normal = fragments.normal
     tangent = fragments.tangent
     texel = fragments.texel
@@ -606,13 +609,17 @@ def _apply_normal_map(fragments, count):
         sr = 2.0 * texel[KIND_NORMAL, 0, i] - 1.0
         sg = 2.0 * texel[KIND_NORMAL, 1, i] - 1.0
         sb = 2.0 * texel[KIND_NORMAL, 2, i] - 1.0
-        mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx, sr * ty + sg * by + sb * ny,
-                                    sr * tz + sg * bz + sb * nz)
+        scale = fragments.normal_scale[i]
+        xr = sr * scale
+        xg = sg * scale
+        mx, my, mz, ok = _normalize(xr * tx + xg * bx + sb * nx, xr * ty + xg * by + sb * ny,
+                                    xr * tz + xg * bz + sb * nz)
         use = fragments.mapped[i] & ok
         normal[0, i] = mx if use else nx
         normal[1, i] = my if use else ny
         normal[2, i] = mz if use else nz
-        # Toksvig's ℓ: the length of the filtered texel, a unit one's 8-bit rounding forgiven.
+        # Toksvig's ℓ: the length of the filtered texel (unscaled: the map's own normals are
+        # unit), a unit one's 8-bit rounding forgiven.
         length = min(1.0, math.sqrt(sr * sr + sg * sg + sb * sb) + _BYTE_ROUNDING_LENGTH)
         fragments.normal_length[i] = length if use else 1.0
 

@@ -28,6 +28,7 @@ Textures = namedtuple("Textures", [
     "constants",  # (n_materials, K, 3) float64: the value of a map of width 0
     "emissive_scale",  # (n_materials, 3) float64: what the emissive map is multiplied by
     "metallic_roughness",  # (n_materials,) bool: the gloss kind is glTF's metallic-roughness
+    "normal_scale",  # (n_materials,) float64: glTF's normal scale on s.x and s.y (else 1)
 ])
 
 # Columns of the descriptor table.

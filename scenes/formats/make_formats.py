@@ -26,6 +26,7 @@ Usage: python scenes/formats/make_formats.py OUTDIR
   emissive.glb       an emissive texture with a factor and KHR_materials_emissive_strength (and
                      its OBJ); emissive_black.glb a black box that only emits
   rough.glb          a roughness that varies per texel (and its OBJ)
+  normal_scaled.glb  a normal texture with a scale (and its OBJ)
 Each *.obj beside a file is the same model: world positions, normals and uvs written out, and an
 .mtl with Kd for each base colour.
 """
@@ -679,6 +680,32 @@ def write_rough(folder: Path) -> tuple[Path, Path]:
     return b.write(folder / "rough.glb"), obj
 
 
+NORMAL_SCALE = 0.4
+
+
+def write_normal_scaled(folder: Path) -> tuple[Path, Path]:
+    """A box with a normal texture (8 × 8, every texel's z > 0.25) of scale NORMAL_SCALE, no
+    TANGENT, roughness 0.5, not metallic; beside it normal_scaled.obj and the texture turned
+    y-down as normal_scaled_y_down.png."""
+    rng = np.random.default_rng(14)
+    pixels = rng.integers(0, 256, (8, 8, 3), dtype=np.uint8)
+    pixels[:, :, 2] = rng.integers(160, 256, (8, 8))
+    p, n, uv, t = box((0.4, 0.4, 0.4))
+    b = Builder()
+    texture = b.image(pixels, "buffer", folder, "")
+    mat = b.material(name="scaled", normalTexture={"index": texture, "scale": NORMAL_SCALE},
+                     pbrMetallicRoughness={"metallicFactor": 0.0, "roughnessFactor": 0.5})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n), "TEXCOORD_0": b.accessor(uv)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    y_down = pixels.copy()
+    y_down[:, :, 1] = 255 - y_down[:, :, 1]
+    (folder / "normal_scaled_y_down.png").write_bytes(png_bytes(y_down))
+    obj = write_obj(folder / "normal_scaled.obj", [(p, n, uv, t, "scaled")],
+                    {"scaled": (1.0, 1.0, 1.0)})
+    return b.write(folder / "normal_scaled.glb"), obj
+
+
 def write_all(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     write_hierarchy(folder)
@@ -695,6 +722,7 @@ def write_all(folder: Path) -> None:
     write_stl_ply(folder)
     write_emissive(folder)
     write_rough(folder)
+    write_normal_scaled(folder)
 
 
 if __name__ == "__main__":
