@@ -404,7 +404,19 @@ def _embedded_material(scene: Scene, index: int, part: Part, kinds: tuple[str, .
             values[kind] = material.map_of(kind)
     if "gloss" in given:
         values["metallic_roughness"] = None
+    elif "specular" in given and material.metallic_roughness is not None:
+        values["metallic_roughness"] = _without_metallic(material.metallic_roughness)
     return dataclasses.replace(material, **values)
+
+
+def _without_metallic(metallic_roughness: MapValue) -> MapValue:
+    """The metallic-roughness with metallic 0: a specular map the scene gives is no mix of the
+    base colour, so the vertex colours must not tint it (kernels.shade)."""
+    if isinstance(metallic_roughness, np.ndarray):
+        plain = metallic_roughness.copy()
+        plain[:, :, 2] = 0
+        return plain
+    return (metallic_roughness[0], metallic_roughness[1], 0.0)  # type: ignore[index]
 
 
 def _mtl_alpha(definition: MtlMaterial | None) -> dict[str, object]:
@@ -431,14 +443,9 @@ def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> N
         if material.alpha_mode == "BLEND":
             found.add(f"alphaMode {material.alpha_mode}" if geometry.models[index].materials
                       is not None else "MTL d/map_d transparency")
-        metallic = material.metallic
-        if geometry.models[index].colors is not None and metallic is not None and (
-                np.any(np.asarray(metallic) > 0)):
-            found.add("vertex colours on a metallic specular colour (they tint the diffuse "
-                      "term only)")
     for source, found in by_source.items():
         if found:
-            # Once per file, whichever mode asked first (they differ in the gloss only).
+            # Once per file, whichever mode asked first.
             say_once(f"{source}: not applied yet, drawn opaque: "
                      f"{', '.join(sorted(found))}", key=f"{source}: not applied yet")
 

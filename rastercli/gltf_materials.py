@@ -7,9 +7,10 @@ and ks = mix(0.04, base.rgb, metallic) are baked into the diffuse and specular m
 where the factors are 1 and metallic 0 or 1 per texel; otherwise rounded to 8 bits, half a level
 at most). The normal map's s.y negation is its green channel replaced by 255 - g, which is exact.
 Roughness and metallic are kept as `Material.metallic_roughness`, from which the shader makes the
-Phong exponent per texel after filtering, and the normal texture's scale as
-`Material.normal_scale`; what the shading stage cannot apply yet (alpha BLEND, vertex colours in
-the specular colour) is carried in the Material and said once on stderr by the caller.
+Phong exponent per texel after filtering (and, with vertex colours, ks = mix(0.04, base·COLOR_0,
+metallic) of the baked ks), and the normal texture's scale as `Material.normal_scale`; what the
+shading stage cannot apply yet (alpha BLEND) is carried in the Material and said once on stderr
+by the caller.
 """
 
 from __future__ import annotations
@@ -21,11 +22,10 @@ import numpy as np
 from PIL import Image
 
 from rastercli.errors import AssetError, MeshError
-from rastercli.materials import Material
+from rastercli.materials import DIELECTRIC_KS, Material
 from rastercli.notices import say_once
 from rastercli.textures import decode_texture
 
-_DIELECTRIC_KS = 0.04
 # Texture slots of a material, as the spec lists them.
 _TEXTURES = ("baseColorTexture", "metallicRoughnessTexture", "normalTexture", "emissiveTexture",
              "occlusionTexture")
@@ -160,7 +160,7 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
     if base_rgb.ndim == 1 and metallic.ndim == 2:
         base_rgb = np.broadcast_to(base_rgb, metallic.shape + (3,))
     albedo = (1.0 - m) * base_rgb
-    ks = _DIELECTRIC_KS * (1.0 - m) + m * base_rgb
+    ks = DIELECTRIC_KS * (1.0 - m) + m * base_rgb
     if ks.ndim == 1 or (ks.ndim == 3 and (ks == ks[:1, :1]).all()):
         ks = ks.reshape(-1, 3)[0]
 
@@ -198,6 +198,4 @@ def material_of(gltf, slot: int, image_bytes: Callable) -> Material:
         alpha_cutoff=float(material.get("alphaCutoff", 0.5)),
         double_sided=bool(material.get("doubleSided", False)),
         emissive=emissive, emissive_scale=emissive_scale,  # type: ignore[arg-type]
-        metallic_roughness=metallic_roughness,
-        normal_scale=normal_scale,
-        metallic=_to_uint8(metallic) if metallic.ndim else float(metallic))
+        metallic_roughness=metallic_roughness, normal_scale=normal_scale)

@@ -15,8 +15,7 @@ so that the exponent is shading.shininess. Without a normal map a material is sh
 interpolated normal; without an emissive map it emits nothing.
 
 A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
-four maps (see `Material`); the Renderer applies doubleSided and MASK, not the others yet, and
-the readers say so.
+maps (see `Material`); the Renderer applies all of it but BLEND yet, which the readers say.
 """
 
 from __future__ import annotations
@@ -28,6 +27,11 @@ import numpy as np
 MAP_KINDS = ("diffuse", "normal", "specular", "gloss", "emissive")
 
 MapValue = np.ndarray | tuple[float, float, float] | None
+
+# glTF's specular colour of a dielectric, ks = mix(DIELECTRIC_KS, base, metallic) (render spec,
+# "glTF 2.0, STL and PLY, as read"): baked by the reader, undone for the vertex colour by the
+# shader.
+DIELECTRIC_KS = 0.04
 
 DEFAULTS: dict[str, tuple[float, float, float]] = {
     "diffuse": (0.8, 0.8, 0.8), "specular": (0.0, 0.0, 0.0), "gloss": (1.0, 1.0, 1.0)}
@@ -49,12 +53,10 @@ class Material:
         the green channel and metallic in the blue (red 0), an (h, w, 3) uint8 image (/255) or
         an (r, g, b) constant; None: not glTF. It takes the gloss map's place: the shader
         filters it like any map and makes the Phong exponent of its roughness per texel, so the
-        scene's shininess does not apply;
-      - normal_scale: the glTF normal texture's scale, which multiplies s.x and s.y;
-    and, not applied by the shading stage yet:
-      - metallic: the glTF metallic value, an (h, w) uint8 image (/255) or a float (None: not
-        glTF), which the diffuse and specular maps have baked in already; kept for what cannot
-        be baked (ks = mix(0.04, base·COLOR_0, metallic) with vertex colours).
+        scene's shininess does not apply. With vertex colours, its metallic lets the shader
+        make ks = mix(0.04, base·COLOR_0, metallic) of the specular map mix(0.04, base,
+        metallic); a scene's specular map for the material has its metallic 0 (no tint);
+      - normal_scale: the glTF normal texture's scale, which multiplies s.x and s.y.
     """
 
     name: str = ""
@@ -70,7 +72,6 @@ class Material:
     emissive_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
     metallic_roughness: MapValue = None
     normal_scale: float = 1.0
-    metallic: np.ndarray | float | None = None
 
     def map_of(self, kind: str) -> MapValue:
         return getattr(self, kind)

@@ -160,9 +160,9 @@ def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):
     assert np.array_equal(material.specular,
                           np.rint((0.02 + 0.5 * base / 255.0) * 255.0).astype(np.uint8))
     assert material.metallic_roughness == (0.0, 0.3, 0.5) and material.gloss is None
-    assert material.metallic == 0.5
     # The scene's shininess does not make a glTF material's exponent: its roughness does, in
-    # the gloss map's place; a gloss the scene gives replaces it.
+    # the gloss map's place; a gloss the scene gives replaces it, and a specular colour the
+    # scene gives is no mix of the base colour (metallic 0: vertex colours leave it).
     (tmp_path / "s.toml").write_text('[vehicle]\nmesh = "metal.glb"\n[shading]\nmode = '
                                      '"combined"\nshininess = 0.0\nnormal_map = false\n')
     scene = load_scene(tmp_path / "s.toml")
@@ -173,6 +173,11 @@ def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):
                                                     gloss=(2.0, 2.0, 2.0))))
     _, (loaded,) = load_vehicle(glossy, ("diffuse", "specular", "gloss"))
     assert loaded.metallic_roughness is None and loaded.gloss == (2.0, 2.0, 2.0)
+    plain = dataclasses.replace(scene, vehicle=dataclasses.replace(
+        scene.vehicle, textures=dataclasses.replace(scene.vehicle.textures,
+                                                    specular=(0.5, 0.5, 0.5))))
+    _, (loaded,) = load_vehicle(plain, ("diffuse", "specular", "gloss"))
+    assert loaded.metallic_roughness == (0.0, 0.3, 0.0) and loaded.specular == (0.5, 0.5, 0.5)
 
 
 def test_normal_textures_are_turned_y_down_and_given_tangents_kept(tmp_path, formats):

@@ -354,3 +354,46 @@ def test_a_normal_scale_of_zero_draws_the_unmapped_normal(scaled):
     zero = Renderer(scene, mesh, [dataclasses.replace(material, normal_scale=0.0)]).render(0.0)
     np.testing.assert_array_equal(zero, flat)
     assert (Renderer(scene, mesh, [material]).render(0.0) != flat).any(axis=2).sum() > 1000
+
+
+@pytest.fixture(scope="module")
+def metal(boxes):
+    folder, formats = boxes
+    formats.write_metal_colored(folder)
+    return folder, formats
+
+
+@pytest.mark.parametrize("mode", ["specular", "combined"])
+def test_vertex_colours_tint_a_metals_specular_colour_as_the_reference(metal, mode):
+    """base = baseColorFactor · COLOR_0 in ks = mix(0.04, base, metallic) too (metallic 0.7),
+    as in the albedo (1 - metallic)·base."""
+    folder, formats = metal
+    target = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, "metal_colored.glb", mode, "highlight",
+                             target=target)).render(0.0)
+    scene = with_maps(scene_of(folder, "metal_colored.obj", mode, "highlight", target=target),
+                      diffuse=formats.METAL_BASE)
+    mesh = load_obj_reference(folder / "metal_colored.obj")
+    mesh["colors"] = formats.vertex_colors() / 255.0
+    metallic_roughness = (0.0, formats.METAL_ROUGHNESS, formats.METAL_METALLIC)
+    REFERENCE.check(reference_frame(scene, mesh, metallic_roughness=metallic_roughness), ours)
+    plain = reference_frame(scene, load_obj_reference(folder / "metal_colored.obj"),
+                            metallic_roughness=metallic_roughness)
+    assert (plain != ours).any(axis=2).sum() > 2000  # the colours are in the picture
+
+
+def test_a_white_metal_has_its_vertex_colour_as_its_specular_colour(metal):
+    """Metallic 1, base white, one colour at every vertex: ks is that colour, to the byte."""
+    folder, _ = metal
+    scene = scene_of(folder, "metal_colored.glb", "specular", "highlight", target=(0.0, 0.0, 0.0))
+    mesh, (material,) = load_vehicle(scene, ("specular", "gloss"))
+    colour = (1.0, 0.5, 0.0)
+    white = dataclasses.replace(material, specular=(1.0, 1.0, 1.0),
+                                metallic_roughness=(0.0, 0.35, 1.0))
+    coloured = dataclasses.replace(mesh, colors=np.tile(np.float32((*colour, 1.0)),
+                                                        (mesh.vertex_count, 1)))
+    tinted = Renderer(scene, coloured, [white]).render(0.0)
+    plain = Renderer(scene, dataclasses.replace(mesh, colors=None),
+                     [dataclasses.replace(white, specular=colour)]).render(0.0)
+    np.testing.assert_array_equal(tinted, plain)
+    assert (tinted[..., 0] > 100).sum() > 100  # the highlight is in the picture

@@ -15,7 +15,7 @@ from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINE
     KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, \
     MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
-from rastercli.materials import MAP_KINDS
+from rastercli.materials import DIELECTRIC_KS, MAP_KINDS
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -299,7 +299,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
     "grid_shift",  # int: log2 of the samples per pixel side on a grid of samples, else 0
-    "vertex_colors",  # bool: the albedo is tinted by the interpolated vertex colour
+    "vertex_colors",  # bool: the interpolated vertex colour tints the albedo and glTF's ks
     "transparent",  # bool: RGBA output; the accumulator counts covered samples last
     "background",  # (3,) float64
 ])
@@ -682,6 +682,19 @@ def _light(attributes, lighting, options, fragments, count):
             ry = ly - 2.0 * n_dot_l * ny
             rz = lz - 2.0 * n_dot_l * nz
             cosine[i] = max(0.0, -(rx * vx + ry * vy + rz * vz))
+        if options.vertex_colors:
+            # glTF: ks = mix(0.04, base·colour, metallic) (render spec, "glTF 2.0, STL and PLY,
+            # as read") of the specular map's mix(0.04, base, metallic): its part beyond
+            # 0.04·(1 - metallic) takes the colour. Other materials' ks stays as it is.
+            tint = fragments.tint
+            for i in range(count):
+                metallic = texel[KIND_GLOSS, 2, i]
+                dielectric = DIELECTRIC_KS * (1.0 - metallic)
+                tinted = fragments.metallic_roughness[i] & (metallic > 0.0)
+                for c in range(3):
+                    k = texel[KIND_SPECULAR, c, i]
+                    texel[KIND_SPECULAR, c, i] = (dielectric + (k - dielectric) * tint[c, i]
+                                                  if tinted else k)
         # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a
         # fragment has no specular term, so no pow.
         for i in range(count):

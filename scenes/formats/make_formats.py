@@ -27,6 +27,7 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      its OBJ); emissive_black.glb a black box that only emits
   rough.glb          a roughness that varies per texel (and its OBJ)
   normal_scaled.glb  a normal texture with a scale (and its OBJ)
+  metal_colored.glb  a partly metallic box with vertex colours (and its OBJ, without them)
 Each *.obj beside a file is the same model: world positions, normals and uvs written out, and an
 .mtl with Kd for each base colour.
 """
@@ -706,6 +707,26 @@ def write_normal_scaled(folder: Path) -> tuple[Path, Path]:
     return b.write(folder / "normal_scaled.glb"), obj
 
 
+METAL_BASE, METAL_METALLIC, METAL_ROUGHNESS = (0.9, 0.7, 0.5), 0.7, 0.35
+
+
+def write_metal_colored(folder: Path) -> tuple[Path, Path]:
+    """write_colored's box and vertex colours (COLOR_0) with a constant base colour METAL_BASE,
+    metallicFactor METAL_METALLIC and roughnessFactor METAL_ROUGHNESS, no textures; beside it
+    metal_colored.obj, the same box without the colours."""
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    b = Builder()
+    mat = b.material(name="metal", pbrMetallicRoughness={
+        "baseColorFactor": [*METAL_BASE, 1.0], "metallicFactor": METAL_METALLIC,
+        "roughnessFactor": METAL_ROUGHNESS})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+        "COLOR_0": b.accessor(vertex_colors() / 255.0)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    obj = write_obj(folder / "metal_colored.obj", [(p, n, None, t, "")])
+    return b.write(folder / "metal_colored.glb"), obj
+
+
 def write_all(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     write_hierarchy(folder)
@@ -723,6 +744,7 @@ def write_all(folder: Path) -> None:
     write_emissive(folder)
     write_rough(folder)
     write_normal_scaled(folder)
+    write_metal_colored(folder)
 
 
 if __name__ == "__main__":
