@@ -296,7 +296,8 @@ class Renderer:
         self._needs_world = scene.shading.mode in ("specular", "combined")
         # Vertex colours tint the albedo, and the specular colour of glTF materials.
         self._vertex_colors = self.mesh.colors is not None and (
-            scene.shading.mode in ("diffuse", "combined") or bool(pool.metallic_roughness.any()))
+            scene.shading.mode in ("diffuse", "combined")
+            or bool(pool.materials["metallic_roughness"].any()))
         self._options = ShadeOptions(
             mode=self.mode, normal_map=self._normal_map, filter_mode=self._filter,
             max_anisotropy=scene.render.max_anisotropy,

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rastercli.kernels.texture import MAP_HEIGHT, MAP_LEVELS, MAP_OFFSET, MAP_WIDTH
+from rastercli.kernels.texture import MAP_HEIGHT, MAP_LEVELS, MAP_OFFSET, MAP_WIDTH, \
+    MATERIAL_DTYPE
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels
 
@@ -31,17 +32,14 @@ class TexturePool:
     K = len(MAP_KINDS): per material and kind (in MAP_KINDS order) the offset into texels,
     width, height and number of levels; width 0 means "the constant". constants (n_materials,
     K, 3) float64: the constant where width is 0 (0 for kinds not asked for or not given).
-    Per material, how its maps are read: emissive_scale (n_materials, 3) float64,
-    Material.emissive_scale (1 where the emissive kind is not asked for); metallic_roughness
-    (n_materials,) bool, whether its gloss kind is its Material.metallic_roughness; normal_scale
-    (n_materials,) float64, Material.normal_scale (1 where the normal kind is not asked for)."""
+    materials (n_materials,) kernels.texture.MATERIAL_DTYPE: per material, how its maps are read:
+    emissive_scale and normal_scale as the Material says (1 where that kind is not asked for),
+    and metallic_roughness, whether its gloss kind is its Material.metallic_roughness."""
 
     texels: np.ndarray
     maps: np.ndarray
     constants: np.ndarray
-    emissive_scale: np.ndarray
-    metallic_roughness: np.ndarray
-    normal_scale: np.ndarray
+    materials: np.ndarray
 
 
 def _content_key(image: np.ndarray) -> bytes:
@@ -112,14 +110,11 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
                 texel_count += len(chunk)
             maps[m, k] = placed[key]
     texels = np.concatenate(chunks) if chunks else np.zeros((0, 3), np.uint8)
-    emissive_scale = np.array([material.emissive_scale if "emissive" in kinds else (1.0,) * 3
-                               for material in materials]).reshape(-1, 3)
-    metallic_roughness = np.array([material.metallic_roughness is not None and "gloss" in kinds
-                                   for material in materials], np.bool_)
-    normal_scale = np.array([material.normal_scale if "normal" in kinds else 1.0
-                             for material in materials], np.float64)
-    for array in (texels, maps, constants, emissive_scale, metallic_roughness, normal_scale):
+    reading = np.zeros(len(materials), MATERIAL_DTYPE)
+    for m, material in enumerate(materials):
+        reading[m] = (material.emissive_scale if "emissive" in kinds else (1.0, 1.0, 1.0),
+                   material.normal_scale if "normal" in kinds else 1.0,
+                   material.metallic_roughness is not None and "gloss" in kinds)
+    for array in (texels, maps, constants, reading):
         array.flags.writeable = False
-    return TexturePool(texels=texels, maps=maps, constants=constants,
-                       emissive_scale=emissive_scale, metallic_roughness=metallic_roughness,
-                       normal_scale=normal_scale)
+    return TexturePool(texels=texels, maps=maps, constants=constants, materials=reading)

@@ -157,22 +157,27 @@ def test_a_gltf_metallic_roughness_stands_in_the_gloss_maps_place():
     materials = [Material("gltf", gloss=gloss, metallic_roughness=packed),
                  Material("obj", gloss=gloss)]
     pool = build_texture_pool(materials, ("gloss",), mipmaps=False)
-    assert pool.metallic_roughness.tolist() == [True, False]
+    assert pool.materials["metallic_roughness"].tolist() == [True, False]
     np.testing.assert_array_equal(pool.texels[pool.maps[0, KIND_GLOSS, 0]:][:4],
                                   packed.reshape(-1, 3))
     np.testing.assert_array_equal(pool.texels[pool.maps[1, KIND_GLOSS, 0]:][:4],
                                   gloss.reshape(-1, 3))
     unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
-    assert unread.metallic_roughness.tolist() == [False, False] and len(unread.texels) == 0
+    assert unread.materials["metallic_roughness"].tolist() == [False, False]
+    assert len(unread.texels) == 0
 
 
-def test_the_emissive_scale_comes_with_the_emissive_kind():
-    materials = [Material(emissive=(1.0, 1.0, 1.0), emissive_scale=(2.0, 0.5, 0.0)), Material()]
+def test_the_emissive_and_normal_scales_come_with_their_kinds():
+    materials = [Material(emissive=(1.0, 1.0, 1.0), emissive_scale=(2.0, 0.5, 0.0),
+                          normal=random_image(2, 2), normal_scale=0.25), Material()]
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
-    np.testing.assert_array_equal(pool.emissive_scale, [(2.0, 0.5, 0.0), (1.0, 1.0, 1.0)])
+    np.testing.assert_array_equal(pool.materials["emissive_scale"],
+                                  [(2.0, 0.5, 0.0), (1.0, 1.0, 1.0)])
+    assert pool.materials["normal_scale"].tolist() == [0.25, 1.0]
     np.testing.assert_array_equal(pool.constants[0, KIND_EMISSIVE], (1.0, 1.0, 1.0))
     unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
-    np.testing.assert_array_equal(unread.emissive_scale, np.ones((2, 3)))
+    np.testing.assert_array_equal(unread.materials["emissive_scale"], np.ones((2, 3)))
+    assert unread.materials["normal_scale"].tolist() == [1.0, 1.0]
 
 
 def test_a_map_that_is_not_an_rgb_byte_image_is_refused():

@@ -512,7 +512,7 @@ def _interpolate(y, attributes, textures, options, fragments, count):
         maps = textures.maps
         for i in range(count):  # a normal map of width 0 is a constant: the unmapped normal
             fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, 1] > 0
-            fragments.normal_scale[i] = textures.normal_scale[fragments.material[i]]
+            fragments.normal_scale[i] = textures.materials[fragments.material[i]].normal_scale
         tangent = attributes.tangent
         handedness = attributes.handedness
         for i in range(count):
@@ -551,7 +551,8 @@ def _interpolate3(plane, fragments, out, count):
 def _sample_maps(attributes, textures, options, fragments, count):
     """Each map kind the options read (options.reads), for every fragment (texel_of); the
     emissive map times its material's scale; with the gloss map, whether it is the material's
-    metallic-roughness."""
+    metallic-roughness. (The per-material values are gathered in loops of their own: a gather
+    keeps LLVM from vectorizing the loop it is in.)"""
     if options.filter_mode == FILTER_NEAREST:
         sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
                        fragments.uv[1], fragments.texel, count)
@@ -560,16 +561,16 @@ def _sample_maps(attributes, textures, options, fragments, count):
             if options.reads[kind]:
                 _sample_kind(textures, kind, options, fragments, count)
     if options.reads[KIND_EMISSIVE]:
-        scale = textures.emissive_scale
         texel = fragments.texel
         for i in range(count):
-            m = fragments.material[i]
-            texel[KIND_EMISSIVE, 0, i] *= scale[m, 0]
-            texel[KIND_EMISSIVE, 1, i] *= scale[m, 1]
-            texel[KIND_EMISSIVE, 2, i] *= scale[m, 2]
+            scale = textures.materials[fragments.material[i]].emissive_scale
+            texel[KIND_EMISSIVE, 0, i] *= scale[0]
+            texel[KIND_EMISSIVE, 1, i] *= scale[1]
+            texel[KIND_EMISSIVE, 2, i] *= scale[2]
     if options.reads[KIND_GLOSS]:
         for i in range(count):
-            fragments.metallic_roughness[i] = textures.metallic_roughness[fragments.material[i]]
+            fragments.metallic_roughness[i] = (
+                textures.materials[fragments.material[i]].metallic_roughness)
 
 
 @helper(nogil=True, _nrt=False)

@@ -26,10 +26,17 @@ Textures = namedtuple("Textures", [
     "texels",  # (T, 3) uint8: every level of every map
     "maps",  # (n_materials, K, 4) int64: per material and kind, the MAP_* columns below
     "constants",  # (n_materials, K, 3) float64: the value of a map of width 0
-    "emissive_scale",  # (n_materials, 3) float64: what the emissive map is multiplied by
-    "metallic_roughness",  # (n_materials,) bool: the gloss kind is glTF's metallic-roughness
-    "normal_scale",  # (n_materials,) float64: glTF's normal scale on s.x and s.y (else 1)
+    "materials",  # (n_materials,) MATERIAL_DTYPE: how the shader reads each material's maps
 ])
+
+# Per material, what the shader does with its texels beyond reading them: one record array, so
+# that a new value is a field here and the line that reads it (each array a kernel takes is
+# code in every call that passes it on).
+MATERIAL_DTYPE = np.dtype([
+    ("emissive_scale", np.float64, (3,)),  # what the emissive texel is multiplied by
+    ("normal_scale", np.float64),  # glTF's normal scale on s.x and s.y; 1 for other materials
+    ("metallic_roughness", np.bool_),  # the gloss kind is glTF's metallic-roughness
+], align=True)
 
 # Columns of the descriptor table.
 MAP_OFFSET = 0  # row of level 0's first texel in the pool
