@@ -52,10 +52,11 @@ class Material:
       - metallic_roughness: glTF's metallic-roughness in the render spec's terms, roughness in
         the green channel and metallic in the blue (red 0), an (h, w, 3) uint8 image (/255) or
         an (r, g, b) constant; None: not glTF. It takes the gloss map's place: the shader
-        filters it like any map and makes the Phong exponent of its roughness per texel, so the
-        scene's shininess does not apply. With vertex colours, its metallic lets the shader
-        make ks = mix(0.04, base·COLOR_0, metallic) of the specular map mix(0.04, base,
-        metallic); a scene's specular map for the material has its metallic 0 (no tint);
+        filters it like any map and makes the Phong exponent of the filtered roughness at each
+        shaded point, so the scene's shininess does not apply. With vertex colours, its metallic
+        lets the shader make ks = mix(0.04, base·COLOR_0, metallic) of the specular map
+        mix(0.04, base, metallic); a scene's specular map for the material has its metallic 0
+        (no tint);
       - normal_scale: the glTF normal texture's scale, which multiplies s.x and s.y.
     """
 
