@@ -22,7 +22,8 @@ import numpy as np
 from PIL import Image
 
 from rastercli.errors import AssetError, MeshError
-from rastercli.materials import DIELECTRIC_KS, Material
+from rastercli.kernels import DIELECTRIC_KS
+from rastercli.materials import Material
 from rastercli.notices import say_once
 from rastercli.textures import decode_texture
 

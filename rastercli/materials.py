@@ -28,11 +28,6 @@ MAP_KINDS = ("diffuse", "normal", "specular", "gloss", "emissive")
 
 MapValue = np.ndarray | tuple[float, float, float] | None
 
-# glTF's specular colour of a dielectric, ks = mix(DIELECTRIC_KS, base, metallic) (render spec,
-# "glTF 2.0, STL and PLY, as read"): baked by the reader, undone for the vertex colour by the
-# shader.
-DIELECTRIC_KS = 0.04
-
 DEFAULTS: dict[str, tuple[float, float, float]] = {
     "diffuse": (0.8, 0.8, 0.8), "specular": (0.0, 0.0, 0.0), "gloss": (1.0, 1.0, 1.0)}
 

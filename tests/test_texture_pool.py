@@ -7,8 +7,8 @@ import pytest
 from numba import njit
 
 from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
-                               FILTER_TRILINEAR, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS,
-                               KIND_NORMAL, KIND_SPECULAR)
+                               FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE,
+                               KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
 from rastercli.kernels.texture import sample_map
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
@@ -90,6 +90,13 @@ def assert_same_bits(actual, expected):
 
 
 # --- Layout -----------------------------------------------------------------------------------
+
+def test_the_kernels_kinds_are_the_materials():
+    assert len(MAP_KINDS) == KIND_COUNT
+    assert [MAP_KINDS.index(kind) for kind in ("diffuse", "normal", "specular", "gloss",
+                                               "emissive")] == [
+        KIND_DIFFUSE, KIND_NORMAL, KIND_SPECULAR, KIND_GLOSS, KIND_EMISSIVE]
+
 
 def test_descriptors_point_at_each_map_and_its_levels():
     diffuse, gloss = random_image(2, 4), random_image(3, 5)

@@ -40,6 +40,14 @@ KIND_NORMAL = 1
 KIND_SPECULAR = 2
 KIND_GLOSS = 3
 KIND_EMISSIVE = 4
+# len(materials.MAP_KINDS), here because the kernel cache is stamped with the files of kernels/
+# and fixedpoint.py only (kernel_cache): the kernels take no constant from elsewhere.
+KIND_COUNT = 5
+
+# glTF's specular colour of a dielectric, ks = mix(DIELECTRIC_KS, base, metallic) (render spec,
+# "glTF 2.0, STL and PLY, as read"): baked by the reader, undone for the vertex colour by the
+# shader.
+DIELECTRIC_KS = 0.04
 
 # Texture filters (render spec, "Textures", "Mipmaps" and "Anisotropic").
 FILTER_NEAREST = 0

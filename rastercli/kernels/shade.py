@@ -11,11 +11,11 @@ import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, \
-    KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, \
-    MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
+from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST, \
+    FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, \
+    KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
+    SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
-from rastercli.materials import DIELECTRIC_KS, MAP_KINDS
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -294,7 +294,7 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
     "lod_bias",  # float: added to the level of detail of trilinear and anisotropic
     "specular_aa",  # a SPECULAR_AA_* tag
-    "reads",  # (K,) bool: whether the shader reads each map kind (KIND_*, K = len(MAP_KINDS))
+    "reads",  # (K,) bool: whether the shader reads each map kind (KIND_*, K = KIND_COUNT)
     "needs_uv",  # bool: the mode reads a map
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
@@ -364,7 +364,7 @@ def new_fragments():
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
-        tint=np.empty((3, RUN)), texel=np.zeros((len(MAP_KINDS), 3, RUN)),
+        tint=np.empty((3, RUN)), texel=np.zeros((KIND_COUNT, 3, RUN)),
         metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
