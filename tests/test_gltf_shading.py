@@ -7,7 +7,12 @@ ks 0.04, exponent (2/α² - 2)/4), the normal texture turned y-down and the give
 reference reads the same boxes written as OBJ with its own reader, the normal texture turned by
 the test, and the tangents as the test wrote them into the file; OpenGL gets the geometry
 rastercli's reader decoded (tested against OBJ in test_formats.py) and the same files. Both are
-held to their bars of the default scene (tests/bars.py: REFERENCE, GL_DEFAULT)."""
+held to their bars of the default scene (tests/bars.py: REFERENCE, GL_DEFAULT).
+
+The same for what the materials add, each against the reference given the glTF values (its own
+reading of the spec's Materials): doubleSided, MASK, vertex colours, and emission, a roughness
+per texel, the normal texture's scale and a coloured metal, these four also by an exact
+property (an emitting black box, each texel's roughness alone, scale 0, a white metal)."""
 
 import dataclasses
 
