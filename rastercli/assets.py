@@ -32,7 +32,6 @@ from rastercli.materials import DEFAULTS, MAP_KINDS, Material, MapValue
 from rastercli.mesh import Mesh, smooth_normals
 from rastercli.model_formats import Model, parse_model
 from rastercli.mtl import MtlMaterial, parse_mtl
-from rastercli.notices import say_once
 from rastercli.scene import TEXTURE_KINDS, Camera, Part, Scene, Textures, Vehicle, Vec3
 from rastercli.textures import decode_texture
 from rastercli.transforms import pivot_in_object
@@ -312,8 +311,7 @@ def _is_gray(image: np.ndarray) -> bool:
 
 
 def _gloss_of_exponent(scene: Scene, exponent: float, name: str, where: object) -> Vec3:
-    """Ns (or a glTF roughness's exponent) is the Phong exponent itself; the renderer's exponent
-    is gloss × shininess."""
+    """Ns is the Phong exponent itself; the renderer's exponent is gloss × shininess."""
     shininess = scene.shading.shininess
     if shininess == 0.0:
         if exponent == 0.0:
@@ -355,7 +353,9 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
             result.append(_embedded_material(scene, index, part, kinds, given, embedded))
             continue
         definition = None
-        if any(kind not in given for kind in kinds) and mesh.material_libraries:
+        # (A .mtl gives no emissive map: only the kinds a scene can name are looked up there.)
+        if any(kind not in given for kind in kinds if kind in TEXTURE_KINDS) \
+                and mesh.material_libraries:
             if index not in libraries:
                 libraries[index] = _libraries(scene, index, part, mesh)
             definition = libraries[index].get(name)
@@ -370,10 +370,9 @@ def load_vehicle(scene: Scene, kinds: tuple[str, ...]) -> tuple[Mesh, list[Mater
             if values[kind] is None and kind == "diffuse" \
                     and geometry.models[index].colors is not None:
                 values[kind] = (1.0, 1.0, 1.0)  # the vertex colours are the albedo
-            elif values[kind] is None:  # without a normal map: flat
+            elif values[kind] is None:  # without a normal map: flat; emissive: none
                 values[kind] = DEFAULTS.get(kind)
         result.append(Material(name=name, **values, **_mtl_alpha(definition)))
-    _say_what_is_not_applied(result, geometry)
     return dataclasses.replace(geometry.mesh, tangents=geometry.tangents,
                                colors=geometry.colors), result
 
@@ -391,22 +390,31 @@ def _embedded(geometry: Geometry, slot: int) -> Material | None:
 def _embedded_material(scene: Scene, index: int, part: Part, kinds: tuple[str, ...],
                        given: dict[str, Path | Vec3], material: Material) -> Material:
     """A glTF material with the scene's textures in place of its own, and only `kinds` kept.
-    Its gloss is its exponent over shading.shininess (render spec: the scene's shininess does
-    not apply to glTF materials); a per-texel exponent stands as its median for now."""
+    Its metallic_roughness stands in the gloss map's place (render spec: the scene's shininess
+    does not apply to glTF materials), unless the scene gives a gloss map."""
     values: dict[str, MapValue] = {}
     for kind in MAP_KINDS:
         if kind not in kinds:
             values[kind] = None
         elif kind in given:
             values[kind] = _value(scene, index, part, kind, given, None)
-        elif kind == "gloss":
-            exponent = material.exponent
-            typical = float(np.median(exponent)) if isinstance(exponent, np.ndarray) else exponent
-            values[kind] = _gloss_of_exponent(scene, float(typical or 0.0), material.name,
-                                              part.mesh)
         else:
             values[kind] = material.map_of(kind)
+    if "gloss" in given:
+        values["metallic_roughness"] = None
+    elif "specular" in given and material.metallic_roughness is not None:
+        values["metallic_roughness"] = _without_metallic(material.metallic_roughness)
     return dataclasses.replace(material, **values)
+
+
+def _without_metallic(metallic_roughness: MapValue) -> MapValue:
+    """The metallic-roughness with metallic 0: a specular map the scene gives is no mix of the
+    base colour, so the vertex colours must not tint it (kernels.shade)."""
+    if isinstance(metallic_roughness, np.ndarray):
+        plain = metallic_roughness.copy()
+        plain[:, :, 2] = 0
+        return plain
+    return (metallic_roughness[0], metallic_roughness[1], 0.0)  # type: ignore[index]
 
 
 def _mtl_alpha(definition: MtlMaterial | None) -> dict[str, object]:
@@ -422,30 +430,6 @@ def _mtl_alpha(definition: MtlMaterial | None) -> dict[str, object]:
         alpha = np.rint(image[:, :, 0] * scale).astype(np.uint8)
         return {"alpha_mode": "BLEND", "alpha": alpha}
     return {"alpha_mode": "BLEND", "alpha": float(definition.alpha)}  # type: ignore[arg-type]
-
-
-def _say_what_is_not_applied(materials: list[Material], geometry: Geometry) -> None:
-    """One line on stderr per model file for what its materials give that frames do not show
-    yet (render spec, "glTF 2.0, STL and PLY, as read")."""
-    by_source: dict[str, set[str]] = {}
-    for material, (index, _) in zip(materials, geometry.slots):
-        found = by_source.setdefault(geometry.parts[index].source, set())
-        if material.emissive is not None:
-            found.add("emissive")
-        if isinstance(material.exponent, np.ndarray) and material.gloss is not None:
-            found.add("per-texel roughness (its median is used)")
-        if material.normal_scale != 1.0 and material.normal is not None:
-            found.add("normal texture scale")
-        metallic = material.metallic
-        if geometry.models[index].colors is not None and metallic is not None and (
-                np.any(np.asarray(metallic) > 0)):
-            found.add("vertex colours on a metallic specular colour (they tint the diffuse "
-                      "term only)")
-    for source, found in by_source.items():
-        if found:
-            # Once per file, whichever mode asked first (they differ in the gloss only).
-            say_once(f"{source}: not applied yet, drawn opaque: "
-                     f"{', '.join(sorted(found))}", key=f"{source}: not applied yet")
 
 
 def _value(scene: Scene, index: int, part: Part, kind: str, given: dict[str, Path | Vec3],

@@ -12,11 +12,10 @@ The normal map is an image or None (a constant normal map is the unmapped normal
 A kind the mode needs that a material does not give is DEFAULTS' constant: the diffuse albedo
 and the specular colour of OpenGL's default material (0.8 grey, no highlight) and a gloss of 1,
 so that the exponent is shading.shininess. Without a normal map a material is shaded with its
-interpolated normal.
+interpolated normal; without an emissive map it emits nothing.
 
 A material also carries what the render spec reads from glTF and from MTL `d`/`map_d` beyond the
-four maps (see `Material`); the Renderer applies doubleSided, MASK and BLEND, not the others
-yet, and the readers say so.
+maps (see `Material`); the Renderer applies all of it.
 """
 
 from __future__ import annotations
@@ -25,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MAP_KINDS = ("diffuse", "normal", "specular", "gloss")
+MAP_KINDS = ("diffuse", "normal", "specular", "gloss", "emissive")
 
 MapValue = np.ndarray | tuple[float, float, float] | None
 
@@ -42,16 +41,18 @@ class Material:
       - alpha_mode "OPAQUE", "MASK" or "BLEND", with `alpha` (an (h, w) uint8 image, row 0 at the
         top, /255, or a float constant; None: 1) and alpha_cutoff for MASK (BLEND: laid over
         the opaque triangles, kernels.blend);
-    and, not applied by the shading stage yet:
-      - emissive: an (h, w, 3) uint8 image (/255, times emissive_scale) or an (r, g, b)
-        constant, added before MaxToOne in combined mode;
-      - exponent: the Phong exponent itself (glTF: from roughness), a float or an (h, w) float32
-        array per texel; None: gloss × shading.shininess, as for OBJ. Where it varies per texel
-        the gloss map is a constant that stands in for it;
-      - normal_scale: the glTF normal texture's scale on s.x and s.y;
-      - metallic: the glTF metallic value, an (h, w) uint8 image (/255) or a float (None: not
-        glTF), which the diffuse and specular maps have baked in already; kept for what cannot
-        be baked (ks = mix(0.04, base·COLOR_0, metallic) with vertex colours).
+      - emissive: the glTF emissiveTexture, an (h, w, 3) uint8 image (/255), or the constant
+        (1, 1, 1) without one; None: no emission. Times emissive_scale, the (r, g, b)
+        emissiveFactor · emissiveStrength, it is added before MaxToOne in combined mode;
+      - metallic_roughness: glTF's metallic-roughness in the render spec's terms, roughness in
+        the green channel and metallic in the blue (red 0), an (h, w, 3) uint8 image (/255) or
+        an (r, g, b) constant; None: not glTF. It takes the gloss map's place: the shader
+        filters it like any map and makes the Phong exponent of the filtered roughness at each
+        shaded point, so the scene's shininess does not apply. With vertex colours, its metallic
+        lets the shader make ks = mix(0.04, base·COLOR_0, metallic) of the specular map
+        mix(0.04, base, metallic); a scene's specular map for the material has its metallic 0
+        (no tint);
+      - normal_scale: the glTF normal texture's scale, which multiplies s.x and s.y.
     """
 
     name: str = ""
@@ -64,10 +65,9 @@ class Material:
     alpha_cutoff: float = 0.5
     double_sided: bool = False
     emissive: MapValue = None
-    emissive_scale: float = 1.0
-    exponent: np.ndarray | float | None = None
+    emissive_scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    metallic_roughness: MapValue = None
     normal_scale: float = 1.0
-    metallic: np.ndarray | float | None = None
 
     def map_of(self, kind: str) -> MapValue:
         return getattr(self, kind)

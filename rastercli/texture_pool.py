@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rastercli.kernels.texture import MAP_HEIGHT, MAP_LEVELS, MAP_OFFSET, MAP_WIDTH
+from rastercli.kernels.texture import MAP_HEIGHT, MAP_LEVELS, MAP_OFFSET, MAP_WIDTH, \
+    MATERIAL_DTYPE
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels
 
@@ -27,14 +28,18 @@ _chains: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
 
 @dataclass(frozen=True)
 class TexturePool:
-    """texels (T, 3) uint8: every level of every map, read-only. maps (n_materials, 4, 4) int64:
-    per material and kind (in MAP_KINDS order) the offset into texels, width, height and number
-    of levels; width 0 means "the constant". constants (n_materials, 4, 3) float64: the constant
-    where width is 0 (0 for kinds not asked for or not given)."""
+    """texels (T, 3) uint8: every level of every map, read-only. maps (n_materials, K, 4) int64,
+    K = len(MAP_KINDS): per material and kind (in MAP_KINDS order) the offset into texels,
+    width, height and number of levels; width 0 means "the constant". constants (n_materials,
+    K, 3) float64: the constant where width is 0 (0 for kinds not asked for or not given).
+    materials (n_materials,) kernels.texture.MATERIAL_DTYPE: per material, how its maps are read:
+    emissive_scale and normal_scale as the Material says (1 where that kind is not asked for),
+    and metallic_roughness, whether its gloss kind is its Material.metallic_roughness."""
 
     texels: np.ndarray
     maps: np.ndarray
     constants: np.ndarray
+    materials: np.ndarray
 
 
 def _content_key(image: np.ndarray) -> bytes:
@@ -81,6 +86,8 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
         for kind in kinds:
             k = MAP_KINDS.index(kind)
             value = material.map_of(kind)
+            if kind == "gloss" and material.metallic_roughness is not None:
+                value = material.metallic_roughness
             if value is None:
                 continue
             if not isinstance(value, np.ndarray):
@@ -103,6 +110,11 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
                 texel_count += len(chunk)
             maps[m, k] = placed[key]
     texels = np.concatenate(chunks) if chunks else np.zeros((0, 3), np.uint8)
-    for array in (texels, maps, constants):
+    reading = np.zeros(len(materials), MATERIAL_DTYPE)
+    for m, material in enumerate(materials):
+        reading[m] = (material.emissive_scale if "emissive" in kinds else (1.0, 1.0, 1.0),
+                   material.normal_scale if "normal" in kinds else 1.0,
+                   material.metallic_roughness is not None and "gloss" in kinds)
+    for array in (texels, maps, constants, reading):
         array.flags.writeable = False
-    return TexturePool(texels=texels, maps=maps, constants=constants)
+    return TexturePool(texels=texels, maps=maps, constants=constants, materials=reading)

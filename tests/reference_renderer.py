@@ -17,6 +17,7 @@ Public API
   ``load_obj_reference`` result to skip re-reading the OBJ.
 - ``coverage_reference_screen(xs, ys, width, height)``: the fixed-point coverage of one screen-space
   triangle (floats in pixels, y down), no culling; for exact top-left-rule tests.
+- ``phong_exponent(roughness)``: glTF's roughness as the Phong exponent.
 
 Readings of the spec
 --------------------
@@ -127,6 +128,16 @@ Quality settings
      so they may be negative); a sample's colour is that shade after MaxToOne, clamped to [0, 1]
      and not yet quantized (the background's for a sample no triangle covers); the pixel is the
      mean of its samples, then 8-bit. Depth mode ranges over the z/w of every shaded point.
+
+glTF materials (render spec, "glTF 2.0, STL and PLY, as read")
+ 29. Every texture of a material is filtered on its own (nearest unless told), as stored; the
+     factors multiply the filtered values, in float64 (no 8-bit baking of any product), and
+     the roughness is filtered before it becomes an exponent.
+ 30. Emission is added in combined mode only, after ambient, before MaxToOne.
+ 31. The vertex colour is part of the base colour wherever that is used: in the albedo and in
+     the specular colour of a metallic material, in every mode that has those terms.
+ 32. The normal scale multiplies s.x and s.y before the tangent-space transform; Toksvig's
+     length (specular_aa) is that of the unscaled s, whose texels are unit.
 """
 
 from __future__ import annotations
@@ -707,6 +718,13 @@ class _Map:
 # Render
 
 
+def phong_exponent(roughness):
+    """glTF's roughness as a Phong exponent (render spec, Materials): (2/α² - 2)/4 with
+    α = max(roughness, 0.05)²."""
+    alpha = np.maximum(np.asarray(roughness, dtype=np.float64), 0.05) ** 2
+    return (2.0 / alpha ** 2 - 2.0) / 4.0
+
+
 def _dot(a, b):
     return np.sum(a * b, axis=-1, keepdims=True)
 
@@ -727,7 +745,10 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
                              mesh=None, max_anisotropy=16, specular_aa="none",
                              lod_bias=0.0, double_sided=None, alpha_test=None,
-                             blend=()) -> dict:
+                             emissive=None, emissive_factor=(1.0, 1.0, 1.0),
+                             emissive_strength=1.0, metallic_roughness=None,
+                             metallic_factor=1.0, roughness_factor=1.0,
+                             normal_scale=1.0, blend=()) -> dict:
     """Render one frame; return image (H,W,3) uint8, color (H,W,3) float64 (before MaxToOne/8-bit,
     background included; with msaa the mean of the samples'), depth (H,W) z/w (+inf where
     uncovered), primitive (H,W) int64 (-1 where uncovered; pieces of one clipped triangle have
@@ -745,6 +766,16 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     ``alpha_test``: (mask (M,) bool, alpha (h, w) float64 in [0, 1] or a float, cutoff), or
     None: a sample of a masked triangle where the alpha (its nearest texel at the sample's
     perspective-correct uv) is below the cutoff is not covered.
+    ``emissive``: a texture (path or constant (r, g, b), filtered like the others) or None;
+    combined mode adds ``emissive_factor · emissive · emissive_strength`` (glTF's emissive)
+    before MaxToOne.
+    ``metallic_roughness``: glTF's metallicRoughnessTexture (path or constant) or None; given,
+    the material is glTF's: ``diffuse`` is its base colour, metallic = ``metallic_factor`` · B
+    and roughness = ``roughness_factor`` · G of it, albedo = (1 - metallic)·base, ks =
+    mix(0.04, base, metallic) with base times the vertex colours, the Phong exponent
+    (2/α² - 2)/4 with α = max(roughness, 0.05)²; specular, gloss and shininess are unused.
+    ``normal_scale``: glTF's normal texture scale, on s.x and s.y of the normal map.
+
     ``blend``: (mask (M,) bool, alpha) pairs, alpha as for ``alpha_test``: those triangles are
     blended. Each of their fragments in front of the opaque depth of its sample is shaded (at the
     pixel centre, as any), and a sample's are laid over its opaque colour farthest first (equal
@@ -923,6 +954,14 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     sample_color = np.broadcast_to(bg, (samples, height, width, 3)).copy()
     sample_final = np.broadcast_to(np.clip(bg, 0.0, 1.0), (samples, height, width, 3)).copy()
     covered = prim_img >= 0
+    shading = dict(camera_position=camera_position, light_direction=light_direction,
+                   light_intensity=light_intensity, normal_map=normal_map, shininess=shininess,
+                   ambient=ambient, diffuse=diffuse, normal=normal, specular=specular,
+                   gloss=gloss, texture_filter=texture_filter, max_anisotropy=max_anisotropy,
+                   specular_aa=specular_aa, lod_bias=lod_bias, emissive=emissive,
+                   emissive_factor=emissive_factor, emissive_strength=emissive_strength,
+                   metallic_roughness=metallic_roughness, metallic_factor=metallic_factor,
+                   roughness_factor=roughness_factor, normal_scale=normal_scale)
     if covered.any():
         # Each primitive is shaded once per pixel where it covers any sample (render spec,
         # "Multisampling"), at the pixel centre; with one sample that is every covered pixel.
@@ -938,12 +977,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
         prim_tri_arr = np.array(prim_tri, dtype=np.int64)
         shaded = _shade(shade_mode, table, np.array(prim_rows, dtype=np.int64)[pid], lam, grads,
                         z, face_normals[prim_tri_arr[pid]],
-                        camera_position=camera_position, light_direction=light_direction,
-                        light_intensity=light_intensity, normal_map=normal_map,
-                        shininess=shininess, ambient=ambient, diffuse=diffuse, normal=normal,
-                        specular=specular, gloss=gloss, texture_filter=texture_filter,
-                        max_anisotropy=max_anisotropy, specular_aa=specular_aa,
-                        lod_bias=lod_bias, flip=np.array(prim_flip, dtype=bool)[pid])
+                        flip=np.array(prim_flip, dtype=bool)[pid], **shading)
         peak = shaded.max(axis=1, keepdims=True)
         final = np.where(peak > 1.0, shaded / np.where(peak > 1.0, peak, 1.0), shaded)
         sample_color[covered] = shaded[inverse]
@@ -951,12 +985,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     if fragments:
         _composite(sample_final, depth, [np.concatenate(f) for f in zip(*fragments)], table,
                    prim_rows, prim_geom, prim_z, prim_tri, prim_flip, face_normals, width,
-                   dict(shade_mode=shade_mode, camera_position=camera_position,
-                        light_direction=light_direction, light_intensity=light_intensity,
-                        normal_map=normal_map, shininess=shininess, ambient=ambient,
-                        diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
-                        texture_filter=texture_filter, max_anisotropy=max_anisotropy,
-                        specular_aa=specular_aa, lod_bias=lod_bias))
+                   shade_mode, shading)
     image = _to_bytes(sample_final.mean(axis=0))
     first = prim_img[0]
     tri_img = np.full((height, width), -1, dtype=np.int64)
@@ -968,7 +997,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
 
 
 def _composite(sample_final, depth, fragments, table, prim_rows, prim_geom, prim_z, prim_tri,
-               prim_flip, face_normals, width, shading):
+               prim_flip, face_normals, width, shade_mode, shading):
     """Lay the blended fragments over sample_final (samples, H, W, 3) in place: those in front of
     their sample's opaque depth, shaded at their pixel centre, farthest first per sample."""
     sample, row, col, z, pid, tri, alpha = fragments
@@ -986,7 +1015,6 @@ def _composite(sample_final, depth, fragments, table, prim_rows, prim_geom, prim
                                       pixel // width)
     zc = np.einsum("pk,pk->p", lam, np.array(prim_z, dtype=np.float64)[upid])
     prim_tri_arr = np.array(prim_tri, dtype=np.int64)
-    shade_mode = shading.pop("shade_mode")
     shaded = _shade(shade_mode, table, np.array(prim_rows, dtype=np.int64)[upid], lam, grads, zc,
                     face_normals[prim_tri_arr[upid]], flip=np.array(prim_flip, dtype=bool)[upid],
                     **shading)
@@ -1067,7 +1095,9 @@ def _centre_barycentrics(geom, cols, rows):
 
 def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, light_direction,
            light_intensity, normal_map, shininess, ambient, diffuse, normal, specular, gloss,
-           texture_filter, max_anisotropy, specular_aa, lod_bias, flip=None):
+           texture_filter, max_anisotropy, specular_aa, lod_bias, flip=None, emissive=None,
+           emissive_factor=(1.0, 1.0, 1.0), emissive_strength=1.0, metallic_roughness=None,
+           metallic_factor=1.0, roughness_factor=1.0, normal_scale=1.0):
     """Shade P points: rows (P,3) vertex-table rows, lam (P,3) screen barycentrics, grads
     (P,3,2) their screen derivatives (for the mipmap level), z (P,) z/w; flip (P,) bool, or
     None: the points whose shading normal turns round (the back of a double-sided triangle)."""
@@ -1111,6 +1141,7 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         binormal = hand * np.cross(n, tan)
         s = 2.0 * normal_tex.sample(uv, duv) - 1.0
         mean_length = np.linalg.norm(s, axis=1, keepdims=True)  # for specular_aa
+        s[:, :2] *= normal_scale  # glTF's normal scale
         mapped = s[:, 0:1] * tan + s[:, 1:2] * binormal + s[:, 2:3] * n
         m_len = np.linalg.norm(mapped, axis=1, keepdims=True)
         n = np.where(m_len > 0.0, mapped / np.where(m_len > 0.0, m_len, 1.0), n)
@@ -1127,19 +1158,28 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
     if shade_mode == "oa":
         return np.repeat(oa, 3, axis=1)
 
+    colour = interp(COLOR)  # a mesh's vertex colours (1 without)
+    if metallic_roughness is None:  # only the maps the mode reads
+        if shade_mode in ("diffuse", "combined"):
+            albedo = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv) * colour
+        if shade_mode in ("specular", "combined"):
+            ks = texture(specular, (1.0, 1.0, 1.0)).sample(uv, duv)
+            exponent = texture(gloss, (1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1] * shininess
+    else:  # glTF's metallic-roughness, `diffuse` its base colour (render spec, Materials)
+        base_colour = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv) * colour
+        stored = texture(metallic_roughness).sample(uv, duv)
+        metal = metallic_factor * stored[:, 2:3]
+        albedo = (1.0 - metal) * base_colour
+        ks = 0.04 * (1.0 - metal) + metal * base_colour
+        exponent = phong_exponent(roughness_factor * stored[:, 1:2])
     out = np.zeros((len(rows), 3))
     if shade_mode in ("diffuse", "combined"):
-        albedo = texture(diffuse, (1.0, 1.0, 1.0)).sample(uv, duv)
-        albedo = albedo * interp(COLOR)  # a mesh's vertex colours tint it
         out += light_intensity * albedo / math.pi * oa
     if shade_mode in ("specular", "combined"):
-        ks = texture(specular, (1.0, 1.0, 1.0)).sample(uv, duv)
-        g = texture(gloss, (1.0, 1.0, 1.0)).sample(uv, duv)[:, 0:1]
         pixel_world = interp(WORLD)
         v = _normalize_rows(pixel_world - camera_position)
         r = light - 2.0 * _dot(n, light) * n
         base = np.maximum(0.0, _dot(r, -v))
-        exponent = g * shininess
         energy = 1.0
         if specular_aa == "toksvig":
             # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his
@@ -1150,6 +1190,9 @@ def _shade(shade_mode, table, rows, lam, grads, z, face_n, *, camera_position, l
         out += ks * np.power(base, exponent) * oa * energy
     if shade_mode == "combined":
         out += np.asarray(ambient, dtype=np.float64)
+        if emissive is not None:  # glTF: emissiveFactor · emissiveTexture · emissiveStrength
+            out += (np.asarray(emissive_factor, dtype=np.float64)
+                    * texture(emissive).sample(uv, duv) * emissive_strength)
     return out
 
 

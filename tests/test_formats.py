@@ -2,6 +2,7 @@
 scenes/formats/make_formats.py renders like the same model written as OBJ, and what OBJ cannot
 say is checked by its own values."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -10,7 +11,6 @@ from PIL import Image
 
 from rastercli.assets import load_geometry, load_vehicle
 from rastercli.errors import MeshError
-from rastercli.gltf_materials import phong_exponent
 from rastercli.model_formats import parse_model
 from rastercli.mtl import parse_mtl
 from rastercli.scene import load_scene
@@ -135,12 +135,10 @@ def test_alpha_double_sided_and_emissive_are_carried(run, tmp_path, formats):
     assert blend.diffuse == (0.0, 0.0, 0.0)
     assert blend.specular == pytest.approx((0.2, 0.9, 0.2))
     assert two_sides.double_sided and not mask.double_sided
-    assert glow.emissive == (1.0, 0.5, 0.0) and glow.emissive_scale == 3.0
+    assert glow.emissive == (1.0, 1.0, 1.0) and glow.emissive_scale == (3.0, 1.5, 0.0)
     result = run("render", tmp_path / "alpha.gltf", *SIZE)
     assert result.exit_code == 0
-    assert result.stderr.count("not applied yet") == 1
-    assert "alpha.gltf: not applied yet, drawn opaque: emissive\n" \
-        in result.stderr
+    assert "not applied" not in result.stderr  # every part of it is drawn
 
 
 def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):
@@ -159,13 +157,25 @@ def test_metallic_roughness_is_baked_into_the_spec_maps(tmp_path, formats):
     assert np.array_equal(material.diffuse, np.rint(base * 0.5).astype(np.uint8))
     assert np.array_equal(material.specular,
                           np.rint((0.02 + 0.5 * base / 255.0) * 255.0).astype(np.uint8))
-    assert material.exponent == pytest.approx((2 / 0.09 ** 2 - 2) / 4)
-    assert material.metallic == 0.5
-    # The scene's shininess does not change a glTF material's exponent.
+    assert material.metallic_roughness == (0.0, 0.3, 0.5) and material.gloss is None
+    # The scene's shininess does not make a glTF material's exponent: its roughness does, in
+    # the gloss map's place; a gloss the scene gives replaces it, and a specular colour the
+    # scene gives is no mix of the base colour (metallic 0: vertex colours leave it).
     (tmp_path / "s.toml").write_text('[vehicle]\nmesh = "metal.glb"\n[shading]\nmode = '
-                                     '"combined"\nshininess = 8.0\nnormal_map = false\n')
-    _, (loaded,) = load_vehicle(load_scene(tmp_path / "s.toml"), ("diffuse", "specular", "gloss"))
-    assert loaded.gloss[0] * 8.0 == pytest.approx(float(phong_exponent(0.3)))
+                                     '"combined"\nshininess = 0.0\nnormal_map = false\n')
+    scene = load_scene(tmp_path / "s.toml")
+    _, (loaded,) = load_vehicle(scene, ("diffuse", "specular", "gloss"))
+    assert loaded.metallic_roughness == (0.0, 0.3, 0.5) and loaded.gloss is None
+    glossy = dataclasses.replace(scene, vehicle=dataclasses.replace(
+        scene.vehicle, textures=dataclasses.replace(scene.vehicle.textures,
+                                                    gloss=(2.0, 2.0, 2.0))))
+    _, (loaded,) = load_vehicle(glossy, ("diffuse", "specular", "gloss"))
+    assert loaded.metallic_roughness is None and loaded.gloss == (2.0, 2.0, 2.0)
+    plain = dataclasses.replace(scene, vehicle=dataclasses.replace(
+        scene.vehicle, textures=dataclasses.replace(scene.vehicle.textures,
+                                                    specular=(0.5, 0.5, 0.5))))
+    _, (loaded,) = load_vehicle(plain, ("diffuse", "specular", "gloss"))
+    assert loaded.metallic_roughness == (0.0, 0.3, 0.0) and loaded.specular == (0.5, 0.5, 0.5)
 
 
 def test_normal_textures_are_turned_y_down_and_given_tangents_kept(tmp_path, formats):

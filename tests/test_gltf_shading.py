@@ -7,7 +7,12 @@ ks 0.04, exponent (2/α² - 2)/4), the normal texture turned y-down and the give
 reference reads the same boxes written as OBJ with its own reader, the normal texture turned by
 the test, and the tangents as the test wrote them into the file; OpenGL gets the geometry
 rastercli's reader decoded (tested against OBJ in test_formats.py) and the same files. Both are
-held to their bars of the default scene (tests/bars.py: REFERENCE, GL_DEFAULT)."""
+held to their bars of the default scene (tests/bars.py: REFERENCE, GL_DEFAULT).
+
+The same for what the materials add, each against the reference given the glTF values (its own
+reading of the spec's Materials): doubleSided, MASK, vertex colours, and emission, a roughness
+per texel, the normal texture's scale and a coloured metal, these four also by an exact
+property (an emitting black box, each texel's roughness alone, scale 0, a white metal)."""
 
 import dataclasses
 
@@ -17,10 +22,9 @@ from PIL import Image
 
 from rastercli import Renderer, load_scene
 from rastercli.assets import load_vehicle
-from rastercli.gltf_materials import phong_exponent
 from tests.bars import GL_DEFAULT, REFERENCE
 from tests.helpers import REPO, load_module, require_gl
-from tests.reference_renderer import load_obj_reference, render_reference_buffers
+from tests.reference_renderer import load_obj_reference, phong_exponent, render_reference_buffers
 
 SHININESS = 12.5  # the gloss 7.5 / 12.5 = 0.6 is 153/255, a byte as OpenGL's texture holds it
 VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
@@ -29,7 +33,9 @@ VIEWS = {"front": ((-1.2, 1.6, -2.2), 0.0), "turned": ((1.9, 1.4, -1.9), 1.9),
          # mask.glb: the holed box in front of the solid one
          "masked": ((-0.6, 0.7, -2.4), 0.5),
          # colored.ply and colored.glb: three faces of the box
-         "colored": ((1.3, 1.1, -1.6), 0.3)}
+         "colored": ((1.3, 1.1, -1.6), 0.3),
+         # rough.glb: the light's mirror image on the top face
+         "highlight": ((1.3, 1.5, 1.4), 0.2)}
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +71,15 @@ def reference_mesh(folder, formats):
     return mesh
 
 
-def reference_frame(scene, mesh, double_sided=None, alpha_test=None, blend=()):
+def with_maps(scene, **maps):
+    """The scene with these [vehicle.textures] (constants or paths)."""
+    textures = dataclasses.replace(scene.vehicle.textures, **maps)
+    return dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
+                                                                  textures=textures))
+
+
+def reference_frame(scene, mesh, double_sided=None, alpha_test=None, **material):
+    """The reference's frame of the scene and mesh; material: its glTF options (emissive, ...)."""
     c, s = scene.camera, scene
     return render_reference_buffers(
         None, mesh=mesh, width=s.render.width, height=s.render.height, camera_position=c.position,
@@ -74,9 +88,9 @@ def reference_frame(scene, mesh, double_sided=None, alpha_test=None, blend=()):
         light_direction=s.light.direction, light_intensity=s.light.intensity,
         mode=s.shading.mode, normal_map=True, shininess=s.shading.shininess,
         ambient=s.shading.ambient, background=s.render.background, double_sided=double_sided,
-        alpha_test=alpha_test, blend=blend, msaa=s.render.msaa,
+        alpha_test=alpha_test, msaa=s.render.msaa, texture_filter=s.render.filter,
         **{kind: getattr(s.vehicle.textures, kind)
-           for kind in ("diffuse", "normal", "specular", "gloss")})["image"]
+           for kind in ("diffuse", "normal", "specular", "gloss")}, **material)["image"]
 
 
 MODES = ["observed-area", "diffuse", "combined"]
@@ -233,6 +247,161 @@ def test_the_course_compat_draws_a_gltf_with_its_own_per_face_tangents(boxes):
     obj = Renderer(course(scene_of(folder, "normal_mapped.obj", "observed-area", "front",
                                    "normal_mapped_y_down.png"))).render(0.0)
     np.testing.assert_array_equal(ours, obj)
+
+
+@pytest.fixture(scope="module")
+def glowing(boxes):
+    folder, formats = boxes
+    formats.write_emissive(folder)
+    return folder, formats
+
+
+@pytest.mark.parametrize("mode", ["diffuse", "combined"])
+def test_emission_agrees_with_the_reference(glowing, mode):
+    """Combined mode adds emissiveFactor · emissiveTexture · emissiveStrength before MaxToOne
+    (strength 2.5: MaxToOne at work on the bright texels); the other modes do not emit."""
+    folder, formats = glowing
+    target = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, "emissive.glb", mode, "colored", target=target)).render(0.0)
+    scene = with_maps(scene_of(folder, "emissive.obj", mode, "colored", target=target),
+                      diffuse=(0.3, 0.5, 0.7), specular=(0.04, 0.04, 0.04),
+                      gloss=(float(phong_exponent(0.5)) / SHININESS, 0.0, 0.0))
+    mesh = load_obj_reference(folder / "emissive.obj")
+    REFERENCE.check(reference_frame(scene, mesh, emissive=folder / "emissive.png",
+                                    emissive_factor=formats.EMISSIVE_FACTOR,
+                                    emissive_strength=formats.EMISSIVE_STRENGTH), ours)
+    if mode == "combined":  # the emission is in the picture
+        assert (reference_frame(scene, mesh) != ours).any(axis=2).sum() > 2000
+
+
+def test_a_black_box_that_emits_is_its_emission_after_max_to_one(glowing):
+    """No diffuse, no specular colour: each pixel of the box is emissiveFactor ·
+    emissiveStrength + ambient, after MaxToOne, to the byte."""
+    folder, formats = glowing
+    scene = scene_of(folder, "emissive_black.glb", "combined", "colored", target=(0.0, 0.0, 0.0))
+    frame = Renderer(scene).render_frame(0.0)
+    *factor, strength = formats.BLACK_EMISSION
+    colour = np.asarray(factor) * strength + np.asarray(scene.shading.ambient)
+    colour = colour / colour.max() if colour.max() > 1.0 else colour
+    covered = frame.triangle_ids >= 0
+    assert covered.sum() > 2000
+    assert (frame.image[covered] == np.rint(colour * 255.0)).all()
+
+
+@pytest.fixture(scope="module")
+def rough(boxes):
+    folder, formats = boxes
+    formats.write_rough(folder)
+    return folder, formats
+
+
+def rough_scene(folder, mesh, mode, filter_mode="nearest"):
+    scene = scene_of(folder, mesh, mode, "highlight", target=(0.0, 0.0, 0.0))
+    return dataclasses.replace(scene, render=dataclasses.replace(scene.render,
+                                                                 filter=filter_mode))
+
+
+@pytest.mark.parametrize("filter_mode", ["nearest", "bilinear"])
+@pytest.mark.parametrize("mode", ["specular", "combined"])
+def test_a_roughness_per_texel_agrees_with_the_reference(rough, mode, filter_mode):
+    """The Phong exponent per texel: the metallicRoughnessTexture's green filtered as every map
+    is (bilinear: between texels of different roughness), then (2/α² - 2)/4 with
+    α = max(roughness, 0.05)²."""
+    folder, _ = rough
+    ours = Renderer(rough_scene(folder, "rough.glb", mode, filter_mode)).render(0.0)
+    scene = with_maps(rough_scene(folder, "rough.obj", mode, filter_mode), diffuse=(0.2, 0.4, 0.8))
+    REFERENCE.check(reference_frame(scene, load_obj_reference(folder / "rough.obj"),
+                                    metallic_roughness=folder / "rough.png"), ours)
+
+
+def test_each_roughness_texel_draws_as_that_roughness_would_alone(rough):
+    """Nearest: every pixel is, to the byte, the pixel of the same material with the constant
+    roughness of its texel, and each of the texture's roughnesses is in the picture."""
+    folder, formats = rough
+    scene = rough_scene(folder, "rough.glb", "specular")
+    mesh, (material,) = load_vehicle(scene, ("specular", "gloss"))
+    ours = Renderer(scene, mesh, [material]).render(0.0)
+    matches = np.stack([
+        (Renderer(scene, mesh, [dataclasses.replace(
+            material, metallic_roughness=(0.0, level / 255.0, 0.0))]).render(0.0) == ours)
+        .all(axis=2) for level in formats.ROUGHNESS_LEVELS])
+    assert matches.any(axis=0).all()
+    only = matches & (matches.sum(axis=0) == 1)
+    assert (only.sum(axis=(1, 2)) > 100).all(), only.sum(axis=(1, 2))
+
+
+@pytest.fixture(scope="module")
+def scaled(boxes):
+    folder, formats = boxes
+    formats.write_normal_scaled(folder)
+    return folder, formats
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_the_normal_scale_agrees_with_the_reference(scaled, mode):
+    """The normal texture's scale multiplies s.x and s.y before the tangent frame, so the map's
+    bumps are flatter (scale 0.4)."""
+    folder, formats = scaled
+    centre = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, "normal_scaled.glb", mode, "front", target=centre)).render(0.0)
+    obj = scene_of(folder, "normal_scaled.obj", mode, "front", "normal_scaled_y_down.png", centre)
+    mesh = load_obj_reference(folder / "normal_scaled.obj")
+    REFERENCE.check(reference_frame(obj, mesh, normal_scale=formats.NORMAL_SCALE), ours)
+    assert (reference_frame(obj, mesh) != ours).any(axis=2).sum() > 1000  # scale 1 is not it
+
+
+def test_a_normal_scale_of_zero_draws_the_unmapped_normal(scaled):
+    """s = (0, 0, s.z) with s.z > 0: the interpolated normal, to the byte."""
+    folder, _ = scaled
+    scene = scene_of(folder, "normal_scaled.glb", "combined", "front", target=(0.0, 0.0, 0.0))
+    mesh, (material,) = load_vehicle(scene, ("diffuse", "specular", "gloss", "normal"))
+    flat = Renderer(scene, mesh, [dataclasses.replace(material, normal=None)]).render(0.0)
+    zero = Renderer(scene, mesh, [dataclasses.replace(material, normal_scale=0.0)]).render(0.0)
+    np.testing.assert_array_equal(zero, flat)
+    assert (Renderer(scene, mesh, [material]).render(0.0) != flat).any(axis=2).sum() > 1000
+
+
+@pytest.fixture(scope="module")
+def metal(boxes):
+    folder, formats = boxes
+    formats.write_metal_colored(folder)
+    return folder, formats
+
+
+@pytest.mark.parametrize("mode", ["specular", "combined"])
+def test_vertex_colours_tint_a_metals_specular_colour_as_the_reference(metal, mode):
+    """base = baseColorFactor · COLOR_0 in ks = mix(0.04, base, metallic) too (metallic 0.7),
+    as in the albedo (1 - metallic)·base."""
+    folder, formats = metal
+    target = (0.0, 0.0, 0.0)
+    ours = Renderer(scene_of(folder, "metal_colored.glb", mode, "highlight",
+                             target=target)).render(0.0)
+    scene = with_maps(scene_of(folder, "metal_colored.obj", mode, "highlight", target=target),
+                      diffuse=formats.METAL_BASE)
+    mesh = load_obj_reference(folder / "metal_colored.obj")
+    mesh["colors"] = formats.vertex_colors() / 255.0
+    metallic_roughness = (0.0, formats.METAL_ROUGHNESS, formats.METAL_METALLIC)
+    REFERENCE.check(reference_frame(scene, mesh, metallic_roughness=metallic_roughness), ours)
+    plain = reference_frame(scene, load_obj_reference(folder / "metal_colored.obj"),
+                            metallic_roughness=metallic_roughness)
+    assert (plain != ours).any(axis=2).sum() > 2000  # the colours are in the picture
+
+
+def test_a_white_metal_has_its_vertex_colour_as_its_specular_colour(metal):
+    """Metallic 1, base white, one colour at every vertex: ks is that colour, to the byte."""
+    folder, _ = metal
+    scene = scene_of(folder, "metal_colored.glb", "specular", "highlight", target=(0.0, 0.0, 0.0))
+    mesh, (material,) = load_vehicle(scene, ("specular", "gloss"))
+    colour = (1.0, 0.5, 0.0)
+    white = dataclasses.replace(material, specular=(1.0, 1.0, 1.0),
+                                metallic_roughness=(0.0, 0.35, 1.0))
+    coloured = dataclasses.replace(mesh, colors=np.tile(np.float32((*colour, 1.0)),
+                                                        (mesh.vertex_count, 1)))
+    tinted = Renderer(scene, coloured, [white]).render(0.0)
+    plain = Renderer(scene, dataclasses.replace(mesh, colors=None),
+                     [dataclasses.replace(white, specular=colour)]).render(0.0)
+    np.testing.assert_array_equal(tinted, plain)
+    assert (tinted[..., 0] > 100).sum() > 100  # the highlight is in the picture
 
 
 @pytest.fixture(scope="module")

@@ -7,8 +7,8 @@ import pytest
 from numba import njit
 
 from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
-                               FILTER_TRILINEAR, KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL,
-                               KIND_SPECULAR)
+                               FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE,
+                               KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
 from rastercli.kernels.texture import sample_map
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
@@ -91,20 +91,28 @@ def assert_same_bits(actual, expected):
 
 # --- Layout -----------------------------------------------------------------------------------
 
+def test_the_kernels_kinds_are_the_materials():
+    assert len(MAP_KINDS) == KIND_COUNT
+    assert [MAP_KINDS.index(kind) for kind in ("diffuse", "normal", "specular", "gloss",
+                                               "emissive")] == [
+        KIND_DIFFUSE, KIND_NORMAL, KIND_SPECULAR, KIND_GLOSS, KIND_EMISSIVE]
+
+
 def test_descriptors_point_at_each_map_and_its_levels():
     diffuse, gloss = random_image(2, 4), random_image(3, 5)
     materials = [Material("a", diffuse=diffuse, specular=(0.25, 0.5, 0.75), gloss=gloss),
                  Material("b", diffuse=(0.1, 0.2, 0.3), normal=gloss)]
     pool = build_texture_pool(materials, ("diffuse", "specular", "gloss"), mipmaps=True)
     assert pool.texels.dtype == np.uint8 and pool.texels.shape == (8 + 2 + 1 + 15 + 2 + 1, 3)
-    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, 4, 4)
-    assert pool.constants.dtype == np.float64 and pool.constants.shape == (2, 4, 3)
+    kinds = len(MAP_KINDS)
+    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, kinds, 4)
+    assert pool.constants.dtype == np.float64 and pool.constants.shape == (2, kinds, 3)
     assert not (pool.texels.flags.writeable or pool.maps.flags.writeable
                 or pool.constants.flags.writeable)
     # (offset, width, height, levels); the normal kind was not asked for.
     np.testing.assert_array_equal(pool.maps, [
-        [[0, 4, 2, 3], [0, 0, 0, 0], [0, 0, 0, 0], [11, 5, 3, 3]],
-        [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],
+        [[0, 4, 2, 3], [0, 0, 0, 0], [0, 0, 0, 0], [11, 5, 3, 3], [0, 0, 0, 0]],
+        [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],
     ])
     np.testing.assert_array_equal(pool.constants[0, KIND_SPECULAR], (0.25, 0.5, 0.75))
     np.testing.assert_array_equal(pool.constants[1, KIND_DIFFUSE], (0.1, 0.2, 0.3))
@@ -147,6 +155,36 @@ def test_same_bytes_in_another_shape_are_another_image():
     pool = build_texture_pool([Material(diffuse=image), Material(diffuse=image.reshape(8, 2, 3))],
                               ("diffuse",), mipmaps=False)
     np.testing.assert_array_equal(pool.maps[:, KIND_DIFFUSE], [[0, 8, 2, 1], [16, 2, 8, 1]])
+
+
+def test_a_gltf_metallic_roughness_stands_in_the_gloss_maps_place():
+    """Its image is the material's gloss kind, flagged (the shader makes the exponent of its
+    green); without gloss asked for, neither."""
+    packed, gloss = random_image(2, 2), random_image(2, 2)
+    materials = [Material("gltf", gloss=gloss, metallic_roughness=packed),
+                 Material("obj", gloss=gloss)]
+    pool = build_texture_pool(materials, ("gloss",), mipmaps=False)
+    assert pool.materials["metallic_roughness"].tolist() == [True, False]
+    np.testing.assert_array_equal(pool.texels[pool.maps[0, KIND_GLOSS, 0]:][:4],
+                                  packed.reshape(-1, 3))
+    np.testing.assert_array_equal(pool.texels[pool.maps[1, KIND_GLOSS, 0]:][:4],
+                                  gloss.reshape(-1, 3))
+    unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
+    assert unread.materials["metallic_roughness"].tolist() == [False, False]
+    assert len(unread.texels) == 0
+
+
+def test_the_emissive_and_normal_scales_come_with_their_kinds():
+    materials = [Material(emissive=(1.0, 1.0, 1.0), emissive_scale=(2.0, 0.5, 0.0),
+                          normal=random_image(2, 2), normal_scale=0.25), Material()]
+    pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
+    np.testing.assert_array_equal(pool.materials["emissive_scale"],
+                                  [(2.0, 0.5, 0.0), (1.0, 1.0, 1.0)])
+    assert pool.materials["normal_scale"].tolist() == [0.25, 1.0]
+    np.testing.assert_array_equal(pool.constants[0, KIND_EMISSIVE], (1.0, 1.0, 1.0))
+    unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
+    np.testing.assert_array_equal(unread.materials["emissive_scale"], np.ones((2, 3)))
+    assert unread.materials["normal_scale"].tolist() == [1.0, 1.0]
 
 
 def test_a_map_that_is_not_an_rgb_byte_image_is_refused():

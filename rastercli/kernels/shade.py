@@ -11,9 +11,10 @@ import numpy as np
 from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
-from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, \
-    KIND_DIFFUSE, KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, \
-    MODE_OBSERVED_AREA, MODE_SPECULAR, SPECULAR_AA_TOKSVIG, helper
+from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST, \
+    FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, \
+    KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
+    SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.texture import sample_nearest, texel_of
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -293,12 +294,12 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "max_anisotropy",  # int, 1…16: the most probes of anisotropic filtering
     "lod_bias",  # float: added to the level of detail of trilinear and anisotropic
     "specular_aa",  # a SPECULAR_AA_* tag
-    "reads",  # (4,) bool: whether the shader reads each map kind (KIND_*)
+    "reads",  # (K,) bool: whether the shader reads each map kind (KIND_*, K = KIND_COUNT)
     "needs_uv",  # bool: the mode reads a map
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
     "grid_shift",  # int: log2 of the samples per pixel side on a grid of samples, else 0
-    "vertex_colors",  # bool: the albedo is tinted by the interpolated vertex colour
+    "vertex_colors",  # bool: the interpolated vertex colour tints the albedo and glTF's ks
     "transparent",  # bool: RGBA output; the accumulator counts covered samples last
     "background",  # (3,) float64
 ])
@@ -320,6 +321,7 @@ Fragments = namedtuple("Fragments", [
     "count",  # (RUN,) float64: how many of the pixel's samples it covers
     "material",  # (RUN,) int64
     "mapped",  # (RUN,) bool: the material has a normal map (when the normal map is on)
+    "normal_scale",  # (RUN,) float64: the material's scale of s.x and s.y (normal map on)
     "dx",  # (RUN,) float64: the pixel's offset from the triangle's planes' origin
     "dy",
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
@@ -331,11 +333,12 @@ Fragments = namedtuple("Fragments", [
     "normal_length",  # (RUN,) float64: Toksvig's ℓ of the normal map's texel, 1 without one
     "world",  # (3, RUN) float64: the world position
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
-    "texel",  # (4, 3, RUN) float64: each map kind's value (KIND_*)
+    "texel",  # (K, 3, RUN) float64: each map kind's value (KIND_*; emissive times its scale)
+    "metallic_roughness",  # (RUN,) bool: the gloss texel is glTF's metallic-roughness
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
     "cosine",  # (RUN,) float64: max(0, reflect(L, n)·(-v)), Phong's base
-    "exponent",  # (RUN,) float64: gloss · shininess (with specular AA, Toksvig's e')
+    "exponent",  # (RUN,) float64: gloss · shininess or glTF's of roughness (Toksvig's e')
     "specular_scale",  # (RUN,) float64: the specular term's factor, 1 but for Toksvig's energy
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
     "phong",  # (RUN,) float64: cosine^exponent
@@ -343,6 +346,9 @@ Fragments = namedtuple("Fragments", [
 # The most length a unit normal loses to 8-bit rounding, √3/255 (render spec, "Specular
 # anti-aliasing"): a single texel of a normal map counts as unit.
 _BYTE_ROUNDING_LENGTH = math.sqrt(3.0) / 255.0
+# The least roughness of glTF's Phong exponent (2/α² - 2)/4, α = max(roughness, 0.05)² (render
+# spec, "glTF 2.0, STL and PLY, as read"): 79999.5 at most.
+_MIN_ROUGHNESS = 0.05
 # Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
 RUN = 256
 
@@ -353,11 +359,13 @@ def new_fragments():
     return Fragments(
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
         material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
+        normal_scale=np.ones(RUN),
         dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
-        tint=np.empty((3, RUN)), texel=np.zeros((4, 3, RUN)), color=np.empty((3, RUN)),
+        tint=np.empty((3, RUN)), texel=np.zeros((KIND_COUNT, 3, RUN)),
+        metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
 
@@ -504,6 +512,7 @@ def _interpolate(y, attributes, textures, options, fragments, count):
         maps = textures.maps
         for i in range(count):  # a normal map of width 0 is a constant: the unmapped normal
             fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, 1] > 0
+            fragments.normal_scale[i] = textures.materials[fragments.material[i]].normal_scale
         tangent = attributes.tangent
         handedness = attributes.handedness
         for i in range(count):
@@ -540,20 +549,34 @@ def _interpolate3(plane, fragments, out, count):
 
 @helper(nogil=True, _nrt=False)
 def _sample_maps(attributes, textures, options, fragments, count):
-    """Each map kind the options read (options.reads), for every fragment (texel_of)."""
+    """Each map kind the options read (options.reads), for every fragment (texel_of); the
+    emissive map times its material's scale; with the gloss map, whether it is the material's
+    metallic-roughness. (The per-material values are gathered in loops of their own: a gather
+    keeps LLVM from vectorizing the loop it is in.)"""
     if options.filter_mode == FILTER_NEAREST:
         sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
                        fragments.uv[1], fragments.texel, count)
-        return
-    for kind in range(options.reads.shape[0]):
-        if options.reads[kind]:
-            _sample_kind(textures, kind, options, fragments, count)
+    else:
+        for kind in range(options.reads.shape[0]):
+            if options.reads[kind]:
+                _sample_kind(textures, kind, options, fragments, count)
+    if options.reads[KIND_EMISSIVE]:
+        texel = fragments.texel
+        for i in range(count):
+            scale = textures.materials[fragments.material[i]].emissive_scale
+            texel[KIND_EMISSIVE, 0, i] *= scale[0]
+            texel[KIND_EMISSIVE, 1, i] *= scale[1]
+            texel[KIND_EMISSIVE, 2, i] *= scale[2]
+    if options.reads[KIND_GLOSS]:
+        for i in range(count):
+            fragments.metallic_roughness[i] = (
+                textures.materials[fragments.material[i]].metallic_roughness)
 
 
 @helper(nogil=True, _nrt=False)
 def _sample_kind(textures, kind, options, fragments, count):
     """fragments.texel[kind] from each fragment's material, uv and derivatives."""
-    texels, maps, constants = textures
+    texels, maps, constants = textures.texels, textures.maps, textures.constants
     filter_mode = options.filter_mode
     max_anisotropy = options.max_anisotropy
     lod_bias = options.lod_bias
@@ -570,10 +593,10 @@ def _sample_kind(textures, kind, options, fragments, count):
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
 def _apply_normal_map(fragments, count):
-    """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 and binormal = h ·
-    cross(n, tangent) (render spec, "PixelShading"), for the fragments whose material has a
-    normal map (fragments.mapped). Computed for every fragment and selected, so that the loop
-    has no branch."""
+    """n = normalize(s.x·tangent + s.y·binormal + s.z·n), s = 2·rgb - 1 with s.x and s.y times
+    the material's normal scale, and binormal = h · cross(n, tangent) (render spec,
+    "PixelShading"), for the fragments whose material has a normal map (fragments.mapped).
+    Computed for every fragment and selected, so that the loop has no branch."""
     normal = fragments.normal
     tangent = fragments.tangent
     texel = fragments.texel
@@ -587,13 +610,17 @@ def _apply_normal_map(fragments, count):
         sr = 2.0 * texel[KIND_NORMAL, 0, i] - 1.0
         sg = 2.0 * texel[KIND_NORMAL, 1, i] - 1.0
         sb = 2.0 * texel[KIND_NORMAL, 2, i] - 1.0
-        mx, my, mz, ok = _normalize(sr * tx + sg * bx + sb * nx, sr * ty + sg * by + sb * ny,
-                                    sr * tz + sg * bz + sb * nz)
+        scale = fragments.normal_scale[i]
+        xr = sr * scale
+        xg = sg * scale
+        mx, my, mz, ok = _normalize(xr * tx + xg * bx + sb * nx, xr * ty + xg * by + sb * ny,
+                                    xr * tz + xg * bz + sb * nz)
         use = fragments.mapped[i] & ok
         normal[0, i] = mx if use else nx
         normal[1, i] = my if use else ny
         normal[2, i] = mz if use else nz
-        # Toksvig's ℓ: the length of the filtered texel, a unit one's 8-bit rounding forgiven.
+        # Toksvig's ℓ: the length of the filtered texel (unscaled: the map's own normals are
+        # unit), a unit one's 8-bit rounding forgiven.
         length = min(1.0, math.sqrt(sr * sr + sg * sg + sb * sb) + _BYTE_ROUNDING_LENGTH)
         fragments.normal_length[i] = length if use else 1.0
 
@@ -656,6 +683,19 @@ def _light(attributes, lighting, options, fragments, count):
             ry = ly - 2.0 * n_dot_l * ny
             rz = lz - 2.0 * n_dot_l * nz
             cosine[i] = max(0.0, -(rx * vx + ry * vy + rz * vz))
+        if options.vertex_colors:
+            # glTF: ks = mix(0.04, base·colour, metallic) (render spec, "glTF 2.0, STL and PLY,
+            # as read") of the specular map's mix(0.04, base, metallic): its part beyond
+            # 0.04·(1 - metallic) takes the colour. Other materials' ks stays as it is.
+            tint = fragments.tint
+            for i in range(count):
+                metallic = texel[KIND_GLOSS, 2, i]
+                dielectric = DIELECTRIC_KS * (1.0 - metallic)
+                tinted = fragments.metallic_roughness[i] & (metallic > 0.0)
+                for c in range(3):
+                    k = texel[KIND_SPECULAR, c, i]
+                    texel[KIND_SPECULAR, c, i] = (dielectric + (k - dielectric) * tint[c, i]
+                                                  if tinted else k)
         # k · phong · OA is exactly 0 where OA is 0 or k black (phong is at most 1): such a
         # fragment has no specular term, so no pow.
         for i in range(count):
@@ -665,7 +705,12 @@ def _light(attributes, lighting, options, fragments, count):
         for i in range(count):
             term = fragments.specular[i]
             cosine[i] = cosine[i] if term else 0.0
-            fragments.exponent[i] = texel[KIND_GLOSS, 0, i] * shininess if term else 0.0
+            # gloss · shininess, or glTF's exponent of the filtered roughness (its green).
+            roughness = max(texel[KIND_GLOSS, 1, i], _MIN_ROUGHNESS)
+            alpha = roughness * roughness
+            exponent = ((2.0 / (alpha * alpha) - 2.0) / 4.0 if fragments.metallic_roughness[i]
+                        else texel[KIND_GLOSS, 0, i] * shininess)
+            fragments.exponent[i] = exponent if term else 0.0
         if options.specular_aa == SPECULAR_AA_TOKSVIG and options.normal_map:
             # Toksvig's factor for the Blinn-Phong exponent 4e, back to Phong's e, and his
             # energy term (render spec, "Specular anti-aliasing").
@@ -684,10 +729,10 @@ def _light(attributes, lighting, options, fragments, count):
 
 @helper(nogil=True, _nrt=False, error_model="numpy")
 def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
-    """Phong's pow, the specular term, ambient and MaxToOne per fragment, then each pixel from
-    the sum of its fragments' colours (in gather order) and its background samples. pow is a
-    library call, in a loop of its own; the colour arithmetic after it is a loop without
-    branches; the stores, which scatter, come last."""
+    """Phong's pow, the specular term, ambient, emission and MaxToOne per fragment, then each
+    pixel from the sum of its fragments' colours (in gather order) and its background samples.
+    pow is a library call, in a loop of its own; the colour arithmetic after it is a loop
+    without branches; the stores, which scatter, come last."""
     phong = fragments.phong
     for i in range(count):
         phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) \
@@ -697,6 +742,8 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
     ambient_r, ambient_g, ambient_b = (lighting.ambient[0], lighting.ambient[1],
                                        lighting.ambient[2])
     combined = options.mode == MODE_COMBINED
+    # Emission, in combined mode only, is read only where some material has it (Renderer).
+    emits = combined & options.reads[KIND_EMISSIVE]
     for i in range(count):
         r, g, b = color[0, i], color[1, i], color[2, i]
         term = fragments.specular[i]
@@ -707,6 +754,9 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
         r = r + ambient_r if combined else r
         g = g + ambient_g if combined else g
         b = b + ambient_b if combined else b
+        r = r + k[KIND_EMISSIVE, 0, i] if emits else r
+        g = g + k[KIND_EMISSIVE, 1, i] if emits else g
+        b = b + k[KIND_EMISSIVE, 2, i] if emits else b
         # MaxToOne: if the largest channel exceeds 1, divide all three by it.
         top = max(r, max(g, b))
         over = top > 1.0

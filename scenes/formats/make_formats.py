@@ -23,6 +23,11 @@ Usage: python scenes/formats/make_formats.py OUTDIR
                      tangents)
   box_binary.stl, box_ascii.stl, box_binary.ply, box_ascii.ply, and l_shape.ply (a concave
                      polygon)
+  emissive.glb       an emissive texture with a factor and KHR_materials_emissive_strength (and
+                     its OBJ); emissive_black.glb a black box that only emits
+  rough.glb          a roughness that varies per texel (and its OBJ)
+  normal_scaled.glb  a normal texture with a scale (and its OBJ)
+  metal_colored.glb  a partly metallic box with vertex colours (and its OBJ, without them)
 Each *.obj beside a file is the same model: world positions, normals and uvs written out, and an
 .mtl with Kd for each base colour.
 """
@@ -642,6 +647,120 @@ def write_blend(folder: Path) -> Path:
     return b.write(folder / "blend.glb")
 
 
+EMISSIVE_FACTOR, EMISSIVE_STRENGTH = (1.0, 0.6, 0.3), 2.5
+BLACK_EMISSION = (1.0, 0.6, 0.2, 5.0)  # emissive_black.glb's factor and strength
+
+
+def write_emissive(folder: Path) -> tuple[Path, Path]:
+    """A box with an emissive texture (an 8 × 8 checker) times EMISSIVE_FACTOR and
+    EMISSIVE_STRENGTH, its base colour a constant, not metallic, roughness 0.5; beside it
+    emissive.obj (Kd the base colour) and the texture as emissive.png. And emissive_black.glb:
+    the box black and fully metallic (no diffuse, no specular colour), emitting BLACK_EMISSION's
+    factor times its strength, without a texture."""
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    pixels = checker(8, seed=12)
+    base = (0.3, 0.5, 0.7)
+    b = Builder(("KHR_materials_emissive_strength",))
+    texture = b.image(pixels, "buffer", folder, "")
+    mat = b.material(name="glowing", emissiveTexture={"index": texture},
+                     emissiveFactor=list(EMISSIVE_FACTOR),
+                     extensions={"KHR_materials_emissive_strength": {
+                         "emissiveStrength": EMISSIVE_STRENGTH}},
+                     pbrMetallicRoughness={"baseColorFactor": [*base, 1.0],
+                                           "metallicFactor": 0.0, "roughnessFactor": 0.5})
+    attributes = {"POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+                  "TEXCOORD_0": b.accessor(uv)}
+    indices = b.accessor(t.reshape(-1), USHORT)
+    b.node(mesh=b.mesh([{"attributes": attributes, "indices": indices, "material": mat}]))
+    path = b.write(folder / "emissive.glb")
+    (folder / "emissive.png").write_bytes(png_bytes(pixels))
+    write_obj(folder / "emissive.obj", [(p, n, uv, t, "glowing")], {"glowing": base})
+    black = Builder(("KHR_materials_emissive_strength",))
+    mat = black.material(name="black", emissiveFactor=list(BLACK_EMISSION[:3]),
+                         extensions={"KHR_materials_emissive_strength": {
+                             "emissiveStrength": BLACK_EMISSION[3]}},
+                         pbrMetallicRoughness={"baseColorFactor": [0.0, 0.0, 0.0, 1.0],
+                                               "metallicFactor": 1.0})
+    black.node(mesh=black.mesh([{"attributes": {
+        "POSITION": black.accessor(p), "NORMAL": black.accessor(n)},
+        "indices": black.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    return path, black.write(folder / "emissive_black.glb")
+
+
+ROUGHNESS_LEVELS = (40, 90, 160, 255)  # the green bytes of rough.glb's metallicRoughnessTexture
+
+
+def write_rough(folder: Path) -> tuple[Path, Path]:
+    """A box whose metallicRoughnessTexture (8 × 8) has a green (roughness) of one of
+    ROUGHNESS_LEVELS per texel, a blue of 255 (metallic: the specular colour is the base
+    colour, no 8-bit rounding of 0.04 in it) and a random red (which glTF leaves to occlusion),
+    a constant base colour of whole bytes; beside it rough.obj (Kd the base colour) and the
+    texture as rough.png."""
+    rng = np.random.default_rng(13)
+    pixels = np.zeros((8, 8, 3), np.uint8)
+    pixels[:, :, 0] = rng.integers(0, 256, (8, 8))
+    pixels[:, :, 1] = rng.choice(ROUGHNESS_LEVELS, (8, 8))
+    pixels[:, :, 2] = 255
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    base = (0.2, 0.4, 0.8)
+    b = Builder()
+    texture = b.image(pixels, "buffer", folder, "")
+    mat = b.material(name="rough", pbrMetallicRoughness={
+        "baseColorFactor": [*base, 1.0], "metallicRoughnessTexture": {"index": texture}})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n), "TEXCOORD_0": b.accessor(uv)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    (folder / "rough.png").write_bytes(png_bytes(pixels))
+    obj = write_obj(folder / "rough.obj", [(p, n, uv, t, "rough")], {"rough": base})
+    return b.write(folder / "rough.glb"), obj
+
+
+NORMAL_SCALE = 0.4
+
+
+def write_normal_scaled(folder: Path) -> tuple[Path, Path]:
+    """A box with a normal texture (8 × 8, every texel's z > 0.25) of scale NORMAL_SCALE, no
+    TANGENT, roughness 0.5, not metallic; beside it normal_scaled.obj and the texture turned
+    y-down as normal_scaled_y_down.png."""
+    rng = np.random.default_rng(14)
+    pixels = rng.integers(0, 256, (8, 8, 3), dtype=np.uint8)
+    pixels[:, :, 2] = rng.integers(160, 256, (8, 8))
+    p, n, uv, t = box((0.4, 0.4, 0.4))
+    b = Builder()
+    texture = b.image(pixels, "buffer", folder, "")
+    mat = b.material(name="scaled", normalTexture={"index": texture, "scale": NORMAL_SCALE},
+                     pbrMetallicRoughness={"metallicFactor": 0.0, "roughnessFactor": 0.5})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n), "TEXCOORD_0": b.accessor(uv)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    y_down = pixels.copy()
+    y_down[:, :, 1] = 255 - y_down[:, :, 1]
+    (folder / "normal_scaled_y_down.png").write_bytes(png_bytes(y_down))
+    obj = write_obj(folder / "normal_scaled.obj", [(p, n, uv, t, "scaled")],
+                    {"scaled": (1.0, 1.0, 1.0)})
+    return b.write(folder / "normal_scaled.glb"), obj
+
+
+METAL_BASE, METAL_METALLIC, METAL_ROUGHNESS = (0.9, 0.7, 0.5), 0.7, 0.35
+
+
+def write_metal_colored(folder: Path) -> tuple[Path, Path]:
+    """write_colored's box and vertex colours (COLOR_0) with a constant base colour METAL_BASE,
+    metallicFactor METAL_METALLIC and roughnessFactor METAL_ROUGHNESS, no textures; beside it
+    metal_colored.obj, the same box without the colours."""
+    p, n, uv, t = box((0.5, 0.4, 0.3))
+    b = Builder()
+    mat = b.material(name="metal", pbrMetallicRoughness={
+        "baseColorFactor": [*METAL_BASE, 1.0], "metallicFactor": METAL_METALLIC,
+        "roughnessFactor": METAL_ROUGHNESS})
+    b.node(mesh=b.mesh([{"attributes": {
+        "POSITION": b.accessor(p), "NORMAL": b.accessor(n),
+        "COLOR_0": b.accessor(vertex_colors() / 255.0)},
+        "indices": b.accessor(t.reshape(-1), USHORT), "material": mat}]))
+    obj = write_obj(folder / "metal_colored.obj", [(p, n, None, t, "")])
+    return b.write(folder / "metal_colored.glb"), obj
+
+
 def write_all(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     write_hierarchy(folder)
@@ -657,6 +776,10 @@ def write_all(folder: Path) -> None:
     write_colored(folder)
     write_blend(folder)
     write_stl_ply(folder)
+    write_emissive(folder)
+    write_rough(folder)
+    write_normal_scaled(folder)
+    write_metal_colored(folder)
 
 
 if __name__ == "__main__":
