@@ -74,6 +74,25 @@ def _compiling() -> None:
             _compile_listener()
 
 
+def can_save(kernel: Dispatcher) -> bool:
+    """Whether what another process compiles for kernel reaches this one: its cache is a
+    KernelCache and saving has not failed in this run."""
+    return isinstance(kernel._cache, KernelCache) and not _saving_stopped
+
+
+def has_entry(kernel: Dispatcher, signature: tuple) -> bool:
+    """Whether kernel's cache holds an entry for signature (not loaded, nor checked: a damaged
+    entry is found when it is loaded)."""
+    cache = kernel._cache
+    if not isinstance(cache, KernelCache):
+        return False
+    try:
+        index = cache._cache_file._load_index()
+    except Exception:  # an index that cannot be read: loading will rebuild it
+        return False
+    return cache._index_key(signature, kernel.targetctx.codegen()) in index
+
+
 def install() -> None:
     """Give every rastercli kernel decorated with cache=True from now on the guarded cache.
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rastercli import compat, kernels
+from rastercli.compiling import compile_beside
 from rastercli.assets import ContentCache, content_key, load_vehicle, resolve_scene
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
@@ -25,7 +26,8 @@ from rastercli.kernels.blend import SampleColors, accumulate_colors, composite, 
 from rastercli.kernels.raster import AlphaTest, rasterize
 from rastercli.kernels.setup import bin_triangles, plan_setup, setup_chunks
 from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
-    accumulate_depth, resolve, resolve_depth, setup_attributes, shade, shade_depth
+    accumulate_depth, last_passes, resolve, resolve_depth, setup_attributes, shade, \
+    shade_depth
 from rastercli.kernels.texture import Textures
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import MAP_KINDS, Material
@@ -250,6 +252,10 @@ class Renderer:
             if compat.BINORMAL in self._differences:
                 self._handedness = read_only(compat.without_handedness(self._handedness))
         self.timings_ms: dict[str, float] = {}
+        # With a cold cache, the shading kernel compiles in a helper process during the first
+        # frame's other stages (rastercli.compiling).
+        self._compile_helper_started = False
+        self._compile_helper = None
 
         n = self.mesh.vertex_count
         try:
@@ -423,6 +429,12 @@ class Renderer:
         clock = time.perf_counter
         spent = dict.fromkeys(STAGES, 0.0)
         start = clock()
+        if not self._compile_helper_started:
+            self._compile_helper_started = True
+            if self.mode != kernels.MODE_DEPTH:
+                arguments = self._shade_argument_types()
+                self._compile_helper = compile_beside([(shade, arguments)],
+                                                      here=last_passes(*arguments))
         world, view_projection, camera_position = self._placement(t)
         clip_from_object = world @ view_projection
         lighting = self._lighting._replace(camera_position=camera_position)
@@ -534,6 +546,21 @@ class Renderer:
             material=np.empty(count, np.int32),
             origin=np.empty((count, 2)))
 
+    def _shade_argument_types(self) -> tuple:
+        """Arguments of kernels.shade.shade of the types every frame passes it, for no work
+        (rastercli.compiling compiles the kernel for their types)."""
+        channels = 4 if self._transparent else 3
+        return (Bands(order=np.empty(0, np.int64), rows=BAND_ROWS, spans=self._band_spans),
+                self._triangle_ids, self._attributes(0), self._textures, self._lighting,
+                self._options._replace(accumulate=True), np.empty((0, 0, channels), np.uint8),
+                np.zeros((0, 0, channels)))
+
+    def _shading_compiled(self) -> None:
+        """Before the first call of the shading kernel: wait for the helper compiling it."""
+        if self._compile_helper is not None:
+            self._compile_helper.wait()
+            self._compile_helper = None
+
     def _setup(self, triangles: np.ndarray, offset_x: float, offset_y: float, threads: int):
         """Clip, cull, snap and bin the mesh triangles (M, 3) for one sample position: the
         ScreenTriangles, band_start and band_triangles (kernels.setup), the threads taking the
@@ -570,6 +597,7 @@ class Renderer:
             return
         attributes = self._attributes(len(screen.areas))
         setup_attributes(visible, screen, self._world_mesh, options, attributes)
+        self._shading_compiled()
         run_parts(lambda bands: shade(bands, self._triangle_ids, attributes, self._textures,
                                       lighting, options, image, accumulator),
                   shares)
@@ -589,6 +617,7 @@ class Renderer:
 
         def shade_samples(triangle_ids, attributes, spans, then) -> None:
             shares = [Bands(order=share, rows=BAND_ROWS, spans=spans) for share in band_shares]
+            self._shading_compiled()
             for j in range(triangle_ids.shape[2]):
                 sample_ids = (triangle_ids if triangle_ids.shape[2] == 1
                               else np.ascontiguousarray(triangle_ids[:, :, j:j + 1]))

@@ -875,3 +875,15 @@ def resolve_depth(accumulator, samples, z_min, z_max, background, transparent, r
                 for c in range(3):
                     image[y, x, c] = _to_byte((gray_sum + (samples - covered) * background[c])
                                               * inv)
+
+
+def last_passes(bands, triangle_ids, attributes, textures, lighting, options, image,
+                accumulator) -> list:
+    """The passes shade calls last, each with arguments of the types shade passes them, for
+    shade's own arguments: (kernel, arguments) pairs, for rastercli.compiling, which compiles
+    them in this process while another compiles shade (shade then finds them in the cache)."""
+    fragments = new_fragments.py_func()
+    count = np.int64(0)
+    return [(_light, (attributes, lighting, options, fragments, count)),
+            (_finish, (np.int64(0), np.int64(triangle_ids.shape[2]), lighting, options, image,
+                       accumulator, fragments, count))]
