@@ -9,7 +9,7 @@ from numba import njit
 from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
                                FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE,
                                KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
-from rastercli.kernels.texture import sample_map
+from rastercli.kernels.texture import Textures, sample_filtered, sample_map
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
 from rastercli.texture_pool import build_texture_pool
@@ -474,3 +474,50 @@ def test_a_lod_bias_leaves_bilinear_alone(mipmapped):
     assert_same_bits(sample(pool, 1, KIND_DIFFUSE, u, v, FILTER_BILINEAR,
                             derivatives_for(image, 4.0, 4.0), lod_bias=-2.0),
                      reference_texel(image, u, v, bilinear=True))
+
+
+# Not cached, as sample_all.
+@njit
+def sample_filtered_all(textures, reads, materials, u, v, derivatives, filter_mode,
+                        max_anisotropy, lod_bias):
+    out = np.full((reads.shape[0], 3, u.shape[0]), -1.0)
+    sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, max_anisotropy,
+                    lod_bias, out, u.shape[0])
+    return out
+
+
+@pytest.mark.parametrize("filter_mode", [FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC])
+@pytest.mark.parametrize("mipmaps", [False, True])
+def test_the_shaders_filtered_pass_is_texel_of_for_every_kind_bit_for_bit(filter_mode, mipmaps):
+    # Maps of one size share their taps in the shader's pass (one material with four maps of
+    # 16×8 and one of 8×16, another with two sizes and constants): each must still be its own.
+    big, other = random_image(8, 16), random_image(16, 8)
+    materials = [Material("a", diffuse=big, normal=random_image(8, 16), specular=other,
+                          gloss=random_image(8, 16), emissive=random_image(8, 16)),
+                 Material("b", diffuse=(0.1, 0.2, 0.3), normal=other, specular=0.5,
+                          gloss=random_image(5, 3), emissive=big)]
+    pool = build_texture_pool(materials, MAP_KINDS, mipmaps=mipmaps)
+    textures = Textures(**{name: getattr(pool, name) for name in Textures._fields})
+    n = 400
+    u = RNG.uniform(-3.0, 3.0, n)
+    v = RNG.uniform(-3.0, 3.0, n)
+    scale = 10.0 ** RNG.uniform(-4.0, 0.5, (4, n))
+    derivatives = RNG.uniform(-1.0, 1.0, (4, n)) * scale
+    derivatives[:, :20] = 0.0  # no footprint: magnified, and anisotropic's widthless case
+    derivatives[1, 20:30] = np.inf
+    derivatives[2, 30:40] = np.nan
+    u[40:45] = 1e300
+    material_of = RNG.integers(0, 2, n).astype(np.int64)
+    for max_anisotropy, lod_bias in [(16, 0.0), (3, -1.0), (1, 0.5)]:
+        for reads in [np.ones(KIND_COUNT, np.bool_), np.array([1, 0, 1, 1, 0], np.bool_)]:
+            got = sample_filtered_all(textures, reads, material_of, u, v, derivatives,
+                                      filter_mode, max_anisotropy, lod_bias)
+            for kind in range(KIND_COUNT):
+                if not reads[kind]:
+                    assert (got[kind] == -1.0).all()  # kinds not read are left alone
+                    continue
+                for material in range(2):
+                    at = material_of == material
+                    want = sample(pool, material, kind, u[at], v[at], filter_mode,
+                                  derivatives[:, at].T, max_anisotropy, lod_bias)
+                    np.testing.assert_array_equal(got[kind][:, at].T, want)

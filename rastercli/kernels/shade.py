@@ -15,7 +15,7 @@ from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST,
     FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, \
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
     SPECULAR_AA_TOKSVIG, helper
-from rastercli.kernels.texture import sample_nearest, texel_of
+from rastercli.kernels.texture import sample_filtered, sample_nearest
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -557,9 +557,9 @@ def _sample_maps(attributes, textures, options, fragments, count):
         sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
                        fragments.uv[1], fragments.texel, count)
     else:
-        for kind in range(options.reads.shape[0]):
-            if options.reads[kind]:
-                _sample_kind(textures, kind, options, fragments, count)
+        sample_filtered(textures, options.reads, fragments.material, fragments.uv[0],
+                        fragments.uv[1], fragments.uv_derivatives, options.filter_mode,
+                        options.max_anisotropy, options.lod_bias, fragments.texel, count)
     if options.reads[KIND_EMISSIVE]:
         texel = fragments.texel
         for i in range(count):
@@ -571,24 +571,6 @@ def _sample_maps(attributes, textures, options, fragments, count):
         for i in range(count):
             fragments.metallic_roughness[i] = (
                 textures.materials[fragments.material[i]].metallic_roughness)
-
-
-@helper(nogil=True, _nrt=False)
-def _sample_kind(textures, kind, options, fragments, count):
-    """fragments.texel[kind] from each fragment's material, uv and derivatives."""
-    texels, maps, constants = textures.texels, textures.maps, textures.constants
-    filter_mode = options.filter_mode
-    max_anisotropy = options.max_anisotropy
-    lod_bias = options.lod_bias
-    for i in range(count):
-        r, g, b = texel_of(texels, maps, constants, fragments.material[i], kind,
-                           fragments.uv[0, i], fragments.uv[1, i], filter_mode,
-                           fragments.uv_derivatives[0, i], fragments.uv_derivatives[1, i],
-                           fragments.uv_derivatives[2, i], fragments.uv_derivatives[3, i],
-                           max_anisotropy, lod_bias)
-        fragments.texel[kind, 0, i] = r
-        fragments.texel[kind, 1, i] = g
-        fragments.texel[kind, 2, i] = b
 
 
 @helper(nogil=True, _nrt=False, error_model="numpy")

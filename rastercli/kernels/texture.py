@@ -259,6 +259,95 @@ sample_map = texel_of
 
 
 @helper(nogil=True, _nrt=False)
+def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, max_anisotropy,
+                    lod_bias, out, count):
+    """texel_of with a bilinear, trilinear or anisotropic filter_mode for each map kind in reads
+    (K,) bool at (u[i], v[i]), i < count, of material materials[i], with the uv derivatives
+    derivatives (4, n) (du/dx, dv/dx, du/dy, dv/dy), into out (K, 3, n) float64.
+
+    The maps of a material with one size and level count share their footprint, level and
+    bilinear taps: found once per probe, then read in each map. Each map's value is the same sum,
+    in the same order, as texel_of's: the same bits."""
+    texels, maps, constants = textures.texels, textures.maps, textures.constants
+    kinds = reads.shape[0]
+    for i in range(count):
+        material = materials[i]
+        done = 0  # bit k: out[k] is final
+        for leader in range(kinds):
+            if not reads[leader] or done & (1 << leader):
+                continue
+            width = maps[material, leader, MAP_WIDTH]
+            if width == 0:
+                out[leader, 0, i] = constants[material, leader, 0]
+                out[leader, 1, i] = constants[material, leader, 1]
+                out[leader, 2, i] = constants[material, leader, 2]
+                done |= 1 << leader
+                continue
+            height = maps[material, leader, MAP_HEIGHT]
+            levels = maps[material, leader, MAP_LEVELS]
+            group = 0  # the kinds read whose maps are of the leader's size
+            for kind in range(leader, kinds):
+                if (reads[kind] and not done & (1 << kind)
+                        and maps[material, kind, MAP_WIDTH] == width
+                        and maps[material, kind, MAP_HEIGHT] == height
+                        and maps[material, kind, MAP_LEVELS] == levels):
+                    group |= 1 << kind
+                    out[kind, 0, i] = 0.0
+                    out[kind, 1, i] = 0.0
+                    out[kind, 2, i] = 0.0
+            done |= group
+            du_dx, dv_dx = derivatives[0, i], derivatives[1, i]
+            du_dy, dv_dy = derivatives[2, i], derivatives[3, i]
+            lod = 0.0
+            probes = 1
+            du = dv = 0.0
+            if filter_mode == FILTER_TRILINEAR and levels > 1:
+                lod = _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy, lod_bias)
+            elif filter_mode == FILTER_ANISOTROPIC:
+                probes, du, dv, lod = _anisotropic_footprint(width, height, max_anisotropy,
+                                                             du_dx, dv_dx, du_dy, dv_dy,
+                                                             lod_bias)
+            level_offset, level_width, level_height, frac = _level_at(width, height, levels, lod)
+            next_offset = level_offset + level_width * level_height
+            next_width = max(1, level_width >> 1)
+            next_height = max(1, level_height >> 1)
+            for probe in range(1, probes + 1):
+                pu, pv = u[i], v[i]
+                if probes > 1:
+                    along = probe / (probes + 1) - 0.5
+                    pu = u[i] + du * along
+                    pv = v[i] + dv * along
+                t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(
+                    level_offset, level_width, level_height, pu, pv)
+                c00 = c01 = c10 = c11 = np.int64(0)
+                v00 = v01 = v10 = v11 = 0.0
+                if frac > 0.0:
+                    c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
+                        next_offset, next_width, next_height, pu, pv)
+                for kind in range(leader, kinds):
+                    if not group & (1 << kind):
+                        continue
+                    offset = maps[material, kind, MAP_OFFSET]
+                    r, g, b = _gather(texels, offset + t00, offset + t01, offset + t10,
+                                      offset + t11, w00, w01, w10, w11)
+                    if frac > 0.0:
+                        r1, g1, b1 = _gather(texels, offset + c00, offset + c01, offset + c10,
+                                             offset + c11, v00, v01, v10, v11)
+                        r = (1.0 - frac) * r + frac * r1
+                        g = (1.0 - frac) * g + frac * g1
+                        b = (1.0 - frac) * b + frac * b1
+                    out[kind, 0, i] += r
+                    out[kind, 1, i] += g
+                    out[kind, 2, i] += b
+            if probes > 1:
+                for kind in range(leader, kinds):
+                    if group & (1 << kind):
+                        out[kind, 0, i] /= probes
+                        out[kind, 1, i] /= probes
+                        out[kind, 2, i] /= probes
+
+
+@helper(nogil=True, _nrt=False)
 def sample_nearest(textures, reads, materials, u, v, out, count):
     """texel_of with the nearest filter for each map kind in reads (K,) bool at (u[i], v[i]),
     i < count, of material materials[i], into out (K, 3, n) float64: the maps of a material
