@@ -85,6 +85,7 @@ def compile_beside(there: list[tuple[Dispatcher, tuple]],
     except (OSError, pickle.PicklingError):
         return None
     helper = Helper(process)
+    kernel_cache.compiling_elsewhere()  # the terminal's notice, even if nothing compiles here
     for kernel, signature in map(_signature_of, here):
         if _missing(kernel, signature):
             kernel.compile(signature)

@@ -66,6 +66,12 @@ def when_compiling(listener: Callable[[], None] | None) -> None:
         listener()
 
 
+def compiling_elsewhere() -> None:
+    """Another process compiles kernels this one waits for (rastercli.compiling): the listener
+    is told as if this one compiled."""
+    _compiling()
+
+
 def _compiling() -> None:
     global _compiled
     if not _compiled:

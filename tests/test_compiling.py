@@ -105,3 +105,21 @@ def test_no_helper_is_started_when_it_has_nothing_to_do(monkeypatch, case):
     arguments = renderer._shade_argument_types()
     assert compiling.compile_beside([(shade_module.shade, arguments)],
                                     here=shade_module.last_passes(*arguments)) is None
+
+
+def test_waiting_for_the_helper_is_said_like_compiling(monkeypatch):
+    # Only the shader is missing (another process compiles it): the command's listener, which
+    # prints the terminal's notice, is still told.
+    from rastercli import kernel_cache
+
+    monkeypatch.setattr(kernel_cache, "_compiled", False)
+    monkeypatch.setattr(compiling, "_missing", lambda kernel, signature: kernel is
+                        shade_module.shade)
+    monkeypatch.setattr(compiling.sys, "executable", "/bin/false")
+    told = []
+    kernel_cache.when_compiling(lambda: told.append(True))
+    try:
+        Renderer(override(load_scene(), size=SIZE)).render(0.0)
+    finally:
+        kernel_cache.when_compiling(None)
+    assert told == [True]
