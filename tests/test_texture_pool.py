@@ -25,13 +25,13 @@ def random_image(height, width):
 # Not cached: numba's cache does not see changes in the functions a cached one inlines, and this
 # must always test the sampler as it is now.
 @njit
-def sample_all(pool_texels, maps, constants, material, kind, u, v, filter_mode, derivatives,
-               max_anisotropy, lod_bias):
+def sample_all(textures, material, kind, u, v, filter_mode, derivatives, max_anisotropy,
+               lod_bias):
     """sample_map at every (u[i], v[i]) with derivatives[i] = (du_dx, dv_dx, du_dy, dv_dy)."""
     out = np.empty((u.shape[0], 3))
     for i in range(u.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = sample_map(
-            pool_texels, maps, constants, material, kind, u[i], v[i], filter_mode,
+            textures, material, kind, u[i], v[i], filter_mode,
             derivatives[i, 0], derivatives[i, 1], derivatives[i, 2], derivatives[i, 3],
             max_anisotropy, lod_bias)
     return out
@@ -42,8 +42,12 @@ def sample(pool, material, kind, u, v, filter_mode, derivatives=(0.0, 0.0, 0.0, 
     u = np.atleast_1d(np.asarray(u, dtype=np.float64))
     v = np.broadcast_to(np.asarray(v, dtype=np.float64), u.shape).copy()
     derivatives = np.broadcast_to(np.asarray(derivatives, dtype=np.float64), (len(u), 4)).copy()
-    return sample_all(pool.texels, pool.maps, pool.constants, material, kind, u, v, filter_mode,
-                      derivatives, max_anisotropy, lod_bias)
+    return sample_all(textures_of(pool), material, kind, u, v, filter_mode, derivatives,
+                      max_anisotropy, lod_bias)
+
+
+def textures_of(pool):
+    return Textures(**{name: getattr(pool, name) for name in Textures._fields})
 
 
 # The sampling formulas of the shader before the pool, in numpy: nearest and bilinear must give
@@ -488,7 +492,7 @@ def sample_filtered_all(textures, reads, materials, u, v, derivatives, filter_mo
 
 @pytest.mark.parametrize("filter_mode", [FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC])
 @pytest.mark.parametrize("mipmaps", [False, True])
-def test_the_shaders_filtered_pass_is_texel_of_for_every_kind_bit_for_bit(filter_mode, mipmaps):
+def test_maps_of_one_size_read_together_are_each_read_alone_bit_for_bit(filter_mode, mipmaps):
     # Maps of one size share their taps in the shader's pass (one material with four maps of
     # 16×8 and one of 8×16, another with two sizes and constants): each must still be its own.
     big, other = random_image(8, 16), random_image(16, 8)
@@ -497,7 +501,7 @@ def test_the_shaders_filtered_pass_is_texel_of_for_every_kind_bit_for_bit(filter
                  Material("b", diffuse=(0.1, 0.2, 0.3), normal=other, specular=0.5,
                           gloss=random_image(5, 3), emissive=big)]
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=mipmaps)
-    textures = Textures(**{name: getattr(pool, name) for name in Textures._fields})
+    textures = textures_of(pool)
     n = 400
     u = RNG.uniform(-3.0, 3.0, n)
     v = RNG.uniform(-3.0, 3.0, n)

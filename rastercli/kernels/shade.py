@@ -549,7 +549,7 @@ def _interpolate3(plane, fragments, out, count):
 
 @helper(nogil=True, _nrt=False)
 def _sample_maps(attributes, textures, options, fragments, count):
-    """Each map kind the options read (options.reads), for every fragment (texel_of); the
+    """Each map kind the options read (options.reads), for every fragment; the
     emissive map times its material's scale; with the gloss map, whether it is the material's
     metallic-roughness. (The per-material values are gathered in loops of their own: a gather
     keeps LLVM from vectorizing the loop it is in.)"""

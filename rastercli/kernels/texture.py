@@ -7,9 +7,10 @@ Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major 
 top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
 and kind.
 
-The shader reads every texel through texel_of, inlined with the address, weight and gather
-helpers into its one sampling pass, so that a fragment's texel costs no call (LLVM does not
-inline them across numba's compile units).
+The shader reads texels in two passes over a run of fragments, sample_nearest and
+sample_filtered, with the address, weight and gather helpers inlined, so that a fragment's
+texel costs no call (LLVM does not inline them across numba's compile units); sample_map reads
+one texel through them.
 """
 
 import math
@@ -183,91 +184,19 @@ def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
     return red, green, blue
 
 
-@njit(inline="always")
-def _trilinear_at(texels, offset, width, height, frac, u, v):
-    """Bilinear on the level at `offset` (width × height), blended by frac with bilinear on
-    the next level: (1 - frac)·this + frac·next."""
-    t00, t01, t10, t11, w00, w01, w10, w11 = _bilinear_taps(offset, width, height, u, v)
-    r, g, b = _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11)
-    if frac > 0.0:
-        c00, c01, c10, c11, v00, v01, v10, v11 = _bilinear_taps(
-            offset + width * height, max(1, width >> 1), max(1, height >> 1), u, v)
-        r1, g1, b1 = _gather(texels, c00, c01, c10, c11, v00, v01, v10, v11)
-        r = (1.0 - frac) * r + frac * r1
-        g = (1.0 - frac) * g + frac * g1
-        b = (1.0 - frac) * b + frac * b1
-    return r, g, b
-
-
-@njit(inline="always")
-def texel_of(texels, maps, constants, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
-             dv_dy, max_anisotropy, lod_bias):
-    """One map of one material at (u, v): (r, g, b) float64, texel/255 for images, else the
-    constant.
-
-    texels (T, 3) uint8, maps (n_materials, K, 4) int64 and constants (n_materials, K, 3)
-    float64 are a TexturePool's; kind is a KIND_* tag, filter_mode a FILTER_* tag. The
-    derivatives (uv units per pixel) and lod_bias (added to the level of detail) are read by
-    trilinear and anisotropic only, max_anisotropy (1…16) by anisotropic only; trilinear on a
-    map without mipmaps is bilinear.
-    """
-    offset = maps[material, kind, MAP_OFFSET]
-    width = maps[material, kind, MAP_WIDTH]
-    height = maps[material, kind, MAP_HEIGHT]
-    levels = maps[material, kind, MAP_LEVELS]
-    r = constants[material, kind, 0]
-    g = constants[material, kind, 1]
-    b = constants[material, kind, 2]
-    if width != 0:
-        if filter_mode == FILTER_NEAREST:
-            t = offset + nearest_texel(width, height, u, v)
-            r = _UNIT_OF_BYTE[texels[t, 0]]
-            g = _UNIT_OF_BYTE[texels[t, 1]]
-            b = _UNIT_OF_BYTE[texels[t, 2]]
-        else:
-            lod = 0.0
-            probes = 1
-            du = dv = 0.0
-            if filter_mode == FILTER_TRILINEAR and levels > 1:
-                lod = _trilinear_lod(width, height, du_dx, dv_dx, du_dy, dv_dy, lod_bias)
-            elif filter_mode == FILTER_ANISOTROPIC:
-                probes, du, dv, lod = _anisotropic_footprint(width, height, max_anisotropy,
-                                                             du_dx, dv_dx, du_dy, dv_dy,
-                                                             lod_bias)
-            level_offset, level_width, level_height, frac = _level_at(width, height, levels, lod)
-            r = g = b = 0.0
-            for i in range(1, probes + 1):  # one probe, at (u, v), but for anisotropic
-                pu, pv = u, v
-                if probes > 1:
-                    along = i / (probes + 1) - 0.5
-                    pu = u + du * along
-                    pv = v + dv * along
-                r0, g0, b0 = _trilinear_at(texels, offset + level_offset, level_width,
-                                           level_height, frac, pu, pv)
-                r += r0
-                g += g0
-                b += b0
-            if probes > 1:
-                r /= probes
-                g /= probes
-                b /= probes
-    return r, g, b
-
-
-# One texel outside the shader, from compiled code (tests): texel_of itself.
-sample_map = texel_of
-
-
 @helper(nogil=True, _nrt=False)
 def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, max_anisotropy,
                     lod_bias, out, count):
-    """texel_of with a bilinear, trilinear or anisotropic filter_mode for each map kind in reads
-    (K,) bool at (u[i], v[i]), i < count, of material materials[i], with the uv derivatives
-    derivatives (4, n) (du/dx, dv/dx, du/dy, dv/dy), into out (K, 3, n) float64.
+    """Each map kind in reads (K,) bool at (u[i], v[i]), i < count, of material materials[i],
+    with a bilinear, trilinear or anisotropic filter_mode, into out (K, 3, n) float64: texel/255
+    for images, else the constant. derivatives (4, n) are the uv derivatives (du/dx, dv/dx,
+    du/dy, dv/dy, uv units per pixel), read with lod_bias (added to the level of detail) by
+    trilinear and anisotropic only, max_anisotropy (1…16) by anisotropic only; trilinear on a map
+    without mipmaps is bilinear.
 
     The maps of a material with one size and level count share their footprint, level and
-    bilinear taps: found once per probe, then read in each map. Each map's value is the same sum,
-    in the same order, as texel_of's: the same bits."""
+    bilinear taps: found once per probe, then read in each map, each map's value the same sum in
+    the same order as when it is read alone: the same bits."""
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     kinds = reads.shape[0]
     for i in range(count):
@@ -349,9 +278,9 @@ def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, 
 
 @helper(nogil=True, _nrt=False)
 def sample_nearest(textures, reads, materials, u, v, out, count):
-    """texel_of with the nearest filter for each map kind in reads (K,) bool at (u[i], v[i]),
-    i < count, of material materials[i], into out (K, 3, n) float64: the maps of a material
-    that have one size share one texel address, found once (the same texels as one by one)."""
+    """Each map kind in reads (K,) bool at (u[i], v[i]), i < count, of material materials[i],
+    with the nearest filter, into out (K, 3, n) float64: texel/255 for images, else the
+    constant. The maps of a material that have one size share one texel address, found once."""
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     for i in range(count):
         material = materials[i]
@@ -374,3 +303,29 @@ def sample_nearest(textures, reads, materials, u, v, out, count):
             out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]
             out[kind, 1, i] = _UNIT_OF_BYTE[texels[t, 1]]
             out[kind, 2, i] = _UNIT_OF_BYTE[texels[t, 2]]
+
+
+@helper
+def sample_map(textures, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy, dv_dy,
+               max_anisotropy, lod_bias):
+    """One map of one material at (u, v), (r, g, b) float64, as the shader's sampling passes
+    read it for a fragment that reads that kind alone: for compiled code outside the shader
+    (tests). kind is a KIND_* tag, filter_mode a FILTER_* tag; the other arguments are
+    sample_filtered's."""
+    reads = np.zeros(textures.maps.shape[1], np.bool_)
+    reads[kind] = True
+    materials = np.full(1, material, np.int64)
+    us = np.full(1, np.float64(u))
+    vs = np.full(1, np.float64(v))
+    out = np.empty((reads.shape[0], 3, 1))
+    if filter_mode == FILTER_NEAREST:
+        sample_nearest(textures, reads, materials, us, vs, out, 1)
+    else:
+        derivatives = np.empty((4, 1))
+        derivatives[0, 0] = du_dx
+        derivatives[1, 0] = dv_dx
+        derivatives[2, 0] = du_dy
+        derivatives[3, 0] = dv_dy
+        sample_filtered(textures, reads, materials, us, vs, derivatives, filter_mode,
+                        max_anisotropy, lod_bias, out, 1)
+    return out[kind, 0, 0], out[kind, 1, 0], out[kind, 2, 0]
