@@ -3,8 +3,8 @@ process compiles the stages before it.
 
 numba compiles one function at a time in a process, and with an empty cache compiling is
 nearly all of a first render: the shading kernel (kernels.shade.shade, with the passes it
-calls) about two thirds of it, the vertex, setup and raster kernels most of the rest, one after
-the other. The kernels of one signature compile to the same code in any process, and the kernel
+calls) the larger part, the vertex, setup and raster kernels most of the rest, one after the
+other (the README's "Start-up" gives the times). The kernels of one signature compile to the same code in any process, and the kernel
 cache (rastercli.kernel_cache) takes saves from several processes at once. So when a Renderer's
 first frame finds the shading kernel neither compiled in this process nor in the cache, it
 starts `python -m rastercli.compiling` with the kernel's signature (numba's types of the very
