@@ -329,6 +329,7 @@ Fragments = namedtuple("Fragments", [
     "uv",  # (2, RUN) float64
     "uv_derivatives",  # (4, RUN) float64: du/dx, dv/dx, du/dy, dv/dy per pixel (mipmaps)
     "tangent",  # (3, RUN) float64, unit
+    "unit",  # (RUN,) bool: the interpolated normal (then tangent) had a length (_normalize_run)
     "handedness",  # (RUN,) float64: ±1
     "normal_length",  # (RUN,) float64: Toksvig's ℓ of the normal map's texel, 1 without one
     "world",  # (3, RUN) float64: the world position
@@ -363,7 +364,7 @@ def new_fragments():
         dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
-        handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
+        unit=np.empty(RUN, np.bool_), handedness=np.empty(RUN), normal_length=np.ones(RUN), world=np.empty((3, RUN)),
         tint=np.empty((3, RUN)), texel=np.zeros((KIND_COUNT, 3, RUN)),
         metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
@@ -472,14 +473,14 @@ def _interpolate(y, attributes, textures, options, fragments, count):
         fragments.material[i] = attributes.material[s]
     normal = attributes.normal
     face_normal = attributes.face_normal
-    for i in range(count):
-        s = fragments.triangle[i]
-        nx, ny, nz = _at3(normal, s, fragments.dx[i], fragments.dy[i], fragments.inv_w[i])
-        nx, ny, nz, ok = _normalize(nx, ny, nz)
-        # A zero-length normal falls back to the face normal.
-        fragments.normal[0, i] = nx if ok else face_normal[s, 0]
-        fragments.normal[1, i] = ny if ok else face_normal[s, 1]
-        fragments.normal[2, i] = nz if ok else face_normal[s, 2]
+    _interpolate3(normal, fragments, fragments.normal, count)
+    _normalize_run(fragments.normal, fragments.unit, count)
+    for i in range(count):  # a zero-length normal falls back to the face normal
+        if not fragments.unit[i]:
+            s = fragments.triangle[i]
+            fragments.normal[0, i] = face_normal[s, 0]
+            fragments.normal[1, i] = face_normal[s, 1]
+            fragments.normal[2, i] = face_normal[s, 2]
     if options.needs_uv:
         uv = attributes.uv
         for i in range(count):
@@ -513,26 +514,38 @@ def _interpolate(y, attributes, textures, options, fragments, count):
         for i in range(count):  # a normal map of width 0 is a constant: the unmapped normal
             fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, 1] > 0
             fragments.normal_scale[i] = textures.materials[fragments.material[i]].normal_scale
-        tangent = attributes.tangent
         handedness = attributes.handedness
+        _interpolate3(attributes.tangent, fragments, fragments.tangent, count)
+        _normalize_run(fragments.tangent, fragments.unit, count)
         for i in range(count):
-            s = fragments.triangle[i]
-            dx = fragments.dx[i]
-            dy = fragments.dy[i]
-            inv_w = fragments.inv_w[i]
-            tx, ty, tz = _at3(tangent, s, dx, dy, inv_w)
-            tx, ty, tz, ok = _normalize(tx, ty, tz)
-            px, py, pz = _perpendicular(fragments.normal[0, i], fragments.normal[1, i],
-                                        fragments.normal[2, i])
-            fragments.tangent[0, i] = tx if ok else px
-            fragments.tangent[1, i] = ty if ok else py
-            fragments.tangent[2, i] = tz if ok else pz
-            h = _at(handedness, s, 0, dx, dy, inv_w)
+            if not fragments.unit[i]:  # a zero-length tangent: one perpendicular to n
+                fragments.tangent[0, i], fragments.tangent[1, i], fragments.tangent[2, i] = \
+                    _perpendicular(fragments.normal[0, i], fragments.normal[1, i],
+                                   fragments.normal[2, i])
+            h = _at(handedness, fragments.triangle[i], 0, fragments.dx[i], fragments.dy[i],
+                    fragments.inv_w[i])
             fragments.handedness[i] = -1.0 if h < 0.0 else 1.0
     if options.needs_world:
         _interpolate3(attributes.world, fragments, fragments.world, count)
     if options.vertex_colors:
         _interpolate3(attributes.color, fragments, fragments.tint, count)
+
+
+@helper(nogil=True, _nrt=False, error_model="numpy")
+def _normalize_run(vectors, unit, count):
+    """_normalize of vectors (3, RUN) in place, and unit[i] whether vector i had a length: a
+    loop of its own, without branches and over contiguous rows, which LLVM vectorizes (the
+    loops that gather the planes by triangle stay scalar, and would wait for each square root
+    and division in turn)."""
+    for i in range(count):
+        x, y, z = vectors[0, i], vectors[1, i], vectors[2, i]
+        length = math.sqrt(x * x + y * y + z * z)
+        ok = not length <= 1e-20  # as _normalize: NaN counts as a length
+        inv = 1.0 / length
+        vectors[0, i] = x * inv if ok else x
+        vectors[1, i] = y * inv if ok else y
+        vectors[2, i] = z * inv if ok else z
+        unit[i] = ok
 
 
 @helper(nogil=True, _nrt=False)
