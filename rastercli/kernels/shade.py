@@ -114,7 +114,7 @@ def _store(image, accumulator, y, x, r, g, b, options, transparent):
             accumulator[row, column, 3] += 1.0
 
 
-@helper
+@helper(_nrt=False)
 def _store_background(image, accumulator, y, x0, x1, options):
     """The background into pixels x0…x1 - 1 of row y: the colour, or with a transparent
     background (0, 0, 0, 0), which adds nothing to an accumulator."""
@@ -188,7 +188,7 @@ def _set_plane(plane, s, c, a0, a1, a2, q):
     plane[s, c, 3] = a0
 
 
-@helper
+@helper(_nrt=False)
 def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
     """The planes of every component of one attribute (not inlined: it runs per triangle, and
     four attributes of different dtypes would each be inlined into the kernel)."""
