@@ -75,16 +75,20 @@ def compile_beside(there: list[tuple[Dispatcher, tuple]],
     environment["PYTHONPATH"] = os.pathsep.join(
         [package_parent] + [p for p in environment.get("PYTHONPATH", "").split(os.pathsep) if p])
     try:
+        work = pickle.dumps([(kernel.py_func.__module__, kernel.py_func.__qualname__, signature)
+                             for kernel, signature in wanted])
         process = subprocess.Popen([sys.executable, "-m", "rastercli.compiling"],
                                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
                                    stderr=subprocess.DEVNULL, env=environment)
-        process.stdin.write(pickle.dumps([
-            (kernel.py_func.__module__, kernel.py_func.__qualname__, signature)
-            for kernel, signature in wanted]))
-        process.stdin.close()
     except (OSError, pickle.PicklingError):
         return None
     helper = Helper(process)
+    try:
+        process.stdin.write(work)
+        process.stdin.close()
+    except OSError:  # it is gone already (a broken pipe): it compiles nothing
+        helper.wait()
+        return None
     kernel_cache.compiling_elsewhere()  # the terminal's notice, even if nothing compiles here
     for kernel, signature in map(_signature_of, here):
         if _missing(kernel, signature):

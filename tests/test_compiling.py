@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from rastercli import Renderer, compiling, load_scene
+from rastercli import Renderer, compiling, kernel_cache, load_scene
 from rastercli.kernels import shade as shade_module
 from rastercli.scene import override
 from tests.helpers import REPO
@@ -56,7 +56,7 @@ print(json.dumps({"compiled": compiled[:seen], "image": image.tolist(),
 
 
 def test_a_cold_first_frame_compiles_the_shader_beside_the_other_stages(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), NUMBA_NUM_THREADS="2")
     env.pop(compiling.DISABLE, None)
     done = subprocess.run([sys.executable, "-c", _COLD], env=env, cwd=REPO,
                           capture_output=True, text=True, timeout=600)
@@ -77,10 +77,24 @@ def test_a_cold_first_frame_compiles_the_shader_beside_the_other_stages(tmp_path
     assert report["same_types"] == [[True, True, True]] * 4
 
 
-def test_a_helper_that_fails_costs_only_the_compile(monkeypatch):
+def fail_helpers(monkeypatch, folder, script="cat > /dev/null; exit 1") -> None:
+    """Two threads, and a helper program that runs script and fails: after reading its work, or
+    with "exit 1" at once (the work is then given to a process that may have exited already)."""
+    program = folder / "fails"
+    program.write_text(f"#!/bin/sh\n{script}\n")
+    program.chmod(0o755)
+    monkeypatch.setattr(compiling, "thread_count", lambda: 2)
+    monkeypatch.setattr(compiling.sys, "executable", str(program))
+
+
+@pytest.fixture(params=["cat > /dev/null; exit 1", "exit 1"], ids=["reads", "exits at once"])
+def failing_helper(request, monkeypatch, tmp_path):
+    fail_helpers(monkeypatch, tmp_path, request.param)
+
+
+def test_a_helper_that_fails_costs_only_the_compile(monkeypatch, failing_helper):
     # The shader already compiled here is "missing", and the helper is a program that fails.
     monkeypatch.setattr(compiling, "_missing", lambda kernel, signature: True)
-    monkeypatch.setattr(compiling.sys, "executable", "/bin/false")
     renderer = Renderer(override(load_scene(), size=SIZE))
     image = renderer.render(0.0)
     assert renderer._compile_helper is None  # waited for
@@ -107,15 +121,14 @@ def test_no_helper_is_started_when_it_has_nothing_to_do(monkeypatch, case):
                                     here=shade_module.last_passes(*arguments)) is None
 
 
-def test_waiting_for_the_helper_is_said_like_compiling(monkeypatch):
+def test_waiting_for_the_helper_is_said_like_compiling(monkeypatch, tmp_path):
     # Only the shader is missing (another process compiles it): the command's listener, which
     # prints the terminal's notice, is still told.
-    from rastercli import kernel_cache
+    fail_helpers(monkeypatch, tmp_path)
 
     monkeypatch.setattr(kernel_cache, "_compiled", False)
     monkeypatch.setattr(compiling, "_missing", lambda kernel, signature: kernel is
                         shade_module.shade)
-    monkeypatch.setattr(compiling.sys, "executable", "/bin/false")
     told = []
     kernel_cache.when_compiling(lambda: told.append(True))
     try:
