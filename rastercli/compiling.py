@@ -61,9 +61,9 @@ def compile_beside(there: list[tuple[Dispatcher, tuple]],
                    here: list[tuple[Dispatcher, tuple]] = ()) -> Helper | None:
     """Start a helper that compiles each (kernel, arguments) of `there` for the types of those
     arguments, when some of them are neither compiled in this process nor in the cache, and
-    then compile those of `here` in this process (kernels the helper's call late, so that it
-    finds them in the cache: the two processes' shares of the work come out closer); else
-    None, compiling nothing."""
+    then compile those of `here` in this process (kernels that the helper's kernels call late,
+    so that it finds them in the cache: the two processes' shares of the work come out
+    closer); else None, compiling nothing."""
     if os.environ.get(DISABLE) == "0" or thread_count() < 2:
         return None
     wanted = [(kernel, signature) for kernel, signature in map(_signature_of, there)
