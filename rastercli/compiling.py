@@ -4,13 +4,13 @@ process compiles the stages before it.
 numba compiles one function at a time in a process, and with an empty cache compiling is
 nearly all of a first render: the shading kernel (kernels.shade.shade, with the passes it
 calls) the larger part, the vertex, setup and raster kernels most of the rest, one after the
-other (the README's "Start-up" gives the times). The kernels of one signature compile to the same code in any process, and the kernel
-cache (rastercli.kernel_cache) takes saves from several processes at once. So when a Renderer's
-first frame finds the shading kernel neither compiled in this process nor in the cache, it
-starts `python -m rastercli.compiling` with the kernel's signature (numba's types of the very
-arguments the frame passes), which compiles it into the cache and exits, while the frame goes
-on compiling the other stages. The frame waits for the helper before it shades, and then loads
-the kernel from the cache.
+other (the README's "Start-up" gives the times). The kernels of one signature compile to the
+same code in any process, and the kernel cache (rastercli.kernel_cache) takes saves from
+several processes at once. So when a Renderer's first frame finds the shading kernel neither
+compiled in this process nor in the cache, it starts `python -m rastercli.compiling` with the
+kernel's signature (numba's types of stand-ins of the arguments every frame passes), which
+compiles it into the cache and exits, while the frame goes on compiling the other stages. The
+frame waits for the helper before it shades, and then loads the kernel from the cache.
 
 The helper can cost time, never a result: if it fails, is killed or cannot save (a cache
 folder that cannot be written), the frame compiles what it does not find, as it would without
@@ -27,6 +27,7 @@ import os
 import pickle
 import subprocess
 import sys
+from collections.abc import Callable
 
 from numba.core.dispatcher import Dispatcher
 
@@ -58,12 +59,12 @@ class Helper:
 
 
 def compile_beside(there: list[tuple[Dispatcher, tuple]],
-                   here: list[tuple[Dispatcher, tuple]] = ()) -> Helper | None:
+                   here: Callable[[], list[tuple[Dispatcher, tuple]]] = list) -> Helper | None:
     """Start a helper that compiles each (kernel, arguments) of `there` for the types of those
     arguments, when some of them are neither compiled in this process nor in the cache, and
-    then compile those of `here` in this process (kernels that the helper's kernels call late,
-    so that it finds them in the cache: the two processes' shares of the work come out
-    closer); else None, compiling nothing."""
+    then compile those `here()` lists in this process (kernels that the helper's kernels call
+    late, so that it finds them in the cache: the two processes' shares of the work come out
+    closer); else None, compiling nothing and not calling here."""
     if os.environ.get(DISABLE) == "0" or thread_count() < 2:
         return None
     wanted = [(kernel, signature) for kernel, signature in map(_signature_of, there)
@@ -90,7 +91,7 @@ def compile_beside(there: list[tuple[Dispatcher, tuple]],
         helper.wait()
         return None
     kernel_cache.compiling_elsewhere()  # the terminal's notice, even if nothing compiles here
-    for kernel, signature in map(_signature_of, here):
+    for kernel, signature in map(_signature_of, here()):
         if _missing(kernel, signature):
             kernel.compile(signature)
     return helper

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from rastercli import compat, kernels
-from rastercli.compiling import compile_beside
 from rastercli.assets import ContentCache, content_key, load_vehicle, resolve_scene
+from rastercli.compiling import compile_beside
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
     guard_band_ndc
@@ -433,8 +433,8 @@ class Renderer:
             self._compile_helper_started = True
             if self.mode != kernels.MODE_DEPTH:
                 arguments = self._shade_argument_types()
-                self._compile_helper = compile_beside([(shade, arguments)],
-                                                      here=last_passes(*arguments))
+                self._compile_helper = compile_beside(
+                    [(shade, arguments)], here=lambda: last_passes(*arguments))
         world, view_projection, camera_position = self._placement(t)
         clip_from_object = world @ view_projection
         lighting = self._lighting._replace(camera_position=camera_position)

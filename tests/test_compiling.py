@@ -118,7 +118,7 @@ def test_no_helper_is_started_when_it_has_nothing_to_do(monkeypatch, case):
     renderer.render(0.0)
     arguments = renderer._shade_argument_types()
     assert compiling.compile_beside([(shade_module.shade, arguments)],
-                                    here=shade_module.last_passes(*arguments)) is None
+                                    here=lambda: shade_module.last_passes(*arguments)) is None
 
 
 def test_waiting_for_the_helper_is_said_like_compiling(monkeypatch, tmp_path):
