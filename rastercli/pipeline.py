@@ -102,6 +102,8 @@ STAGES = ("vertex", "setup", "raster", "shade")
 # Triangle setup runs over this many index ranges per thread, so one slow range does not hold up
 # the frame; the output does not depend on it.
 SETUP_CHUNKS_PER_THREAD = 4
+# The attribute planes of the visible triangles, likewise (Renderer._set_up_attributes).
+ATTRIBUTE_CHUNKS_PER_THREAD = 4
 
 
 def maps_needed(scene: Scene) -> tuple[str, ...]:
@@ -546,6 +548,19 @@ class Renderer:
             material=np.empty(count, np.int32),
             origin=np.empty((count, 2)))
 
+    def _set_up_attributes(self, visible: np.ndarray, screen, options: ShadeOptions,
+                           attributes: Attributes) -> None:
+        """kernels.shade.setup_attributes of the visible screen triangles, on every thread: the
+        triangles cut into ATTRIBUTE_CHUNKS_PER_THREAD chunks a thread, dealt out in turn (the
+        visible ones bunch together where the model faces the camera)."""
+        count = len(visible)
+        threads = max(1, min(thread_count(), count))
+        chunks = np.array(contiguous(count, ATTRIBUTE_CHUNKS_PER_THREAD * threads),
+                          np.int64).reshape(-1, 2)
+        run_parts(lambda share: setup_attributes(share, visible, screen, self._world_mesh,
+                                                 options, attributes),
+                  [chunks[r::threads] for r in range(threads)])
+
     def _shade_argument_types(self) -> tuple:
         """Arguments of kernels.shade.shade of the types every frame passes it, for no work
         (rastercli.compiling compiles the kernel for their types)."""
@@ -596,7 +611,7 @@ class Renderer:
                                                     z_min, z_max, options, image), shares)
             return
         attributes = self._attributes(len(screen.areas))
-        setup_attributes(visible, screen, self._world_mesh, options, attributes)
+        self._set_up_attributes(visible, screen, options, attributes)
         self._shading_compiled()
         run_parts(lambda bands: shade(bands, self._triangle_ids, attributes, self._textures,
                                       lighting, options, image, accumulator),
@@ -627,7 +642,7 @@ class Renderer:
                 run_parts(lambda part: then(j, part), rows)
 
         attributes = self._attributes(len(screen.areas))
-        setup_attributes(visible, screen, self._world_mesh, alone, attributes)
+        self._set_up_attributes(visible, screen, alone, attributes)
         shade_samples(self._triangle_ids, attributes, self._band_spans,
                       lambda j, part: start_colors(j, self._triangle_ids, shaded, transparent,
                                                    part, colors))
@@ -649,7 +664,7 @@ class Renderer:
             run_parts(peel_share, range(len(band_shares)))
             if sum(covered) == 0:
                 break
-            setup_attributes(visible, blend_screen, self._world_mesh, alone, attributes)
+            self._set_up_attributes(visible, blend_screen, alone, attributes)
             shade_samples(layer.triangle_ids, attributes, spans,
                           lambda j, part: composite(j, layer, shaded, part, colors))
             behind, layer, spare = layer, spare, layer

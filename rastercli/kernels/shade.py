@@ -222,67 +222,71 @@ def _negate_planes(plane, s):
 
 
 @njit(cache=True, nogil=True)
-def setup_attributes(visible, screen, mesh, options, attributes):
+def setup_attributes(chunks, visible, screen, mesh, options, attributes):
     """Write the attribute planes (Attributes, all rows S) of every screen triangle marked in
-    visible (S,) uint8, for the attributes the options need (the normal always).
+    visible (S,) uint8 whose index lies in one of the chunks (c, 2) int64 [start, stop), for
+    the attributes the options need (the normal always). Each row is the triangle's own, so
+    threads may take disjoint chunks of one frame at once.
 
     screen: ScreenTriangles of the setup stage; mesh: WorldMesh, the vertices in world space;
     options: ShadeOptions. Barycentrics come from the snapped triangle's exact edge functions
     (render spec, "Attributes"): λ_k/w is affine in the screen, so its plane is exact up to
     rounding; it is taken at the triangle's first pixel (its box's top-left corner) so that the
-    pixel offsets the shader multiplies stay small. One thread: it is a small part of a frame.
+    pixel offsets the shader multiplies stay small.
     """
     edges, areas, zw, weights = screen.edges, screen.areas, screen.zw, screen.weights
     world = mesh.world
     one_over_w = attributes.one_over_w
     face_normal = attributes.face_normal
     q = np.empty((3, 3))
-    for s in range(visible.shape[0]):
-        if not visible[s]:
-            continue
-        x0 = screen.x0[s]
-        y0 = screen.y0[s]
-        px = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
-        py = np.int64(y0) * SUBPIXEL_ONE + SUBPIXEL_HALF
-        inv_area = 1.0 / areas[s]
-        for k in range(3):
-            scale = inv_area * zw[s, 1, k]
-            q[k, 0] = edges[s, k, 0] * SUBPIXEL_ONE * scale
-            q[k, 1] = edges[s, k, 1] * SUBPIXEL_ONE * scale
-            q[k, 2] = (edges[s, k, 0] * px + edges[s, k, 1] * py + edges[s, k, 2]) * scale
-        for j in range(3):
-            one_over_w[s, j] = q[0, j] + q[1, j] + q[2, j]
-        attributes.origin[s, 0] = x0
-        attributes.origin[s, 1] = y0
-        f = screen.mesh_triangle[s]
-        row = screen.clip_row[s]
-        i0, i1, i2 = mesh.triangles[f, 0], mesh.triangles[f, 1], mesh.triangles[f, 2]
-        attributes.material[s] = mesh.triangle_materials[f]
-        _set_planes(attributes.normal, mesh.normal, i0, i1, i2, weights, row, s, q)
-        ex, ey, ez = (world[i1, 0] - world[i0, 0], world[i1, 1] - world[i0, 1],
-                      world[i1, 2] - world[i0, 2])
-        fx, fy, fz = (world[i2, 0] - world[i0, 0], world[i2, 1] - world[i0, 1],
-                      world[i2, 2] - world[i0, 2])
-        face_normal[s, 0], face_normal[s, 1], face_normal[s, 2], ok = _normalize(
-            ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx)
-        if options.needs_uv:
-            _set_planes(attributes.uv, mesh.uv, i0, i1, i2, weights, row, s, q)
-        if options.normal_map:
-            _set_planes(attributes.tangent, mesh.tangent, i0, i1, i2, weights, row, s, q)
-            _set_planes(attributes.handedness, mesh.handedness, i0, i1, i2, weights, row, s, q)
-        if options.needs_world:
-            _set_planes(attributes.world, world, i0, i1, i2, weights, row, s, q)
-        if options.vertex_colors:
-            _set_planes(attributes.color, mesh.color, i0, i1, i2, weights, row, s, q)
-        if screen.back[s] and mesh.double_sided[f]:
-            # The normal flipped: n, the tangent and the handedness negated, so that the
-            # binormal h·cross(n, t) turns too and the normal map's n turns as a whole.
-            _negate_planes(attributes.normal, s)
-            for c in range(3):
-                face_normal[s, c] = -face_normal[s, c]
+    for chunk in range(chunks.shape[0]):
+        for s in range(chunks[chunk, 0], chunks[chunk, 1]):
+            if not visible[s]:
+                continue
+            x0 = screen.x0[s]
+            y0 = screen.y0[s]
+            px = np.int64(x0) * SUBPIXEL_ONE + SUBPIXEL_HALF
+            py = np.int64(y0) * SUBPIXEL_ONE + SUBPIXEL_HALF
+            inv_area = 1.0 / areas[s]
+            for k in range(3):
+                scale = inv_area * zw[s, 1, k]
+                q[k, 0] = edges[s, k, 0] * SUBPIXEL_ONE * scale
+                q[k, 1] = edges[s, k, 1] * SUBPIXEL_ONE * scale
+                q[k, 2] = (edges[s, k, 0] * px + edges[s, k, 1] * py + edges[s, k, 2]) * scale
+            for j in range(3):
+                one_over_w[s, j] = q[0, j] + q[1, j] + q[2, j]
+            attributes.origin[s, 0] = x0
+            attributes.origin[s, 1] = y0
+            f = screen.mesh_triangle[s]
+            row = screen.clip_row[s]
+            i0, i1, i2 = mesh.triangles[f, 0], mesh.triangles[f, 1], mesh.triangles[f, 2]
+            attributes.material[s] = mesh.triangle_materials[f]
+            _set_planes(attributes.normal, mesh.normal, i0, i1, i2, weights, row, s, q)
+            ex, ey, ez = (world[i1, 0] - world[i0, 0], world[i1, 1] - world[i0, 1],
+                          world[i1, 2] - world[i0, 2])
+            fx, fy, fz = (world[i2, 0] - world[i0, 0], world[i2, 1] - world[i0, 1],
+                          world[i2, 2] - world[i0, 2])
+            face_normal[s, 0], face_normal[s, 1], face_normal[s, 2], ok = _normalize(
+                ey * fz - ez * fy, ez * fx - ex * fz, ex * fy - ey * fx)
+            if options.needs_uv:
+                _set_planes(attributes.uv, mesh.uv, i0, i1, i2, weights, row, s, q)
             if options.normal_map:
-                _negate_planes(attributes.tangent, s)
-                _negate_planes(attributes.handedness, s)
+                _set_planes(attributes.tangent, mesh.tangent, i0, i1, i2, weights, row, s, q)
+                _set_planes(attributes.handedness, mesh.handedness, i0, i1, i2, weights, row, s,
+                            q)
+            if options.needs_world:
+                _set_planes(attributes.world, world, i0, i1, i2, weights, row, s, q)
+            if options.vertex_colors:
+                _set_planes(attributes.color, mesh.color, i0, i1, i2, weights, row, s, q)
+            if screen.back[s] and mesh.double_sided[f]:
+                # The normal flipped: n, the tangent and the handedness negated, so that the
+                # binormal h·cross(n, t) turns too and the normal map's n turns as a whole.
+                _negate_planes(attributes.normal, s)
+                for c in range(3):
+                    face_normal[s, c] = -face_normal[s, c]
+                if options.normal_map:
+                    _negate_planes(attributes.tangent, s)
+                    _negate_planes(attributes.handedness, s)
 
 
 # What the shader is asked to do, chosen once per render: flags and tags read per run of
