@@ -9,7 +9,7 @@ from numba import njit
 from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
                                FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE,
                                KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
-from rastercli.kernels.texture import Textures, sample_filtered, sample_map
+from rastercli.kernels.texture import Textures, sample_filtered, sample_map, sample_nearest
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
 from rastercli.texture_pool import build_texture_pool
@@ -525,3 +525,41 @@ def test_maps_of_one_size_read_together_are_each_read_alone_bit_for_bit(filter_m
                     want = sample(pool, material, kind, u[at], v[at], filter_mode,
                                   derivatives[:, at].T, max_anisotropy, lod_bias)
                     np.testing.assert_array_equal(got[kind][:, at].T, want)
+
+
+# Not cached, as sample_all.
+@njit
+def sample_nearest_all(textures, reads, materials, u, v):
+    out = np.full((reads.shape[0], 3, u.shape[0]), -1.0)
+    sample_nearest(textures, reads, materials, u, v, out, u.shape[0],
+                   np.empty(u.shape[0], np.int64))
+    return out
+
+
+@pytest.mark.parametrize("runs", ["first material", "second material", "mixed"])
+def test_nearest_reads_a_run_of_one_material_as_each_fragment_alone(runs):
+    # A run of one material is read a map at a time, a run of several a fragment at a time:
+    # both must be what each fragment reads alone (sample_map), for every kind.
+    big, other = random_image(8, 16), random_image(16, 8)
+    materials = [Material("a", diffuse=big, normal=random_image(8, 16), specular=other,
+                          gloss=random_image(8, 16), emissive=random_image(8, 16)),
+                 Material("b", diffuse=(0.1, 0.2, 0.3), normal=other, specular=0.5,
+                          gloss=random_image(5, 3), emissive=big)]
+    pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
+    n = 300
+    u = RNG.uniform(-3.0, 3.0, n)
+    v = RNG.uniform(-3.0, 3.0, n)
+    u[:5] = [1e300, -1e300, np.inf, np.nan, 1.0]
+    material_of = {"first material": np.zeros(n, np.int64),
+                   "second material": np.ones(n, np.int64),
+                   "mixed": RNG.integers(0, 2, n).astype(np.int64)}[runs]
+    for reads in [np.ones(KIND_COUNT, np.bool_), np.array([0, 1, 1, 0, 1], np.bool_)]:
+        got = sample_nearest_all(textures_of(pool), reads, material_of, u, v)
+        for kind in range(KIND_COUNT):
+            if not reads[kind]:
+                assert (got[kind] == -1.0).all()  # kinds not read are left alone
+                continue
+            for material in np.unique(material_of):
+                at = material_of == material
+                want = sample(pool, material, kind, u[at], v[at], FILTER_NEAREST)
+                np.testing.assert_array_equal(got[kind][:, at].T, want)

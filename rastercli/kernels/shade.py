@@ -339,6 +339,7 @@ Fragments = namedtuple("Fragments", [
     "world",  # (3, RUN) float64: the world position
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
     "texel",  # (K, 3, RUN) float64: each map kind's value (KIND_*; emissive times its scale)
+    "texel_row",  # (RUN,) int64: scratch of nearest sampling, a texel's row in its map
     "metallic_roughness",  # (RUN,) bool: the gloss texel is glTF's metallic-roughness
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
@@ -371,6 +372,7 @@ def new_fragments():
         unit=np.empty(RUN, np.bool_), handedness=np.empty(RUN), normal_length=np.ones(RUN),
         world=np.empty((3, RUN)),
         tint=np.empty((3, RUN)), texel=np.zeros((KIND_COUNT, 3, RUN)),
+        texel_row=np.empty(RUN, np.int64),
         metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
@@ -573,7 +575,7 @@ def _sample_maps(attributes, textures, options, fragments, count):
     keeps LLVM from vectorizing the loop it is in.)"""
     if options.filter_mode == FILTER_NEAREST:
         sample_nearest(textures, options.reads, fragments.material, fragments.uv[0],
-                       fragments.uv[1], fragments.texel, count)
+                       fragments.uv[1], fragments.texel, count, fragments.texel_row)
     else:
         sample_filtered(textures, options.reads, fragments.material, fragments.uv[0],
                         fragments.uv[1], fragments.uv_derivatives, options.filter_mode,

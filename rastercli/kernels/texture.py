@@ -277,10 +277,53 @@ def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, 
 
 
 @helper(nogil=True, _nrt=False)
-def sample_nearest(textures, reads, materials, u, v, out, count):
+def sample_nearest(textures, reads, materials, u, v, out, count, rows):
     """Each map kind in reads (K,) bool at (u[i], v[i]), i < count, of material materials[i],
     with the nearest filter, into out (K, 3, n) float64: texel/255 for images, else the
-    constant. The maps of a material that have one size share one texel address, found once."""
+    constant. The maps of a material that have one size share one texel address, found once.
+    rows (n,) int64 is scratch.
+
+    A run of one material (the common case) is read a map at a time: first every fragment's
+    texel address, then the texels of each map in a loop that does nothing else, so that the
+    loads that miss the cache wait side by side instead of one after another."""
+    if count == 0:
+        return
+    material = materials[0]
+    for i in range(1, count):
+        if materials[i] != material:
+            _sample_nearest_each(textures, reads, materials, u, v, out, count)
+            return
+    texels, maps, constants = textures.texels, textures.maps, textures.constants
+    width_found = height_found = -1
+    for kind in range(reads.shape[0]):
+        if not reads[kind]:
+            continue
+        width = maps[material, kind, MAP_WIDTH]
+        height = maps[material, kind, MAP_HEIGHT]
+        if width == 0:
+            red = constants[material, kind, 0]
+            green = constants[material, kind, 1]
+            blue = constants[material, kind, 2]
+            for i in range(count):
+                out[kind, 0, i] = red
+                out[kind, 1, i] = green
+                out[kind, 2, i] = blue
+            continue
+        if width != width_found or height != height_found:
+            for i in range(count):
+                rows[i] = nearest_texel(width, height, u[i], v[i])
+            width_found, height_found = width, height
+        offset = maps[material, kind, MAP_OFFSET]
+        for i in range(count):
+            t = offset + rows[i]
+            out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]
+            out[kind, 1, i] = _UNIT_OF_BYTE[texels[t, 1]]
+            out[kind, 2, i] = _UNIT_OF_BYTE[texels[t, 2]]
+
+
+@njit(inline="always")
+def _sample_nearest_each(textures, reads, materials, u, v, out, count):
+    """sample_nearest of a run of several materials, a fragment at a time."""
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     for i in range(count):
         material = materials[i]
@@ -319,7 +362,7 @@ def sample_map(textures, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
     vs = np.full(1, np.float64(v))
     out = np.empty((reads.shape[0], 3, 1))
     if filter_mode == FILTER_NEAREST:
-        sample_nearest(textures, reads, materials, us, vs, out, 1)
+        sample_nearest(textures, reads, materials, us, vs, out, 1, np.empty(1, np.int64))
     else:
         derivatives = np.empty((4, 1))
         derivatives[0, 0] = du_dx
