@@ -299,6 +299,7 @@ class Renderer:
         # A band's rows are whole pixels of a sample grid (BAND_ROWS is a multiple of m), so
         # one thread adds up each pixel's samples, in the order a pass per sample would.
         self._bands = (self._screen_height + BAND_ROWS - 1) // BAND_ROWS
+        self._band_order = read_only(np.arange(self._bands, dtype=np.int64))
         # The columns each band drew last (kernels.raster): all of them before the first frame.
         self._band_spans = np.tile(np.array([0, self._screen_width - 1], np.int64),
                                    (self._bands, 1))
@@ -482,10 +483,11 @@ class Renderer:
             coverage = (np.zeros((self._screen_height, self._screen_width), np.int32)
                         if count_coverage else _NO_COVERAGE)
             visible = np.zeros(len(screen.areas), np.uint8)
-            run_parts(lambda share: rasterize(
-                share, band_start, band_triangles, screen, BAND_ROWS, self._msaa_offsets,
-                self._depth, self._triangle_ids, coverage, visible, self._band_spans,
-                self._alpha_test),
+            taken = np.zeros(1, np.int64)  # the bands claimed so far (kernels.claim)
+            run_parts(lambda _: rasterize(
+                self._band_order, taken, band_start, band_triangles, screen, BAND_ROWS,
+                self._msaa_offsets, self._depth, self._triangle_ids, coverage, visible,
+                self._band_spans, self._alpha_test),
                 band_shares)
             after_raster = clock()
             if blended_in is None:
@@ -551,21 +553,23 @@ class Renderer:
     def _set_up_attributes(self, visible: np.ndarray, screen, options: ShadeOptions,
                            attributes: Attributes) -> None:
         """kernels.shade.setup_attributes of the visible screen triangles, on every thread: the
-        triangles cut into ATTRIBUTE_CHUNKS_PER_THREAD chunks a thread, dealt out in turn (the
-        visible ones bunch together where the model faces the camera)."""
+        triangles cut into ATTRIBUTE_CHUNKS_PER_THREAD chunks a thread, each thread claiming the
+        next chunk left (the visible ones bunch together where the model faces the camera)."""
         count = len(visible)
         threads = max(1, min(thread_count(), count))
         chunks = np.array(contiguous(count, ATTRIBUTE_CHUNKS_PER_THREAD * threads),
                           np.int64).reshape(-1, 2)
-        run_parts(lambda share: setup_attributes(share, visible, screen, self._world_mesh,
-                                                 options, attributes),
-                  [chunks[r::threads] for r in range(threads)])
+        taken = np.zeros(1, np.int64)
+        run_parts(lambda _: setup_attributes(chunks, taken, visible, screen, self._world_mesh,
+                                             options, attributes),
+                  range(threads))
 
     def _shade_argument_types(self) -> tuple:
         """Arguments of kernels.shade.shade of the types every frame passes it, for no work
         (rastercli.compiling compiles the kernel for their types)."""
         channels = 4 if self._transparent else 3
-        return (Bands(order=np.empty(0, np.int64), rows=BAND_ROWS, spans=self._band_spans),
+        return (Bands(order=self._band_order, taken=np.zeros(1, np.int64), rows=BAND_ROWS,
+                      spans=self._band_spans),
                 self._triangle_ids, self._attributes(0), self._textures, self._lighting,
                 self._options._replace(accumulate=True), np.empty((0, 0, channels), np.uint8),
                 np.zeros((0, 0, channels)))
@@ -578,24 +582,31 @@ class Renderer:
 
     def _setup(self, triangles: np.ndarray, offset_x: float, offset_y: float, threads: int):
         """Clip, cull, snap and bin the mesh triangles (M, 3) for one sample position: the
-        ScreenTriangles, band_start and band_triangles (kernels.setup), the threads taking the
-        chunks of triangles in turn."""
+        ScreenTriangles, band_start and band_triangles (kernels.setup), each thread claiming the
+        next chunk of triangles left."""
         bounds, slots, clip_slots, screen, used = plan_setup(
             triangles, self._outcodes, SETUP_CHUNKS_PER_THREAD * threads)
-        run_parts(lambda share: setup_chunks(
-            share, bounds, slots, clip_slots, triangles, self._clip, self._outcodes,
+        taken = np.zeros(1, np.int64)  # the chunks claimed so far (kernels.claim)
+        run_parts(lambda _: setup_chunks(
+            taken, bounds, slots, clip_slots, triangles, self._clip, self._outcodes,
             self._screen_width, self._screen_height, offset_x, offset_y, self._grid,
             self._sample_reach, self._guard_x, self._guard_y, self._cull, self._double_sided,
             screen, used),
-            interleaved(len(used), threads))
+            range(min(threads, len(used))))
         band_start, band_triangles = bin_triangles(screen, slots, used,
                                                    self._screen_height, BAND_ROWS)
         return screen, band_start, band_triangles
 
+    def _claimed_bands(self, threads: int, spans: np.ndarray) -> list[Bands]:
+        """The Bands of one shading pass for each of `threads` calls: one order of every band
+        and one counter, so that each call claims the next band left (kernels.claim)."""
+        shared = Bands(order=self._band_order, taken=np.zeros(1, np.int64), rows=BAND_ROWS,
+                       spans=spans)
+        return [shared] * threads
+
     def _shade(self, band_shares, screen, visible, lighting, image, accumulator, z_range,
                options: ShadeOptions) -> None:
-        shares = [Bands(order=share, rows=BAND_ROWS, spans=self._band_spans)
-                  for share in band_shares]
+        shares = self._claimed_bands(len(band_shares), self._band_spans)
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             if covered.any():
@@ -631,14 +642,14 @@ class Renderer:
         alone = self._options._replace(accumulate=True, grid_shift=0, transparent=False)
 
         def shade_samples(triangle_ids, attributes, spans, then) -> None:
-            shares = [Bands(order=share, rows=BAND_ROWS, spans=spans) for share in band_shares]
             self._shading_compiled()
             for j in range(triangle_ids.shape[2]):
                 sample_ids = (triangle_ids if triangle_ids.shape[2] == 1
                               else np.ascontiguousarray(triangle_ids[:, :, j:j + 1]))
                 shaded.fill(0.0)
                 run_parts(lambda bands: shade(bands, sample_ids, attributes, self._textures,
-                                              lighting, alone, image, shaded), shares)
+                                              lighting, alone, image, shaded),
+                          self._claimed_bands(len(band_shares), spans))
                 run_parts(lambda part: then(j, part), rows)
 
         attributes = self._attributes(len(screen.areas))

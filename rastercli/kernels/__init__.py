@@ -4,8 +4,9 @@ The stages, in order: vertex.transform_vertices (object to clip and world space)
 setup.plan_setup, setup_chunks and bin_triangles (clip, cull, snap, edge equations, binning into
 bands of rows), raster.rasterize (coverage and depth, the visible triangle per pixel),
 shade.setup_attributes and shade.shade (PixelShading of each visible pixel, MaxToOne, 8-bit
-rounding). Every kernel is serial and releases the GIL; rastercli.threads runs one per thread,
-each on its own share (vertices, chunks of triangles, bands of rows).
+rounding). Every kernel is serial and releases the GIL; rastercli.threads runs one per thread:
+each takes its own share of the vertices, and claims chunks of triangles and bands of rows
+one at a time until none is left (kernels.claim).
 """
 
 from rastercli import kernel_cache

@@ -19,6 +19,7 @@ from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import helper
+from rastercli.kernels.claim import claim
 from rastercli.kernels.texture import nearest_texel
 
 # What the alpha test reads: the MASK materials' cutoffs and alpha maps, and the mesh's uvs and
@@ -36,15 +37,16 @@ AlphaTest = namedtuple("AlphaTest", [
 
 
 @njit(cache=True, nogil=True)
-def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_offsets, depth,
-              triangle_ids, coverage, visible, band_spans, alpha_test):
+def rasterize(band_order, taken, band_start, band_triangles, screen, band_rows, sample_offsets,
+              depth, triangle_ids, coverage, visible, band_spans, alpha_test):
     """Fill depth (H, W, K) float64 with z/w and triangle_ids (H, W, K) int32 with screen
     triangles at the K sample positions sample_offsets (K, 2) int64 (sub-pixel units from the
     pixel centre; one (0, 0) sample without multisampling) from screen (kernels.setup's
     ScreenTriangles), and set visible[s] (S,) uint8 (zeroed by the caller) for every screen triangle that won a
     depth test: a superset of those left visible, for which the shader's attributes are set up.
 
-    band_order (b,) int64: the bands this call rasterizes (a thread's share).
+    band_order (b,) int64: the bands to rasterize; each call claims the next one left, counting
+    in taken (1,) int64, which every thread's call of the stage shares (kernels.claim).
     coverage is (H, W) int32 to count every sample each triangle covers (tests of the fill rule),
     or (0, 0) to skip counting.
 
@@ -56,10 +58,12 @@ def rasterize(band_order, band_start, band_triangles, screen, band_rows, sample_
     alpha_test: AlphaTest, the coverage test of MASK materials.
     """
     corner_uv = np.empty((3, 3))
-    for k in range(band_order.shape[0]):
+    k = claim(taken)
+    while k < band_order.shape[0]:
         _rasterize_band(band_order[k], band_start, band_triangles, screen, band_rows,
                         sample_offsets, depth, triangle_ids, coverage, visible, band_spans,
                         alpha_test, corner_uv)
+        k = claim(taken)
 
 
 @helper(_nrt=False)

@@ -19,6 +19,7 @@ from numba import njit
 from rastercli.fixedpoint import SUBPIXEL_BITS, SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, CULL_NONE, LEFT, NEAR, \
     RIGHT, TOP, helper
+from rastercli.kernels.claim import claim
 
 # Sutherland-Hodgman against at most five planes: a triangle grows to at most 8 vertices, and its
 # fan to at most 6 triangles.
@@ -317,12 +318,12 @@ def plan_setup(triangles, outcodes, chunks):
 
 
 @njit(cache=True, nogil=True)
-def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, width, height,
+def setup_chunks(taken, bounds, slots, clip_slots, triangles, clip, outcodes, width, height,
                  offset_x, offset_y, scale, sample_reach, guard_x, guard_y, cull_mode,
                  double_sided, screen, used):
-    """Clip, cull and snap the mesh triangles of the chunks in share (int64 chunk indices, a
-    thread's part of plan_setup's chunks) into their slots of screen, and set used[c] to the
-    slots each chunk filled.
+    """Clip, cull and snap the mesh triangles of plan_setup's chunks into their slots of screen,
+    and set used[c] to the slots each chunk filled. Each call claims the next chunk left,
+    counting in taken (1,) int64, which every thread's call shares (kernels.claim).
 
     triangles (M, 3) int32, clip (N, 4) float64, outcodes (N,) int32; (offset_x, offset_y) is the
     sample position relative to the pixel centre, in pixels (0, 0 for one sample); scale 1, or
@@ -338,10 +339,11 @@ def setup_chunks(share, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
     scratch = np.empty((MAX_POLYGON, 4), np.float64)
     scratch_weights = np.empty((MAX_POLYGON, 3), np.float64)
-    for k in range(share.shape[0]):
-        c = share[k]
+    c = claim(taken)
+    while c < used.shape[0]:
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
                                scale, sample_reach, guard_x, guard_y, cull_mode, double_sided,
                                bounds[c],
                                bounds[c + 1], slots[c], clip_slots[c], screen, corners,
                                polygon, polygon_weights, scratch, scratch_weights) - slots[c]
+        c = claim(taken)

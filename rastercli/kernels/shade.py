@@ -15,6 +15,7 @@ from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST,
     FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, \
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
     SPECULAR_AA_TOKSVIG, helper
+from rastercli.kernels.claim import claim
 from rastercli.kernels.texture import sample_filtered, sample_nearest
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -222,11 +223,12 @@ def _negate_planes(plane, s):
 
 
 @njit(cache=True, nogil=True)
-def setup_attributes(chunks, visible, screen, mesh, options, attributes):
+def setup_attributes(chunks, taken, visible, screen, mesh, options, attributes):
     """Write the attribute planes (Attributes, all rows S) of every screen triangle marked in
-    visible (S,) uint8 whose index lies in one of the chunks (c, 2) int64 [start, stop), for
-    the attributes the options need (the normal always). Each row is the triangle's own, so
-    threads may take disjoint chunks of one frame at once.
+    visible (S,) uint8, for the attributes the options need (the normal always), a chunk of
+    triangles (c, 2) int64 [start, stop) at a time: each call claims the next chunk left,
+    counting in taken (1,) int64, which every thread's call shares (kernels.claim). Each row is
+    its triangle's own.
 
     screen: ScreenTriangles of the setup stage; mesh: WorldMesh, the vertices in world space;
     options: ShadeOptions. Barycentrics come from the snapped triangle's exact edge functions
@@ -239,7 +241,8 @@ def setup_attributes(chunks, visible, screen, mesh, options, attributes):
     one_over_w = attributes.one_over_w
     face_normal = attributes.face_normal
     q = np.empty((3, 3))
-    for chunk in range(chunks.shape[0]):
+    chunk = claim(taken)
+    while chunk < chunks.shape[0]:
         for s in range(chunks[chunk, 0], chunks[chunk, 1]):
             if not visible[s]:
                 continue
@@ -287,6 +290,7 @@ def setup_attributes(chunks, visible, screen, mesh, options, attributes):
                 if options.normal_map:
                     _negate_planes(attributes.tangent, s)
                     _negate_planes(attributes.handedness, s)
+        chunk = claim(taken)
 
 
 # What the shader is asked to do, chosen once per render: flags and tags read per run of
@@ -308,9 +312,11 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "background",  # (3,) float64
 ])
 
-# The bands of rows a thread shades, as the raster stage left them.
+# The bands of rows the threads of one pass shade, as the raster stage left them: each call
+# claims the next band of `order` until none is left (kernels.claim).
 Bands = namedtuple("Bands", [
-    "order",  # (b,) int64: the bands of this thread's share (threads.interleaved)
+    "order",  # (b,) int64: the bands to shade, in the order they are claimed
+    "taken",  # (1,) int64: how many of them calls have claimed, shared by the pass's threads
     "rows",  # int: rows per band
     "spans",  # (B, 2) int64: the first and last column where a band can have a triangle
 ])
@@ -390,7 +396,8 @@ def shade(bands, triangle_ids, attributes, textures, lighting, options, image, a
     height, width = triangle_ids.shape[:2]
     fragments = new_fragments()
     column0 = np.int64(0)  # a variable: a literal 0 would compile the callee again
-    for k in range(bands.order.shape[0]):
+    k = claim(bands.taken)
+    while k < bands.order.shape[0]:
         band = bands.order[k]
         row0 = band * bands.rows
         row1 = min(height, row0 + bands.rows)
@@ -401,6 +408,7 @@ def shade(bands, triangle_ids, attributes, textures, lighting, options, image, a
             _store_background(image, accumulator, y, span1, width, options)
             _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, options,
                        image, accumulator, fragments)
+        k = claim(bands.taken)
 
 
 @helper(nogil=True, _nrt=False)
@@ -804,7 +812,8 @@ def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
     no_accumulator = np.zeros((0, 0, image.shape[2]))
-    for k in range(bands.order.shape[0]):
+    k = claim(bands.taken)
+    while k < bands.order.shape[0]:
         row0 = bands.order[k] * bands.rows
         row1 = min(height, row0 + bands.rows)
         for y in range(row0, row1):
@@ -817,6 +826,7 @@ def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
                         covered += 1
                 _store_mix(image, no_accumulator, y, x, gray, gray, gray, covered, samples,
                            options)
+        k = claim(bands.taken)
 
 
 @njit(cache=True, nogil=True)
@@ -844,7 +854,8 @@ def accumulate_depth(bands, triangle_ids, depth, grid_shift, accumulator):
     at pixel (y >> grid_shift, x >> grid_shift). The gray of a sample is affine in z, so
     resolve_depth can map the sums with the frame's one z range once every pass is in."""
     height, width = triangle_ids.shape[:2]
-    for k in range(bands.order.shape[0]):
+    k = claim(bands.taken)
+    while k < bands.order.shape[0]:
         row0 = bands.order[k] * bands.rows
         row1 = min(height, row0 + bands.rows)
         for y in range(row0, row1):
@@ -852,6 +863,7 @@ def accumulate_depth(bands, triangle_ids, depth, grid_shift, accumulator):
                 if triangle_ids[y, x, 0] >= 0:
                     accumulator[y >> grid_shift, x >> grid_shift, 0] += depth[y, x, 0]
                     accumulator[y >> grid_shift, x >> grid_shift, 1] += 1.0
+        k = claim(bands.taken)
 
 
 @njit(cache=True, nogil=True)
