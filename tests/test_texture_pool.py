@@ -480,6 +480,16 @@ def test_a_lod_bias_leaves_bilinear_alone(mipmapped):
                      reference_texel(image, u, v, bilinear=True))
 
 
+def two_materials():
+    """One material with four maps of 16×8 and one of 8×16, another with two sizes and
+    constants, sharing some images with the first."""
+    big, other = random_image(8, 16), random_image(16, 8)
+    return [Material("a", diffuse=big, normal=random_image(8, 16), specular=other,
+                     gloss=random_image(8, 16), emissive=random_image(8, 16)),
+            Material("b", diffuse=(0.1, 0.2, 0.3), normal=other, specular=0.5,
+                     gloss=random_image(5, 3), emissive=big)]
+
+
 # Not cached, as sample_all.
 @njit
 def sample_filtered_all(textures, reads, materials, u, v, derivatives, filter_mode,
@@ -493,13 +503,8 @@ def sample_filtered_all(textures, reads, materials, u, v, derivatives, filter_mo
 @pytest.mark.parametrize("filter_mode", [FILTER_BILINEAR, FILTER_TRILINEAR, FILTER_ANISOTROPIC])
 @pytest.mark.parametrize("mipmaps", [False, True])
 def test_maps_of_one_size_read_together_are_each_read_alone_bit_for_bit(filter_mode, mipmaps):
-    # Maps of one size share their taps in the shader's pass (one material with four maps of
-    # 16×8 and one of 8×16, another with two sizes and constants): each must still be its own.
-    big, other = random_image(8, 16), random_image(16, 8)
-    materials = [Material("a", diffuse=big, normal=random_image(8, 16), specular=other,
-                          gloss=random_image(8, 16), emissive=random_image(8, 16)),
-                 Material("b", diffuse=(0.1, 0.2, 0.3), normal=other, specular=0.5,
-                          gloss=random_image(5, 3), emissive=big)]
+    # Maps of one size share their taps in the shader's pass: each must still be its own.
+    materials = two_materials()
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=mipmaps)
     textures = textures_of(pool)
     n = 400
@@ -536,15 +541,11 @@ def sample_nearest_all(textures, reads, materials, u, v):
     return out
 
 
-@pytest.mark.parametrize("runs", ["first material", "second material", "mixed"])
+@pytest.mark.parametrize("runs", ["first material", "second material", "stretches", "mixed"])
 def test_nearest_reads_a_run_of_one_material_as_each_fragment_alone(runs):
     # A run of one material is read a map at a time, a run of several a fragment at a time:
     # both must be what each fragment reads alone (sample_map), for every kind.
-    big, other = random_image(8, 16), random_image(16, 8)
-    materials = [Material("a", diffuse=big, normal=random_image(8, 16), specular=other,
-                          gloss=random_image(8, 16), emissive=random_image(8, 16)),
-                 Material("b", diffuse=(0.1, 0.2, 0.3), normal=other, specular=0.5,
-                          gloss=random_image(5, 3), emissive=big)]
+    materials = two_materials()
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
     n = 300
     u = RNG.uniform(-3.0, 3.0, n)
@@ -552,6 +553,7 @@ def test_nearest_reads_a_run_of_one_material_as_each_fragment_alone(runs):
     u[:5] = [1e300, -1e300, np.inf, np.nan, 1.0]
     material_of = {"first material": np.zeros(n, np.int64),
                    "second material": np.ones(n, np.int64),
+                   "stretches": np.repeat(np.array([0, 1, 0], np.int64), n // 3),
                    "mixed": RNG.integers(0, 2, n).astype(np.int64)}[runs]
     for reads in [np.ones(KIND_COUNT, np.bool_), np.array([0, 1, 1, 0, 1], np.bool_)]:
         got = sample_nearest_all(textures_of(pool), reads, material_of, u, v)
