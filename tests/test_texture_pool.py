@@ -543,8 +543,8 @@ def sample_nearest_all(textures, reads, materials, u, v):
 
 @pytest.mark.parametrize("runs", ["first material", "second material", "stretches", "mixed"])
 def test_nearest_reads_a_run_of_one_material_as_each_fragment_alone(runs):
-    # A run of one material is read a map at a time, a run of several a fragment at a time:
-    # both must be what each fragment reads alone (sample_map), for every kind.
+    # A run of one material is read a map at a time, a run of several a stretch of one material
+    # at a time: both must be what each fragment reads alone (sample_map), for every kind.
     materials = two_materials()
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
     n = 300

@@ -280,19 +280,34 @@ def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, 
 def sample_nearest(textures, reads, materials, u, v, out, count, rows):
     """Each map kind in reads (K,) bool at (u[i], v[i]), i < count, of material materials[i],
     with the nearest filter, into out (K, 3, n) float64: texel/255 for images, else the
-    constant. The maps of a material that have one size share one texel address, found once.
-    rows (n,) int64 is scratch.
+    constant. rows (n,) int64 is scratch.
 
-    A run of one material (the common case) is read a map at a time: first every fragment's
-    texel address, then the texels of each map in a loop that does nothing else, so that the
-    loads that miss the cache wait side by side instead of one after another."""
-    if count == 0:
-        return
-    material = materials[0]
+    The run is read a map at a time (_read_stretch): first every fragment's texel address,
+    shared by the material's maps of one size, then each map's texels in a loop that does
+    nothing else, so that the loads that miss the cache wait side by side instead of one after
+    another. A run of one material (every run of the benchmark scenes) is one stretch; a run of
+    several is read a stretch of one material at a time."""
+    material = materials[0] if count > 0 else 0
+    one_material = True
     for i in range(1, count):
         if materials[i] != material:
-            _sample_nearest_each(textures, reads, materials, u, v, out, count)
-            return
+            one_material = False
+            break
+    if one_material:
+        _read_stretch(textures, reads, material, u, v, out, 0, count, rows)
+        return
+    start = 0
+    while start < count:
+        end = start + 1
+        while end < count and materials[end] == materials[start]:
+            end += 1
+        _read_stretch(textures, reads, materials[start], u, v, out, start, end, rows)
+        start = end
+
+
+@njit(inline="always")
+def _read_stretch(textures, reads, material, u, v, out, start, end, rows):
+    """sample_nearest of fragments start…end - 1, all of one material."""
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     width_found = height_found = -1
     for kind in range(reads.shape[0]):
@@ -304,45 +319,18 @@ def sample_nearest(textures, reads, materials, u, v, out, count, rows):
             red = constants[material, kind, 0]
             green = constants[material, kind, 1]
             blue = constants[material, kind, 2]
-            for i in range(count):
+            for i in range(start, end):
                 out[kind, 0, i] = red
                 out[kind, 1, i] = green
                 out[kind, 2, i] = blue
             continue
         if width != width_found or height != height_found:
-            for i in range(count):
+            for i in range(start, end):
                 rows[i] = nearest_texel(width, height, u[i], v[i])
             width_found, height_found = width, height
         offset = maps[material, kind, MAP_OFFSET]
-        for i in range(count):
+        for i in range(start, end):
             t = offset + rows[i]
-            out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]
-            out[kind, 1, i] = _UNIT_OF_BYTE[texels[t, 1]]
-            out[kind, 2, i] = _UNIT_OF_BYTE[texels[t, 2]]
-
-
-@njit(inline="always")
-def _sample_nearest_each(textures, reads, materials, u, v, out, count):
-    """sample_nearest of a run of several materials, a fragment at a time."""
-    texels, maps, constants = textures.texels, textures.maps, textures.constants
-    for i in range(count):
-        material = materials[i]
-        width_found = height_found = -1
-        at = 0
-        for kind in range(reads.shape[0]):
-            if not reads[kind]:
-                continue
-            width = maps[material, kind, MAP_WIDTH]
-            height = maps[material, kind, MAP_HEIGHT]
-            if width == 0:
-                out[kind, 0, i] = constants[material, kind, 0]
-                out[kind, 1, i] = constants[material, kind, 1]
-                out[kind, 2, i] = constants[material, kind, 2]
-                continue
-            if width != width_found or height != height_found:
-                at = nearest_texel(width, height, u[i], v[i])
-                width_found, height_found = width, height
-            t = maps[material, kind, MAP_OFFSET] + at
             out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]
             out[kind, 1, i] = _UNIT_OF_BYTE[texels[t, 1]]
             out[kind, 2, i] = _UNIT_OF_BYTE[texels[t, 2]]
