@@ -568,9 +568,8 @@ class Renderer:
         """Arguments of kernels.shade.shade of the types every frame passes it, for no work
         (rastercli.compiling compiles the kernel for their types)."""
         channels = 4 if self._transparent else 3
-        return (Bands(order=self._band_order, taken=np.zeros(1, np.int64), rows=BAND_ROWS,
-                      spans=self._band_spans),
-                self._triangle_ids, self._attributes(0), self._textures, self._lighting,
+        return (self._claimed_bands(1, self._band_spans)[0], self._triangle_ids,
+                self._attributes(0), self._textures, self._lighting,
                 self._options._replace(accumulate=True), np.empty((0, 0, channels), np.uint8),
                 np.zeros((0, 0, channels)))
 
