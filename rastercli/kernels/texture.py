@@ -287,7 +287,9 @@ def sample_nearest(textures, reads, materials, u, v, out, count, rows):
     nothing else, so that the loads that miss the cache wait side by side instead of one after
     another. A run of one material (every run of the benchmark scenes) is one stretch; a run of
     several is read a stretch of one material at a time."""
-    material = materials[0] if count > 0 else 0
+    if count == 0:
+        return
+    material = materials[0]
     one_material = True
     for i in range(1, count):
         if materials[i] != material:
