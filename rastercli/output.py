@@ -12,6 +12,11 @@ from typing import Callable
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+try:  # ISA-L's deflate: a sixth of zlib's time for a frame (see encode_png_fast)
+    from isal import isal_zlib as _deflate
+except ImportError:  # a platform without its wheels: zlib, the same pixels in larger time
+    _deflate = zlib
+
 from rastercli.errors import RastercliError
 from rastercli.provenance import has_making_record
 
@@ -116,11 +121,15 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
 
 def encode_png_fast(image: np.ndarray, text: dict[str, str] | None = None) -> bytes:
     """PNG bytes of an (H, W, 3) RGB or (H, W, 4) RGBA uint8 image, for sequences: every row
-    Up-filtered, zlib level 1. `text`: tEXt chunks (Latin-1 keyword → text), before the pixels.
+    Up-filtered, deflated by ISA-L at level 1 (zlib at level 1 where ISA-L is not installed).
+    `text`: tEXt chunks (Latin-1 keyword → text), before the pixels.
 
-    Three to four times faster than Pillow at level 1, which tries five filters on every row, for
-    files a few per cent larger; numpy and zlib run without the GIL, so encoding overlaps with
-    rendering. Every PNG decoder reads these (PNG spec, 9.2 "Filter types for filter method 0").
+    Pillow tries five filters on every row; one filter is enough for rendered frames (files a few
+    per cent larger). ISA-L deflates a 640×480 frame of the textured turntable in 0.9 ms of CPU
+    where zlib takes 5.2, for a file 9 % larger: in a turntable the encoder shares the two cores
+    with the renderer, so its CPU is the user's wait. numpy and both deflaters run without the
+    GIL, so encoding overlaps with rendering. Every PNG decoder reads these (PNG spec, 9.2
+    "Filter types for filter method 0").
     """
     height, width, channels = image.shape
     rows = np.ascontiguousarray(image, dtype=np.uint8).reshape(height, width * channels)
@@ -132,7 +141,7 @@ def encode_png_fast(image: np.ndarray, text: dict[str, str] | None = None) -> by
     texts = [_png_chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1"))
              for key, value in (text or {}).items()]
     return b"".join((_PNG_SIGNATURE, _png_chunk(b"IHDR", header), *texts,
-                     _png_chunk(b"IDAT", zlib.compress(filtered, 1)), _png_chunk(b"IEND", b"")))
+                     _png_chunk(b"IDAT", _deflate.compress(filtered, 1)), _png_chunk(b"IEND", b"")))
 
 
 def _png_chunk(kind: bytes, data: bytes) -> bytes:

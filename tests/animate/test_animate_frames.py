@@ -125,16 +125,31 @@ def test_a_killed_run_resumes_to_the_same_files(long_run, tmp_path, how):
 
 
 
-def test_fast_png_holds_the_same_pixels(tmp_path):
-    from rastercli.output import encode_png_fast
+@pytest.mark.parametrize("deflater", ["isal", "zlib"])
+def test_fast_png_holds_the_same_pixels(tmp_path, monkeypatch, deflater):
+    """The same pixels, RGB and RGBA, whether ISA-L or zlib (where ISA-L is missing) deflates."""
+    import zlib
 
+    from rastercli import output
+
+    if deflater == "zlib":
+        monkeypatch.setattr(output, "_deflate", zlib)
     rng = np.random.default_rng(3)
-    for height, width in [(1, 1), (2, 3), (49, 65)]:
-        image = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    for height, width, channels in [(1, 1, 3), (2, 3, 4), (49, 65, 3), (480, 640, 4)]:
+        image = rng.integers(0, 256, (height, width, channels), dtype=np.uint8)
         image[height // 2:] = image[0]  # rows equal to those above: Up-filtered zeros
-        path = tmp_path / f"{width}x{height}.png"
-        path.write_bytes(encode_png_fast(image))
-        np.testing.assert_array_equal(read(path), image)
+        path = tmp_path / f"{width}x{height}x{channels}.png"
+        path.write_bytes(output.encode_png_fast(image, {"Comment": "frame 1"}))
+        with Image.open(path) as decoded:
+            assert decoded.text == {"Comment": "frame 1"}
+            np.testing.assert_array_equal(np.asarray(decoded), image)
+
+
+def test_frames_are_deflated_by_isal():
+    """ISA-L is a dependency: its absence must not go unnoticed as slower frames."""
+    from rastercli import output
+
+    assert output._deflate.__name__ == "isal.isal_zlib"
 
 
 def test_frame_files_get_the_usual_permissions(scenes, tmp_path):
