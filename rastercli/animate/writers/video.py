@@ -24,6 +24,7 @@ import numpy as np
 from PIL import Image
 
 from rastercli.animate.writers import Writer, lower_priority
+from rastercli.animate.writers.gif import PALETTE_ENTRIES, PaletteFrames
 from rastercli.errors import RastercliError
 from rastercli.output import temporary_file
 from rastercli.provenance import parse_frame_text
@@ -38,7 +39,7 @@ _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
           "setparams=color_primaries=bt709:color_trc=bt709:colorspace=bt709:range=tv")
 # GIF: one palette for the whole sequence, so colours do not flicker from frame to frame, made by
 # palettegen from a sample of the frames (PALETTE_SAMPLE, spread over the sequence: all of them
-# when there are no more) before the first frame is encoded, so that paletteuse maps each frame
+# when there are no more) before the first frame is encoded, so that each frame is mapped to it
 # as it arrives instead of after the last. Floyd–Steinberg error diffusion: it only adds noise
 # where a colour is not in the palette, so flat areas stay flat, and it hides the banding of
 # smooth shading. Measured on the default 6 s turntable at 640×480 with a palette of every
@@ -47,13 +48,12 @@ _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
 # crosshatch on the flat background, since it dithers even the colours the palette holds; no
 # dithering 1568 KiB, 55.9 dB, 0.063, but bands on gradients a palette cannot cover. Pixels under
 # half opacity become the palette's transparent entry; each frame replaces the previous whole.
-# Only the rectangle of pixels that changed since the previous frame is mapped and dithered again
-# (diff_mode=rectangle), the rest keeps the previous frame's indices: a still background does
-# not shimmer with the error diffused from a moving model, and on the textured turntable at
-# 640×480 ffmpeg's CPU per frame drops from 11.7 to 7.6 ms, for a file of the same size.
+# Only the rectangle of pixels that changed since the previous frame is mapped and dithered again,
+# the rest keeps the previous frame's indices: a still background does not shimmer with the error
+# diffused from a moving model. The mapping is writers.gif's (ffmpeg's paletteuse, which made the
+# same choices, took about twice the CPU), and ffmpeg is given palette indices to compress.
 PALETTE_SAMPLE = 16
 _GIF_PALETTE = "palettegen=stats_mode=full:reserve_transparent={alpha}"
-_GIF_MAP = "paletteuse=dither=floyd_steinberg:alpha_threshold=128:diff_mode=rectangle"
 
 
 def palette_sample(frames: list[int]) -> list[int]:
@@ -89,8 +89,8 @@ class VideoFormat:
             quality = ["-lossless", "1"] if channels == 4 else ["-crf", str(crf), "-b:v", "0"]
             return ["-vf", _BT709.format(pix_fmt=pix_fmt), "-c:v", "libvpx-vp9", *quality,
                     "-row-mt", "1", "-deadline", "good", "-cpu-used", "4"]
-        if self.muxer == "gif":  # input 1 is the palette
-            return ["-filter_complex", f"[0:v][1:v]{_GIF_MAP}", "-c:v", "gif", "-loop", "0"]
+        if self.muxer == "gif":  # frames of palette indices (writers.gif)
+            return ["-c:v", "gif", "-loop", "0"]
         return ["-c:v", "apng", "-pred", "mixed", "-plays", "0"]  # lossless, every filter tried
 
 
@@ -189,19 +189,20 @@ class VideoWriter(Writer):
                                      else (width, height))
         self._pad = ((0, video_height - height), (0, video_width - width), (0, 0))
         crf = video_format.default_crf if crf is None else crf
-        raw = ["-f", "rawvideo", "-pix_fmt", "rgba" if channels == 4 else "rgb24",
-               "-s", f"{video_width}x{video_height}"]
-        self._palette: Path | None = None
+        size = ["-s", f"{video_width}x{video_height}"]
+        raw = ["-f", "rawvideo", "-pix_fmt", "rgba" if channels == 4 else "rgb24", *size]
+        self._to_palette: PaletteFrames | None = None
         if video_format.muxer == "gif":
             try:
-                self._palette = _make_palette(executable, raw, sample or [], channels, path)
+                self._to_palette = PaletteFrames(
+                    _make_palette(executable, raw, sample or [], channels, path), channels)
             except BaseException:
                 self._temporary.unlink(missing_ok=True)
                 raise
+            raw = ["-f", "rawvideo", "-pix_fmt", "pal8", *size]
         command = [
             executable, "-hide_banner", "-loglevel", "error", "-y",
             *raw, "-framerate", repr(float(fps)), "-i", "pipe:0",
-            *(["-i", str(self._palette)] if self._palette is not None else []),
             "-an", *video_format.output_options(channels, crf),
             *(["-metadata", f"comment={record}"] if record is not None else []),
             "-f", video_format.muxer, str(self._temporary),
@@ -216,7 +217,7 @@ class VideoWriter(Writer):
                                              start_new_session=True)
             lower_priority(self._process.pid)  # before it starts its encoding threads
             self._queue: queue.Queue[bytes | None] = queue.Queue(maxsize=2)
-            self._feed_error: OSError | None = None
+            self._feed_error: BaseException | None = None
             self._feeder = threading.Thread(target=self._feed, name="ffmpeg-feeder", daemon=True)
             self._feeder.start()
         except BaseException as exc:  # Ctrl-C included: leave no process and no temporary
@@ -225,19 +226,25 @@ class VideoWriter(Writer):
                 self._process.wait()
             self._log.close()
             self._temporary.unlink(missing_ok=True)
-            if self._palette is not None:
-                self._palette.unlink(missing_ok=True)
             if isinstance(exc, OSError):
                 raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
             raise
 
     def _feed(self) -> None:
         stdin = self._process.stdin
+        if self._to_palette is not None:
+            lower_priority()  # mapping to the palette is encoding: it runs as ffmpeg does
         while (data := self._queue.get()) is not None:
             try:
+                if self._to_palette is not None:
+                    data = self._to_palette.frame(data)
                 stdin.write(data)
             except OSError as exc:  # ffmpeg died: the error is reported from its own words
                 self._feed_error = exc
+                return
+            except BaseException as exc:  # a failure here: ffmpeg must not wait for more
+                self._feed_error = exc
+                self._process.kill()
                 return
 
     def add_image(self, frame: int, image: np.ndarray) -> None:
@@ -247,7 +254,10 @@ class VideoWriter(Writer):
                                  f"{self.channels}")
         if self._pad != ((0, 0), (0, 0), (0, 0)):
             image = np.pad(image, self._pad, mode="edge")
-        self._put(np.ascontiguousarray(image, dtype=np.uint8).tobytes())
+        if self._to_palette is not None:  # mapped in the feeder thread: a copy of its own
+            self._put(np.array(image, dtype=np.uint8, order="C", copy=True))
+        else:
+            self._put(np.ascontiguousarray(image, dtype=np.uint8).tobytes())
         if self._on_frame is not None:
             self._on_frame(frame)
 
@@ -258,6 +268,8 @@ class VideoWriter(Writer):
         while True:
             if self._feed_error is not None or not self._feeder.is_alive():
                 self._process.wait()
+                if not isinstance(self._feed_error, (OSError, type(None))):
+                    raise self._feed_error
                 raise self._failure()
             try:
                 self._queue.put(data, timeout=0.1)
@@ -285,8 +297,6 @@ class VideoWriter(Writer):
             self.abort()
             raise
         self._log.close()
-        if self._palette is not None:
-            self._palette.unlink(missing_ok=True)
 
     def abort(self) -> None:
         """Stop ffmpeg and delete the unfinished video."""
@@ -304,35 +314,28 @@ class VideoWriter(Writer):
         except OSError:
             pass
         self._temporary.unlink(missing_ok=True)
-        if self._palette is not None:
-            self._palette.unlink(missing_ok=True)
         self._log.close()
 
 
 def _make_palette(executable: str, raw: list[str], sample: list[np.ndarray], channels: int,
-                  path: Path) -> Path:
-    """A GIF palette (a 16×16 PNG in the temporary folder) made by palettegen from the sample
-    frames, (H, W, channels) uint8 each, given to ffmpeg as `raw` says."""
+                  path: Path) -> np.ndarray:
+    """A GIF palette, its 256 entries (256, 4) RGBA uint8, made by palettegen from the sample
+    frames, (H, W, channels) uint8 each, given to ffmpeg as `raw` says; ffmpeg writes the
+    palette's 16×16 image to a pipe, so there is no file to clean up."""
     if not sample:
         raise ValueError("a GIF needs a sample of its frames for the palette")
-    fd, name = tempfile.mkstemp(prefix="rastercli-palette-", suffix=".png")
-    os.close(fd)
-    palette = Path(name)
     command = [executable, "-hide_banner", "-loglevel", "error", "-y", *raw, "-i", "pipe:0",
                "-vf", _GIF_PALETTE.format(alpha=int(channels == 4)), "-frames:v", "1",
-               str(palette)]
+               "-f", "rawvideo", "-pix_fmt", "rgba", "pipe:1"]
     frames = b"".join(np.ascontiguousarray(frame, dtype=np.uint8).tobytes() for frame in sample)
     try:
-        made = subprocess.run(command, input=frames, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.PIPE, start_new_session=True)
-    except BaseException as exc:
-        palette.unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
-        raise
-    if made.returncode != 0:
-        palette.unlink(missing_ok=True)
+        made = subprocess.run(command, input=frames, capture_output=True, start_new_session=True)
+    except OSError as exc:
+        raise RastercliError(f"cannot start ffmpeg ({executable}): {exc}") from None
+    if made.returncode != 0 or len(made.stdout) != PALETTE_ENTRIES * 4:
         lines = made.stderr.decode("utf-8", "replace").strip().splitlines()
-        why = lines[-1] if lines else f"exit status {made.returncode}"
+        why = lines[-1] if lines else (f"exit status {made.returncode}" if made.returncode
+                                       else f"{len(made.stdout)} bytes of palette, not "
+                                            f"{PALETTE_ENTRIES * 4}")
         raise RastercliError(f"ffmpeg could not make the palette of {str(path)!r}: {why}")
-    return palette
+    return np.frombuffer(made.stdout, np.uint8).reshape(PALETTE_ENTRIES, 4).copy()

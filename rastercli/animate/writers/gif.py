@@ -1,0 +1,77 @@
+"""A GIF's frames mapped to its palette here, as they come, so that ffmpeg only compresses them.
+
+ffmpeg's paletteuse searches its palette for the colour of every pixel that error diffusion
+makes, nearly all of them new to its cache, on cores the renderer keeps busy. kernels.dither
+maps a frame with one table look-up per pixel, and ffmpeg is given the palette indices (its
+pal8 raw video: each frame's indices followed by the 256 entries of the palette), which it
+only compresses: about half the CPU, for a file of the same size and error (the commit that
+made this module has the measurements).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rastercli.kernels.dither import CELLS_PER_SIDE, UNKNOWN, dither_rectangle
+
+PALETTE_ENTRIES = 256  # a pal8 frame is followed by 256 entries, 0xAARRGGBB in native order
+
+
+def changed_box(previous: np.ndarray, image: np.ndarray) -> tuple[int, int, int, int] | None:
+    """(top, left, bottom, right) of the smallest rectangle holding every pixel in which image
+    differs from previous, or None where nothing differs."""
+    height, width, channels = image.shape
+    differs = previous.reshape(height, width * channels) != image.reshape(height, -1)
+    rows = np.flatnonzero(differs.any(axis=1))  # reductions along rows: numpy's fast ones
+    if not len(rows):
+        return None
+    values = np.flatnonzero(differs[rows[0]:rows[-1] + 1].any(axis=0))
+    return (int(rows[0]), int(values[0]) // channels, int(rows[-1]) + 1,
+            int(values[-1]) // channels + 1)
+
+
+class PaletteFrames:
+    """Maps frames, in order, to palette indices (kernels.dither): the first whole, each later
+    one inside the rectangle of pixels that changed since the one before it, the rest kept from
+    the previous frame's indices, so that a still background does not shimmer with the error
+    diffused from a moving model.
+
+    The palette's opaque entries come first, in their order, then (with alpha) one transparent
+    entry for every pixel under half opacity."""
+
+    def __init__(self, entries: np.ndarray, channels: int):
+        opaque = entries[entries[:, 3] > 0, :3]
+        if not 1 <= len(opaque) <= PALETTE_ENTRIES - (channels == 4):
+            raise ValueError(f"a GIF palette of {len(opaque)} opaque colours")
+        self._palette = np.ascontiguousarray(opaque, dtype=np.int64)
+        self._transparent = len(opaque)
+        argb = np.full(PALETTE_ENTRIES, 0xFF000000, np.uint32)
+        argb[:len(opaque)] |= ((opaque[:, 0].astype(np.uint32) << 16)
+                               | (opaque[:, 1].astype(np.uint32) << 8) | opaque[:, 2])
+        if channels == 4:
+            argb[self._transparent] = 0
+        self._argb = argb.tobytes()
+        self._table = np.full(CELLS_PER_SIDE ** 3, UNKNOWN, np.int16)
+        self._previous: np.ndarray | None = None
+        self._indices: np.ndarray | None = None
+
+    def frame(self, image: np.ndarray) -> bytes:
+        """A pal8 frame: the (H, W) uint8 indices of the (H, W, 3 or 4) uint8 image, row by
+        row, then the palette."""
+        image = np.ascontiguousarray(image, dtype=np.uint8)
+        if self._previous is None:
+            box = (0, 0, image.shape[0], image.shape[1])
+            self._indices = np.zeros(image.shape[:2], np.uint8)
+        else:
+            box = changed_box(self._previous, image)
+        if box is not None:
+            dither_rectangle(image, self._indices, *box, self._palette, self._table,
+                             self._transparent)
+        self._previous = image
+        return self._indices.tobytes() + self._argb
+
+    def colours(self, indices: np.ndarray) -> np.ndarray:
+        """The RGBA colours (…, 4) uint8 of palette indices, as a GIF decoder shows them."""
+        argb = np.frombuffer(self._argb, np.uint32)[indices]
+        return np.stack([(argb >> shift) & 0xFF for shift in (16, 8, 0, 24)],
+                        axis=-1).astype(np.uint8)
