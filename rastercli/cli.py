@@ -571,10 +571,13 @@ class _Progress:
             self._line = True
 
     def compiling(self) -> None:
-        """On a terminal, while the kernels compile (the first run on a machine), say so."""
+        """On a terminal, while the kernels compile (the first run on a machine), say so: over
+        a stage's line, or over the frames' bar (a GIF's kernel compiles as its first frame is
+        encoded), which the next frame draws again."""
         if not self.hidden:
-            self._write(("\r" if self._line else "") + COMPILING + "\x1b[K")
-            self._line = True
+            self._write(("\r" if self._line or self.bar is not None else "") + COMPILING
+                        + "\x1b[K")
+            self._line = self.bar is None
 
     def start(self, kept: int, total: int) -> None:
         self.clock.begin(self._frames_stage)

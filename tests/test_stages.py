@@ -106,3 +106,30 @@ def test_a_terminal_says_when_the_kernels_compile_and_not_when_they_load(grid, t
     assert cold.returncode == warm.returncode == 0
     assert COMPILING in cold_terminal
     assert COMPILING not in warm_terminal
+
+
+def test_kernels_compiling_during_the_frames_bar_replace_its_line(monkeypatch):
+    """A GIF's kernel compiles while frames render: the notice replaces the bar's line (from its
+    start) instead of running on after it, and the next frame draws the bar again."""
+    import io
+
+    import click
+
+    from rastercli.cli import CommandClock, _Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    with click.Context(click.Command("animate")):
+        progress = _Progress(quiet=False, clock=CommandClock(time.perf_counter()))
+        progress.start(0, 4)
+        progress.frame(0)
+        before = terminal.getvalue()
+        progress.compiling()
+        assert terminal.getvalue()[len(before):] == "\r" + COMPILING + "\x1b[K"
+        progress.frame(1)
+        assert "2/4 frames" in terminal.getvalue().rsplit("\r", 1)[-1]
+        progress.close()
