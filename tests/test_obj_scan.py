@@ -28,6 +28,15 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 FIELDS = ("positions", "uvs", "normals", "triangles", "triangle_materials")
 
 
+@pytest.fixture(autouse=True)
+def compiled_passes(monkeypatch):
+    """Every file through the compiled scan and the compiled deduplication, whatever its size:
+    parse_obj keeps them for large files, and these small ones would all take the careful pass
+    and be compared with themselves."""
+    monkeypatch.setattr("rastercli.mesh.COMPILED_SCAN_BYTES", 0)
+    monkeypatch.setattr("rastercli.mesh.COMPILED_DEDUP_CORNERS", 0)
+
+
 def careful(data: bytes):
     """The careful pass alone: its Mesh or its MeshError."""
     data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
