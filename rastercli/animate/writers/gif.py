@@ -4,8 +4,8 @@ ffmpeg's paletteuse searches its palette for the colour of every pixel that erro
 makes, nearly all of them new to its cache, on cores the renderer keeps busy. kernels.dither
 maps a frame with one table look-up per pixel, and ffmpeg is given the palette indices (its
 pal8 raw video: each frame's indices followed by the 256 entries of the palette), which it
-only compresses: about half the CPU, for a file of the same size and error (the commit that
-made this module has the measurements).
+only compresses: 55–65 % of paletteuse's CPU, for a file of the same size and error (the
+commit that made this module has the measurements).
 """
 
 from __future__ import annotations
@@ -57,7 +57,8 @@ class PaletteFrames:
 
     def frame(self, image: np.ndarray) -> bytes:
         """A pal8 frame: the (H, W) uint8 indices of the (H, W, 3 or 4) uint8 image, row by
-        row, then the palette."""
+        row, then the palette. The image is kept to compare the next one with: the caller
+        must not change it afterwards (VideoWriter gives a copy of its own)."""
         image = np.ascontiguousarray(image, dtype=np.uint8)
         if self._previous is None:
             box = (0, 0, image.shape[0], image.shape[1])

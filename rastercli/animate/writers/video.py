@@ -51,7 +51,7 @@ _BT709 = ("scale=out_color_matrix=bt709:out_range=tv,format={pix_fmt},"
 # Only the rectangle of pixels that changed since the previous frame is mapped and dithered again,
 # the rest keeps the previous frame's indices: a still background does not shimmer with the error
 # diffused from a moving model. The mapping is writers.gif's (ffmpeg's paletteuse, which made the
-# same choices, took about twice the CPU), and ffmpeg is given palette indices to compress.
+# same choices, took 1.5–1.8 times its CPU), and ffmpeg is given palette indices to compress.
 PALETTE_SAMPLE = 16
 _GIF_PALETTE = "palettegen=stats_mode=full:reserve_transparent={alpha}"
 
