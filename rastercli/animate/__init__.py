@@ -11,7 +11,8 @@ The way a frame goes from plan to disk, one module each:
 - render.py    rendering on this machine through one Renderer, or
   cluster.py   on a Dask cluster, one Renderer per worker process;
 - writers/     the files: frames.py encodes PNG files in a small thread pool while the next frame
-               renders, video.py feeds ffmpeg's encoders from a thread;
+               renders, video.py feeds ffmpeg's encoders from a thread (gif.py maps a GIF's
+               frames to its palette there), webp.py writes animated WebP itself;
 - run.py       the whole run, and joining finished frames into a video (`encode`).
 
 Local and Dask runs encode frames with the same function, output.encode_png_fast, so their files

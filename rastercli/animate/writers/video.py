@@ -4,7 +4,7 @@ loops forever too, has a writer of its own (writers.webp).
 
 Each format is one entry of VIDEO_FORMATS: the ffmpeg muxer, the encoder and its options, and
 whether it keeps an alpha channel. RGB frames are fed as rgb24, RGBA frames (straight alpha) as
-rgba.
+rgba; a GIF's frames as their palette indices (pal8), which writers.gif maps them to.
 """
 
 from __future__ import annotations
