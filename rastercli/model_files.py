@@ -12,6 +12,8 @@ import dataclasses
 import shlex
 from pathlib import Path
 
+from PIL import Image
+
 from rastercli.assets import load_geometry, material_kinds, material_notes, resolve_scene, \
     scene_for_mesh
 from rastercli.errors import RastercliError
@@ -34,7 +36,8 @@ _FLAG_ORDER = ("diffuse", "normal", "specular", "gloss")
 def maps_beside(mesh_path: Path) -> dict[str, Path]:
     """The image beside the model that each kind's usual name suffix finds, at most one per
     kind; an image named after the model with no known suffix (`tuktuk.png`) counts as its
-    diffuse map when nothing else does. Images rastercli rendered are left out."""
+    diffuse map when nothing else does. Images rastercli rendered, and animations (a map is
+    one still image), are left out."""
     folder = mesh_path.parent
     stem = mesh_path.stem.lower()
     try:
@@ -48,17 +51,30 @@ def maps_beside(mesh_path: Path) -> dict[str, Path]:
     for kind, suffixes in MAP_NAME_SUFFIXES.items():
         for suffix in suffixes:
             match = next((p for p, rest in rests.items() if rest == suffix
-                          and not has_making_record(p)), None)
+                          and _could_be_a_map(p)), None)
             if match is not None:
                 found[kind] = match
                 break
     known = {suffix for suffixes in MAP_NAME_SUFFIXES.values() for suffix in suffixes}
     if "diffuse" not in found:
         other = next((p for p, rest in rests.items() if rest not in known
-                      and not has_making_record(p)), None)
+                      and _could_be_a_map(p)), None)
         if other is not None:
             found["diffuse"] = other
     return found
+
+
+def _could_be_a_map(path: Path) -> bool:
+    """Whether an image beside the model could be one of its maps: not a frame rastercli
+    rendered (its making record says so), and not an animation, such as the GIF, WebP or APNG
+    turntable of the model that rastercli wrote beside it, which records no making."""
+    try:
+        with Image.open(path) as image:
+            if getattr(image, "is_animated", False):
+                return False
+    except (OSError, SyntaxError, ValueError):
+        pass  # not an image Pillow reads: as before, it is named, and reading it will say why
+    return not has_making_record(path)
 
 
 def beside_hints(mesh_path: Path, scene: Scene) -> list[str]:

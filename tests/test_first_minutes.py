@@ -125,6 +125,20 @@ def test_maps_beside_a_bare_model_are_named_with_the_flag_to_use_them(run, tmp_p
     assert "--diffuse" not in result.stderr
 
 
+@pytest.mark.parametrize("suffix", [".gif", ".webp", ".apng"])
+def test_a_turntable_beside_the_model_is_not_named_as_its_map(run, tmp_path, suffix):
+    """The animation rastercli wrote of a model, named after it, is no map of it."""
+    write_sphere(tmp_path / "ball.obj")
+    result = run("animate", "ball.obj", "--size", SIZE, "--seconds", "0.2", "-o",
+                 f"ball{suffix}")
+    assert result.exit_code == 0, result.output
+    solid(tmp_path / "ball_spec.png", (40, 40, 40))  # a still image beside it still is
+    result = run("render", "ball.obj", "--size", SIZE, "-o", "x.png")
+    assert result.exit_code == 0, result.output
+    assert "--specular ball_spec.png" in result.stderr
+    assert f"ball{suffix}" not in result.stderr
+
+
 def test_a_constant_from_the_command_line_colours_a_model_without_materials(run, tmp_path):
     write_sphere(tmp_path / "ball.obj")
     result = run("render", "ball.obj", "--size", SIZE, "--diffuse", "0,0,1", "-o", "blue.png")
