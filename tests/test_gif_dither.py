@@ -5,7 +5,8 @@ rectangle; transparency; and a failure while mapping that stops ffmpeg instead o
 import numpy as np
 import pytest
 
-from rastercli.animate.writers.gif import PALETTE_ENTRIES, PaletteFrames, changed_box
+from rastercli.animate.writers import changed_box
+from rastercli.animate.writers.gif import PALETTE_ENTRIES, PaletteFrames
 from rastercli.kernels.dither import (ALPHA_THRESHOLD, CELL_BITS, CELLS_PER_SIDE, UNKNOWN,
                                       _nearest_to_centre, dither_rectangle)
 from tests.animate.support import box_scene, run_cli
@@ -46,6 +47,14 @@ def reference_dither(image, indices, box, palette, transparent):
 
 def random_palette(rng, count):
     return rng.integers(0, 256, (count, 3)).astype(np.int64)
+
+
+def palette_of(data: bytes) -> np.ndarray:
+    """The RGBA entries (256, 4) uint8 at the end of a pal8 frame, as ffmpeg reads them (one
+    0xAARRGGBB uint32 each, in native order)."""
+    argb = np.frombuffer(data[-4 * PALETTE_ENTRIES:], np.uint32)
+    return np.stack([(argb >> shift) & 0xFF for shift in (16, 8, 0, 24)],
+                    axis=-1).astype(np.uint8)
 
 
 def fresh_table():
@@ -117,7 +126,7 @@ def test_later_frames_redo_only_the_rectangle_that_changed():
     data = frames.frame(first)
     assert len(data) == size + 4 * PALETTE_ENTRIES
     first_indices = np.frombuffer(data[:size], np.uint8).reshape(24, 32)
-    assert (frames.colours(first_indices)[..., :3] == entries[first_indices, :3]).all()
+    np.testing.assert_array_equal(palette_of(data), entries)  # every entry, in order
     second = first.copy()
     second[10:14, 5:9] = 255 - second[10:14, 5:9]
     second_indices = np.frombuffer(frames.frame(second)[:size], np.uint8).reshape(24, 32)
@@ -142,9 +151,10 @@ def test_with_alpha_the_transparent_entry_follows_the_opaque_ones():
     image[0, 0] = (200, 0, 0, 255)
     image[0, 1] = (0, 0, 200, 200)
     image[1, 2] = (0, 200, 0, 100)  # under half: transparent whatever its colour
-    indices = np.frombuffer(frames.frame(image)[:6], np.uint8).reshape(2, 3)
+    data = frames.frame(image)
+    indices = np.frombuffer(data[:6], np.uint8).reshape(2, 3)
     assert indices[0, 0] == 1 and indices[0, 1] == 3 and indices[1, 2] == 4
-    colours = frames.colours(indices)
+    colours = palette_of(data)[indices]
     assert tuple(colours[0, 0]) == (200, 0, 0, 255) and tuple(colours[1, 2]) == (0, 0, 0, 0)
 
 

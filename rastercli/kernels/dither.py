@@ -1,11 +1,12 @@
 """GIF frames: every pixel of a frame mapped to an entry of a fixed palette, with Floyd–Steinberg
 error diffusion, inside the rectangle of pixels that changed since the previous frame.
 
-A pixel's entry comes from one table look-up: the RGB cube is cut into cells of CELL³ values,
-and each cell holds the entry nearest to its centre, found the first time a pixel falls in it
-(a turntable's colours visit a few thousand of the 64³ cells). The entry is then within half a
-cell's diagonal (2.6 values) of the nearest, and the error diffusion passes on the difference
-to the entry taken, so an area keeps its mean colour all the same.
+A pixel's entry comes from one table look-up: the RGB cube is cut into cells of 2 × 2 × 2
+values, and each cell holds the entry nearest to its centre, found the first time a pixel falls
+in it (a turntable's colours visit a small part of the 128³ cells). The entry taken is then
+at most a cell's diagonal (1.7 values) farther from the colour than the nearest entry, and the
+error diffusion passes on the difference to the entry taken, so an area keeps its mean colour
+all the same.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-CELL_BITS = 1  # cells of 4 × 4 × 4 values
+CELL_BITS = 1  # cells of 2 × 2 × 2 values
 CELLS_PER_SIDE = 256 >> CELL_BITS
 UNKNOWN = -1  # the table's value for a cell whose entry is not found yet
 ALPHA_THRESHOLD = 128  # a pixel of lower alpha is the palette's transparent entry

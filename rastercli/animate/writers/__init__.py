@@ -11,6 +11,8 @@ import os
 import sys
 import threading
 
+import numpy as np
+
 # Encoder threads and ffmpeg run at this niceness (Linux, where it is per thread): they take the
 # time the renderer leaves a core idle (its serial passes, the Python between kernels) instead of
 # stretching its parallel kernels, whose static split waits for the slowest thread. A full queue
@@ -26,6 +28,20 @@ def lower_priority(thread_id: int | None = None) -> None:
                            HELPER_NICENESS)
         except OSError:
             pass
+
+
+def changed_box(previous: np.ndarray, image: np.ndarray) -> tuple[int, int, int, int] | None:
+    """(top, left, bottom, right) of the smallest rectangle holding every pixel in which image
+    differs from previous (both (H, W, C)), or None where nothing differs: what an animated
+    format's frame after the first needs to hold."""
+    height, width, channels = image.shape
+    differs = previous.reshape(height, width * channels) != image.reshape(height, -1)
+    rows = np.flatnonzero(differs.any(axis=1))  # reductions along rows: numpy's fast ones
+    if not len(rows):
+        return None
+    values = np.flatnonzero(differs[rows[0]:rows[-1] + 1].any(axis=0))
+    return (int(rows[0]), int(values[0]) // channels, int(rows[-1]) + 1,
+            int(values[-1]) // channels + 1)
 
 
 class Writer:

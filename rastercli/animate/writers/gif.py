@@ -12,22 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from rastercli.animate.writers import changed_box
 from rastercli.kernels.dither import CELLS_PER_SIDE, UNKNOWN, dither_rectangle
 
 PALETTE_ENTRIES = 256  # a pal8 frame is followed by 256 entries, 0xAARRGGBB in native order
-
-
-def changed_box(previous: np.ndarray, image: np.ndarray) -> tuple[int, int, int, int] | None:
-    """(top, left, bottom, right) of the smallest rectangle holding every pixel in which image
-    differs from previous, or None where nothing differs."""
-    height, width, channels = image.shape
-    differs = previous.reshape(height, width * channels) != image.reshape(height, -1)
-    rows = np.flatnonzero(differs.any(axis=1))  # reductions along rows: numpy's fast ones
-    if not len(rows):
-        return None
-    values = np.flatnonzero(differs[rows[0]:rows[-1] + 1].any(axis=0))
-    return (int(rows[0]), int(values[0]) // channels, int(rows[-1]) + 1,
-            int(values[-1]) // channels + 1)
 
 
 class PaletteFrames:
@@ -70,9 +58,3 @@ class PaletteFrames:
                              self._transparent)
         self._previous = image
         return self._indices.tobytes() + self._argb
-
-    def colours(self, indices: np.ndarray) -> np.ndarray:
-        """The RGBA colours (…, 4) uint8 of palette indices, as a GIF decoder shows them."""
-        argb = np.frombuffer(self._argb, np.uint32)[indices]
-        return np.stack([(argb >> shift) & 0xFF for shift in (16, 8, 0, 24)],
-                        axis=-1).astype(np.uint8)

@@ -23,7 +23,7 @@ from typing import Callable
 import numpy as np
 from PIL import Image, features
 
-from rastercli.animate.writers import Writer, lower_priority
+from rastercli.animate.writers import Writer, changed_box, lower_priority
 from rastercli.errors import RastercliError
 from rastercli.output import temporary_file
 
@@ -50,17 +50,15 @@ def changed_rectangle(previous: np.ndarray | None, image: np.ndarray) -> tuple[i
     """(x, y, width, height) of the smallest rectangle holding every pixel in which image
     differs from previous (all of image when there is no previous), with x and y even as ANMF
     offsets must be; a 2×2 one in the corner when nothing changed (a frame holds ≥ 1 pixel)."""
-    height, width, channels = image.shape
+    height, width = image.shape[:2]
     if previous is None:
         return 0, 0, width, height
-    differs = (previous.reshape(height, width * channels)
-               != image.reshape(height, width * channels))
-    rows = np.flatnonzero(differs.any(axis=1))
-    if not len(rows):
+    box = changed_box(previous, image)
+    if box is None:
         return 0, 0, min(2, width), min(2, height)
-    columns = np.flatnonzero(differs[rows[0]:rows[-1] + 1].any(axis=0)) // channels
-    x, y = int(columns[0]) & ~1, int(rows[0]) & ~1
-    return x, y, int(columns[-1]) + 1 - x, int(rows[-1]) + 1 - y
+    top, left, bottom, right = box
+    x, y = left & ~1, top & ~1
+    return x, y, right - x, bottom - y
 
 
 def frame_chunk(previous: np.ndarray | None, image: np.ndarray, duration_ms: int) -> bytes:
