@@ -455,7 +455,7 @@ class Renderer:
 
         run_parts(transform, contiguous(mesh.vertex_count, threads))
         spent["vertex"] += clock() - start
-        band_shares = interleaved(self._bands, threads)
+        band_threads = min(threads, self._bands)  # threads that claim bands, one each at least
         channels = 4 if self._transparent else 3
         image = np.empty((self.height, self.width, channels), np.uint8)
         offsets = self._sample_offsets
@@ -488,14 +488,14 @@ class Renderer:
                 self._band_order, taken, band_start, band_triangles, screen, BAND_ROWS,
                 self._msaa_offsets, self._depth, self._triangle_ids, coverage, visible,
                 self._band_spans, self._alpha_test),
-                band_shares)
+                range(band_threads))
             after_raster = clock()
             if blended_in is None:
-                self._shade(band_shares, screen, visible, lighting, image, accumulator,
+                self._shade(band_threads, screen, visible, lighting, image, accumulator,
                             z_range, self._options._replace(accumulate=accumulated))
             else:
-                self._shade_blended(band_shares, screen, visible, blended_in, offset_x,
-                                    offset_y, threads, lighting, image, accumulator)
+                self._shade_blended(screen, visible, blended_in, offset_x, offset_y, threads,
+                                    lighting, image, accumulator)
             spent["setup"] += after_setup - before
             spent["raster"] += after_raster - after_setup
             spent["shade"] += clock() - after_raster
@@ -603,9 +603,9 @@ class Renderer:
                        spans=spans)
         return [shared] * threads
 
-    def _shade(self, band_shares, screen, visible, lighting, image, accumulator, z_range,
+    def _shade(self, band_threads: int, screen, visible, lighting, image, accumulator, z_range,
                options: ShadeOptions) -> None:
-        shares = self._claimed_bands(len(band_shares), self._band_spans)
+        shares = self._claimed_bands(band_threads, self._band_spans)
         if self.mode == kernels.MODE_DEPTH:
             covered = self._triangle_ids >= 0
             if covered.any():
@@ -627,11 +627,13 @@ class Renderer:
                                       lighting, options, image, accumulator),
                   shares)
 
-    def _shade_blended(self, band_shares, screen, visible, blended_in, offset_x, offset_y,
-                       threads, lighting, image, accumulator) -> None:
+    def _shade_blended(self, screen, visible, blended_in, offset_x, offset_y, threads, lighting,
+                       image, accumulator) -> None:
         """Shade one pass with blended triangles (kernels.blend): the opaque colour of every
         sample, then the blended triangles (blended_in, the others a point) set up, peeled in
-        layers and composited far to near, and each pixel's samples into the accumulator."""
+        layers and composited far to near, and each pixel's samples into the accumulator. The
+        peel takes the bands dealt out in turn (threads.interleaved); shading claims them."""
+        band_shares = interleaved(self._bands, threads)
         colors = self._sample_colors
         shaded = self._shaded
         transparent = self._transparent
