@@ -3,10 +3,11 @@ PLY, as read").
 
 Read: the `vertex` element's x y z, optional nx ny nz, texture coordinates (s t, u v, texture_u
 texture_v or texture_s texture_t) and red green blue (alpha); the `face` element's
-vertex_indices (or vertex_index) list, polygons ear-clipped as OBJ's are. Other elements and
-properties are skipped. The same handedness rule as OBJ: z negated, winding swapped, v replaced by
-1 - v. Records are decoded with numpy in one go; only a binary face list whose polygons differ in
-size is walked face by face.
+vertex_indices (or vertex_index) list, polygons ear-clipped as OBJ's are; the `tristrips`
+element's vertex_indices list, triangle strips separated by -1 (some of Stanford's scans are
+stored so). Other elements and properties are skipped. The same handedness rule as OBJ: z
+negated, winding swapped, v replaced by 1 - v. Records are decoded with numpy in one go; only a
+binary face list whose polygons differ in size is walked face by face.
 """
 
 from __future__ import annotations
@@ -210,6 +211,50 @@ def _column(values: dict, name: str) -> np.ndarray:
     return np.concatenate(column) if isinstance(column, list) else np.asarray(column)
 
 
+def _index_lists(values: dict, element: str, shown: str) -> tuple[np.ndarray, np.ndarray]:
+    """The sizes of an element's vertex_indices (or vertex_index) lists and their indices,
+    concatenated, as int64."""
+    key = "vertex_indices" if "vertex_indices" in values else "vertex_index"
+    if key not in values:
+        raise MeshError(shown, f"the {element} element has no vertex_indices list")
+    lists = values[key]
+    if isinstance(lists, list):
+        sizes = np.fromiter((len(f) for f in lists), np.int64, len(lists))
+        indices = np.concatenate(lists).astype(np.int64) if lists else np.zeros(0, np.int64)
+    else:
+        sizes = np.full(len(lists), lists.shape[1], np.int64)
+        indices = lists.reshape(-1).astype(np.int64)
+    return sizes, indices
+
+
+def _check_indices(indices: np.ndarray, count: int, below: np.ndarray, where: str,
+                   shown: str) -> None:
+    bad = below | (indices >= count)
+    if bad.any():
+        raise MeshError(shown, f"{where}vertex index {indices[np.flatnonzero(bad)[0]]} is out of "
+                               f"range ({count} vertices)")
+
+
+def strip_triangles(indices: np.ndarray) -> np.ndarray:
+    """(T, 3) triangles of triangle strips: `indices` (int64) lists strips one after another,
+    each ended by -1 (the last may be unended). Triangle k of a strip is its vertices k, k+1 and
+    k+2, the first two swapped when k is odd, so that every triangle winds as the strip's first
+    (OpenGL's GL_TRIANGLE_STRIP). Triangles that repeat a vertex, which stripifiers put in to join
+    strips, have no area and are left out; the count k goes on across them."""
+    if len(indices) < 3:
+        return np.zeros((0, 3), np.int64)
+    position = np.arange(len(indices))
+    start = np.zeros(len(indices), np.int64)  # where each entry's strip starts
+    after = np.flatnonzero(indices[:-1] < 0) + 1
+    start[after] = after
+    start = np.maximum.accumulate(start)
+    a, b, c = indices[:-2], indices[1:-1], indices[2:]
+    odd = (position[:-2] - start[:-2]) % 2 == 1
+    triangles = np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)
+    keep = (a >= 0) & (b >= 0) & (c >= 0) & (a != b) & (b != c) & (a != c)
+    return triangles[keep]
+
+
 def parse_ply(data: bytes, shown: str) -> Model:
     """A PLY file's bytes to a Model (its colours, if any, per vertex); `shown` names it in
     errors. Raises MeshError."""
@@ -225,36 +270,35 @@ def parse_ply(data: bytes, shown: str) -> Model:
         for element in elements:
             found[element.name] = _ascii_element(lines, first, element, header_lines, shown)
             first += element.count
-    if "vertex" not in found or "face" not in found:
-        raise MeshError(shown, "a PLY model needs a 'vertex' and a 'face' element")
-    vertex, face = found["vertex"], found["face"]
+    if "vertex" not in found or not ("face" in found or "tristrips" in found):
+        raise MeshError(shown, "a PLY model needs a 'vertex' element and a 'face' or "
+                               "'tristrips' element")
+    vertex = found["vertex"]
     missing = [axis for axis in "xyz" if axis not in vertex]
     if missing:
         raise MeshError(shown, f"the vertex element has no {', '.join(missing)}")
     positions = np.stack([_column(vertex, axis) for axis in "xyz"], axis=1).astype(np.float64)
     if not np.isfinite(positions).all():
         raise MeshError(shown, "a vertex coordinate is not a finite number")
-    key = "vertex_indices" if "vertex_indices" in face else "vertex_index"
-    if key not in face:
-        raise MeshError(shown, "the face element has no vertex_indices list")
-    lists = face[key]
-    if isinstance(lists, list):
-        sizes = np.fromiter((len(f) for f in lists), np.int64, len(lists))
-        indices = np.concatenate(lists).astype(np.int64) if lists else np.zeros(0, np.int64)
-    else:
-        sizes = np.full(len(lists), lists.shape[1], np.int64)
-        indices = lists.reshape(-1).astype(np.int64)
-    if not len(sizes):
+    parts = []
+    if "face" in found:
+        sizes, indices = _index_lists(found["face"], "face", shown)
+        if (sizes < 3).any():
+            i = int(np.flatnonzero(sizes < 3)[0])
+            raise MeshError(shown, f"face {i} has {sizes[i]} vertices: a face needs at least 3")
+        _check_indices(indices, len(positions), indices < 0, "", shown)
+        if len(sizes):
+            parts.append(indices[triangulate_faces(positions[indices], sizes, shown)])
+    if "tristrips" in found:
+        sizes, indices = _index_lists(found["tristrips"], "tristrips", shown)
+        # Each record's list is strips of its own: a -1 after each keeps them apart.
+        ends = np.cumsum(sizes)
+        indices = np.insert(indices, ends, -1)
+        _check_indices(indices, len(positions), indices < -1, "tristrips: ", shown)
+        parts.append(strip_triangles(indices))
+    if not sum(len(part) for part in parts):
         raise MeshError(shown, "no faces")
-    if (sizes < 3).any():
-        i = int(np.flatnonzero(sizes < 3)[0])
-        raise MeshError(shown, f"face {i} has {sizes[i]} vertices: a face needs at least 3")
-    bad = (indices < 0) | (indices >= len(positions))
-    if bad.any():
-        raise MeshError(shown, f"vertex index {indices[np.flatnonzero(bad)[0]]} is out of range "
-                               f"({len(positions)} vertices)")
-    corner_triangles = triangulate_faces(positions[indices], sizes, shown)
-    triangles = indices[corner_triangles][:, [0, 2, 1]]
+    triangles = np.concatenate(parts)[:, [0, 2, 1]]
     lh_positions = positions * (1.0, 1.0, -1.0)
 
     uvs = np.zeros((len(positions), 2))

@@ -326,6 +326,92 @@ def test_ply_faces_of_mixed_sizes_in_ascii_and_binary(tmp_path):
         read(tmp_path / "c.ply")
 
 
+def _strips_by_hand(indices):
+    """Triangle strips decoded one entry at a time, as GL_TRIANGLE_STRIP draws them."""
+    triangles, strip = [], []
+    for index in list(indices) + [-1]:
+        if index < 0:
+            for k in range(len(strip) - 2):
+                a, b, c = strip[k:k + 3]
+                if len({a, b, c}) == 3:
+                    triangles.append([b, a, c] if k % 2 else [a, b, c])
+            strip = []
+        else:
+            strip.append(index)
+    return triangles
+
+
+@pytest.mark.parametrize("indices", [
+    [0, 1, 2, 3, 4],  # one strip, unended
+    [0, 1, 2, 3, -1, 4, 5, 6, -1],  # two, each ended
+    [0, 1, 2, 3, 3, 4, 4, 5, 6, 7, -1, 8, 9, -1, 1, 2, 5],  # joined by repeats; one too short
+    [-1, -1, 0, 1, 2, -1, -1],
+    [0, 1],
+])
+def test_triangle_strips_wind_as_their_first_triangle(indices):
+    from rastercli.ply import strip_triangles
+    got = strip_triangles(np.array(indices, np.int64))
+    assert got.dtype == np.int64 and got.shape[1:] == (3,)
+    assert got.tolist() == _strips_by_hand(indices)
+
+
+def test_a_ply_of_tristrips_reads_as_its_triangles(tmp_path):
+    """Stanford's scans store triangle strips (element tristrips, -1 between strips): read in
+    ASCII and binary, one record or several, beside faces; each triangle faces the way of the
+    strip's first, so back-face culling keeps a strip's front."""
+    corners = [(0, 0, 0), (0, 1, 0), (1, 0, 0), (1, 1, 0), (2, 0, 0), (2, 1, 0), (3, 0, 0)]
+    header = ("ply\nformat {}\nelement vertex 7\nproperty float x\nproperty float y\n"
+              "property float z\n{}end_header\n")
+    strips = "element tristrips {}\nproperty list int int vertex_indices\n"
+    records = [[0, 1, 2, 3, -1, 2, 3, 4, 5, 6], [4, 5, 6]]
+    ascii_ = "".join(f"{x} {y} {z}\n" for x, y, z in corners)
+    (tmp_path / "one.ply").write_text(
+        header.format("ascii 1.0", strips.format(1)) + ascii_
+        + " ".join(map(str, [len(records[0])] + records[0])) + "\n")
+    (tmp_path / "two.ply").write_bytes(
+        header.format("binary_big_endian 1.0", strips.format(2)).encode()
+        + np.array(corners, ">f4").tobytes()
+        + b"".join(np.array([len(r)] + r, ">i4").tobytes() for r in records))
+    (tmp_path / "both.ply").write_text(
+        header.format("ascii 1.0", "element face 1\nproperty list uchar int vertex_indices\n"
+                      + strips.format(1)) + ascii_ + "3 0 2 4\n4 4 5 6 -1\n")
+    swap = lambda triangles: [[a, c, b] for a, b, c in triangles]  # to left-handed, as OBJ
+    one = read(tmp_path / "one.ply").mesh.triangles.tolist()
+    assert one == swap([[0, 1, 2], [2, 1, 3], [2, 3, 4], [4, 3, 5], [4, 5, 6]])
+    # Two records are strips of their own: 4 5 6 does not join the first record's last strip.
+    two = read(tmp_path / "two.ply").mesh.triangles.tolist()
+    assert two == one + swap([[4, 5, 6]])
+    assert read(tmp_path / "both.ply").mesh.triangles.tolist() == swap([[0, 2, 4], [4, 5, 6]])
+    # Seen from the default side (z towards the camera before the flip), every triangle of a
+    # strip winds the same way as its first.
+    mesh = read(tmp_path / "one.ply").mesh
+    q = mesh.positions[mesh.triangles].astype(np.float64)
+    turn = np.cross(q[:, 1] - q[:, 0], q[:, 2] - q[:, 0])[:, 2]
+    assert (np.sign(turn) == np.sign(turn[0])).all()
+
+
+def test_bad_tristrips_are_one_line_errors(tmp_path):
+    head = ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+            "property float z\n")
+    body = "0 0 0\n1 0 0\n0 1 0\n"
+    cases = {
+        "range.ply": ("element tristrips 1\nproperty list int int vertex_indices\n",
+                      "4 0 1 2 3\n", r"range.ply: tristrips: vertex index 3 is out of range "
+                                      r"\(3 vertices\)"),
+        "minus.ply": ("element tristrips 1\nproperty list int int vertex_indices\n",
+                      "4 0 1 -2 2\n", r"tristrips: vertex index -2 is out of range"),
+        "short.ply": ("element tristrips 1\nproperty list int int vertex_indices\n",
+                      "3 0 1 -1\n", r"short.ply: no faces"),
+        "none.ply": ("element edge 0\nproperty int vertex1\n", "",
+                     r"none.ply: a PLY model needs a 'vertex' element and a 'face' or "
+                     r"'tristrips' element"),
+    }
+    for name, (element, rows, message) in cases.items():
+        (tmp_path / name).write_text(head + element + "end_header\n" + body + rows)
+        with pytest.raises(MeshError, match=message):
+            read(tmp_path / name)
+
+
 def test_the_files_tangents_and_colours_follow_the_merged_mesh(tmp_path, formats):
     model = formats.write_normal_mapped(tmp_path)
     paths = formats.write_stl_ply(tmp_path)
