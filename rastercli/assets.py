@@ -551,21 +551,32 @@ def scene_for_mesh(path: str | Path,
         more = len(lacking[kind]) - 1
         return lacking[kind][0] + (f" and {more} more" if more else "")
 
+    # STL and PLY have no materials: their maps can only come from the command line.
+    plain = mesh_path.suffix.lower() in (".stl", ".ply")
     notes = {}
     if not lacking["diffuse"] and not lacking["specular"] and not lacking["gloss"]:
         mode = "combined"
     elif not lacking["diffuse"]:
         mode = "diffuse"
         short = [k for k in ("specular", "gloss") if lacking[k]]
-        notes["mode"] = (f"diffuse mode: no {' or '.join(MTL_STATEMENTS[k] for k in short)} "
-                         f"in {first(short[0])}")
+        notes["mode"] = (
+            f"diffuse mode: {first(short[0])} has no {' or '.join(short)} map (--"
+            f"{' and --'.join(short)} {'gives one' if len(short) == 1 else 'give them'})" if plain
+            else f"diffuse mode: no {' or '.join(MTL_STATEMENTS[k] for k in short)} "
+                 f"in {first(short[0])}")
     else:
         mode = "observed-area"
-        notes["mode"] = f"observed-area mode: no Kd or map_Kd in {first('diffuse')}"
+        notes["mode"] = (f"observed-area mode: {first('diffuse')} has no colours (--diffuse "
+                         f"gives a map or a colour)" if plain
+                         else f"observed-area mode: no Kd or map_Kd in {first('diffuse')}")
     normal_map = not lacking["normal"]
     if not normal_map:
-        how = "normalTexture" if mesh_path.suffix.lower() in (".gltf", ".glb") else \
-            "norm or map_Bump"
-        notes["normal_map"] = f"normal map off: no {how} in {first('normal')}"
+        if plain:
+            notes["normal_map"] = (f"normal map off: {first('normal')} has no normal map "
+                                   f"(--normal gives one)")
+        else:
+            how = "normalTexture" if mesh_path.suffix.lower() in (".gltf", ".glb") else \
+                "norm or map_Bump"
+            notes["normal_map"] = f"normal map off: no {how} in {first('normal')}"
     shading = dataclasses.replace(scene.shading, mode=mode, normal_map=normal_map)
     return dataclasses.replace(scene, shading=shading), notes

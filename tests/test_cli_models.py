@@ -62,3 +62,28 @@ def test_a_bare_obj_whose_mtl_is_missing_still_renders_and_says_so(run, tmp_path
     assert result.exit_code == 0, result.output
     assert "observed-area mode: no Kd or map_Kd in 'paint'" in result.stderr
     assert "speck.obj:1: mtllib 'gone.mtl': cannot read" in result.stderr
+
+
+def test_a_ply_without_colours_is_told_which_flags_give_them(run, tmp_path):
+    """STL and PLY have no materials, so the notes name the command line's map flags, not MTL
+    statements the file cannot hold."""
+    header = ("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+              "property float z\n{}element face 1\nproperty list uchar int vertex_indices\n"
+              "end_header\n")
+    (tmp_path / "grey.ply").write_text(header.format("") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+    (tmp_path / "tinted.ply").write_text(
+        header.format("property uchar red\nproperty uchar green\nproperty uchar blue\n")
+        + "0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2\n")
+    cases = [(("grey.ply",), "grey.ply: observed-area mode: grey.ply has no colours (--diffuse "
+                             "gives a map or a colour)\ngrey.ply: normal map off: grey.ply has no "
+                             "normal map (--normal gives one)\n"),
+             (("tinted.ply",), "tinted.ply: diffuse mode: tinted.ply has no specular or gloss map "
+                               "(--specular and --gloss give them)\n"),
+             (("tinted.ply", "--specular", "0.5"), "tinted.ply: diffuse mode: tinted.ply has no "
+                                                   "gloss map (--gloss gives one)\n")]
+    for arguments, said in cases:
+        result = run("render", *arguments, "--size", "32x24",
+                     "-o", "out.png")
+        assert result.exit_code == 0, result.output + result.stderr
+        assert result.stderr.startswith(said), result.stderr
+        assert "Kd" not in result.stderr and "map_Bump" not in result.stderr
