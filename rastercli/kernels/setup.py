@@ -96,28 +96,36 @@ def _clip_polygon(polygon, weights, count, plane, guard_x, guard_y, out_polygon,
 
 
 
+@njit(inline="always")
+def _pixels(width, height, scale):
+    """The image's width and height in pixels, as floats, from the screen's (a sample grid of
+    scale × scale samples per pixel when scale > 1)."""
+    return np.float64(width // scale), np.float64(height // scale)
+
+
 @helper
-def _snap(x, y, z, w, width, height, offset_x, offset_y, scale):
+def _snap(x, y, z, w, pixels_x, pixels_y, offset_x, offset_y, scale):
     """A clip-space corner on the screen's sub-pixel grid, moved by minus the sample offset (so
     that the pixel centre samples the offset point): (x, y) in sub-pixel units, z/w and 1/w.
 
-    scale > 1: width and height are those of a sample grid of scale × scale samples per pixel
-    (one screen pixel per sample). The corner snaps on the pixels' grid as with one sample, and
-    its sub-pixel coordinates are then multiplied by scale: the same snapped triangle, measured
-    in samples, with every sample of the grid at a centre (256·i + 128)."""
+    pixels_x, pixels_y: the image's size in pixels, as floats (_pixels). scale > 1: a sample
+    grid of scale × scale samples per pixel is the screen (one screen pixel per sample). The
+    corner snaps on the pixels' grid as with one sample, and its sub-pixel coordinates are then
+    multiplied by scale: the same snapped triangle, measured in samples, with every sample of
+    the grid at a centre (256·i + 128)."""
     inv_w = 1.0 / w
-    x_screen = (x * inv_w + 1.0) * 0.5 * (width // scale) - offset_x
-    y_screen = (1.0 - y * inv_w) * 0.5 * (height // scale) - offset_y
+    x_screen = (x * inv_w + 1.0) * 0.5 * pixels_x - offset_x
+    y_screen = (1.0 - y * inv_w) * 0.5 * pixels_y - offset_y
     return (np.int64(np.rint(x_screen * SUBPIXEL_ONE)) * scale,
             np.int64(np.rint(y_screen * SUBPIXEL_ONE)) * scale, z * inv_w, inv_w)
 
 
 @njit(inline="always")
-def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sample_reach,
-                           cull_mode, s, screen):
+def _setup_screen_triangle(corners, width, height, pixels_x, pixels_y, offset_x, offset_y,
+                           scale, sample_reach, cull_mode, s, screen):
     """Snap one clip-space triangle (3, 4) to the screen and write its setup at slot s of
     screen (ScreenTriangles), but for its mesh triangle and clip row; cull_mode is the CULL_*
-    tag for this triangle.
+    tag for this triangle; pixels_x and pixels_y as _snap takes them.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
     for corners no projection can place (not finite, or w <= 0 where rounding defeated clipping).
@@ -128,14 +136,14 @@ def _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale, sa
             return False
     zw = screen.zw
     x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[0, 0], corners[0, 1], corners[0, 2],
-                                                 corners[0, 3], width, height, offset_x, offset_y,
-                                                 scale)
+                                                 corners[0, 3], pixels_x, pixels_y, offset_x,
+                                                 offset_y, scale)
     x1_s, y1_s, zw[s, 0, 1], zw[s, 1, 1] = _snap(corners[1, 0], corners[1, 1], corners[1, 2],
-                                                 corners[1, 3], width, height, offset_x, offset_y,
-                                                 scale)
+                                                 corners[1, 3], pixels_x, pixels_y, offset_x,
+                                                 offset_y, scale)
     x2_s, y2_s, zw[s, 0, 2], zw[s, 1, 2] = _snap(corners[2, 0], corners[2, 1], corners[2, 2],
-                                                 corners[2, 3], width, height, offset_x, offset_y,
-                                                 scale)
+                                                 corners[2, 3], pixels_x, pixels_y, offset_x,
+                                                 offset_y, scale)
     sx = (x0_s, x1_s, x2_s)
     sy = (y0_s, y1_s, y2_s)
     # Twice the signed area; positive for clockwise on screen (y down): a front face.
@@ -251,6 +259,8 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
     of screen's arrays for every triangle."""
     count = first_slot
     clip_count = first_clip_slot
+    # Once here, not per corner: LLVM left the six integer divisions in the loop.
+    pixels_x, pixels_y = _pixels(width, height, scale)
     for f in range(first, last):
         a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
         if outcodes[a] & outcodes[b] & outcodes[d]:
@@ -278,8 +288,8 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
                 corners[0, q] = polygon[0, q]
                 corners[1, q] = polygon[i, q]
                 corners[2, q] = polygon[i + 1, q]
-            if _setup_screen_triangle(corners, width, height, offset_x, offset_y, scale,
-                                      sample_reach, culled, count, screen):
+            if _setup_screen_triangle(corners, width, height, pixels_x, pixels_y, offset_x,
+                                      offset_y, scale, sample_reach, culled, count, screen):
                 screen.mesh_triangle[count] = f
                 screen.clip_row[count] = -1
                 if planes:
