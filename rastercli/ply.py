@@ -86,6 +86,11 @@ def _header(data: bytes, shown: str) -> tuple[str, list[_Element], int, int]:
     return order, elements, body, len(lines) + 1
 
 
+def _ends_inside(element: _Element) -> str:
+    records = f"{element.count} record{'' if element.count == 1 else 's'}"
+    return f"the file ends inside its '{element.name}' element ({records})"
+
+
 def _binary_element(data: bytes, offset: int, element: _Element, order: str,
                     shown: str) -> tuple[dict[str, np.ndarray | list[np.ndarray]], int]:
     """One element's records from `offset`: each property's values (a list property's as a
@@ -94,7 +99,7 @@ def _binary_element(data: bytes, offset: int, element: _Element, order: str,
     if len(fields) == len(element.properties):
         dtype = np.dtype(fields)
         if offset + dtype.itemsize * element.count > len(data):
-            raise MeshError(shown, f"the file ends inside its {element.count} {element.name}s")
+            raise MeshError(shown, _ends_inside(element))
         records = np.frombuffer(data, dtype, element.count, offset)
         return {name: records[name] for name, _ in fields}, offset + dtype.itemsize * element.count
     # Lists: try every list as long as the first record's, and check.
@@ -138,8 +143,7 @@ def _binary_records(data: bytes, offset: int, element: _Element, order: str,
                     values[p.name].append(np.frombuffer(data, order + p.dtype, k, offset))
                     offset += k * np.dtype(p.dtype).itemsize
     except ValueError:
-        raise MeshError(shown, f"the file ends inside its {element.count} "
-                               f"{element.name}s") from None
+        raise MeshError(shown, _ends_inside(element)) from None
     return values, offset
 
 
@@ -148,7 +152,7 @@ def _ascii_element(lines: list[str], first: int, element: _Element, line_base: i
     """One element's records, one per line from lines[first]."""
     rows = lines[first:first + element.count]
     if len(rows) < element.count:
-        raise MeshError(shown, f"the file ends inside its {element.count} {element.name}s")
+        raise MeshError(shown, _ends_inside(element))
     split = [row.split() for row in rows]
     if len({len(tokens) for tokens in split}) == 1:
         try:
@@ -265,7 +269,9 @@ def parse_ply(data: bytes, shown: str) -> Model:
         for element in elements:
             found[element.name], offset = _binary_element(data, offset, element, order, shown)
     else:
-        lines = [line for line in data[body:].decode("latin-1").replace("\r", "").split("\n")]
+        lines = data[body:].decode("latin-1").replace("\r", "").split("\n")
+        if lines[-1] == "":
+            lines.pop()  # the newline that ends the last line starts no record
         first = 0
         for element in elements:
             found[element.name] = _ascii_element(lines, first, element, header_lines, shown)

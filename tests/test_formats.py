@@ -410,6 +410,18 @@ def test_bad_tristrips_are_one_line_errors(tmp_path):
         (tmp_path / name).write_text(head + element + "end_header\n" + body + rows)
         with pytest.raises(MeshError, match=message):
             read(tmp_path / name)
+    # A file cut short names the element it ends in, ASCII and binary.
+    strips = "element tristrips 1\nproperty list int int vertex_indices\nend_header\n"
+    (tmp_path / "cut.ply").write_text(head + strips + "0 0 0\n1 0 0\n")
+    with pytest.raises(MeshError, match=r"cut.ply: the file ends inside its 'vertex' element "
+                                        r"\(3 records\)$"):
+        read(tmp_path / "cut.ply")
+    (tmp_path / "cut.bin.ply").write_bytes(
+        head.replace("ascii", "binary_little_endian").encode() + strips.encode()
+        + np.zeros((3, 3), "<f4").tobytes() + np.array([5, 0, 1, 2], "<i4").tobytes())
+    with pytest.raises(MeshError, match=r"the file ends inside its 'tristrips' element "
+                                        r"\(1 record\)$"):
+        read(tmp_path / "cut.bin.ply")
 
 
 def test_the_files_tangents_and_colours_follow_the_merged_mesh(tmp_path, formats):
