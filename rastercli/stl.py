@@ -53,12 +53,28 @@ def _ascii(data: bytes, shown: str) -> np.ndarray:
         line = _first_bad_vertex(text)
         raise MeshError(shown, "'vertex' needs 3 numbers", line)
     if len(vertices) != 3 * statements.count("endloop"):
-        raise MeshError(shown, "every facet needs exactly 3 vertices")
+        line, found = _first_bad_facet(text)
+        raise MeshError(shown, f"a facet needs exactly 3 vertices, this one has {found}"
+                        if line is not None else "the file ends inside a facet", line)
     try:
         values = np.array(vertices, dtype=np.float64)
     except ValueError:
         raise MeshError(shown, "'vertex' needs 3 numbers", _first_bad_vertex(text)) from None
     return values.reshape(-1, 3, 3)
+
+
+def _first_bad_facet(text: str) -> tuple[int | None, int]:
+    """The line of the first endloop after other than 3 vertices, and their count; (None, n) when
+    the file ends after n vertices of a facet."""
+    found = 0
+    for match in _KEYWORDS.finditer(text):
+        if match.group(1) == "vertex":
+            found += 1
+        elif found != 3:
+            return text.count("\n", 0, match.start()) + 1, found
+        else:
+            found = 0
+    return None, found
 
 
 def _first_bad_vertex(text: str) -> int | None:

@@ -269,7 +269,14 @@ def test_bad_stl_ply_and_unknown_files_are_one_line(run, tmp_path):
                                       "property list uchar int vertex_indices\nend_header\n"
                                       "0 0 0\n3 0 1 2\n")
     (tmp_path / "m.fbx").write_bytes(b"\xc0\x01")
+    facet = "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n{}endloop\nendfacet\n"
+    (tmp_path / "two.stl").write_text("solid a\n" + facet.format("vertex 0 1 0\n")
+                                      + facet.format("") + "endsolid a\n")
+    (tmp_path / "cut.stl").write_text("solid a\n" + facet.format("vertex 0 1 0\n")[:-25])
     cases = [(("render", "short.stl"), 1, "short.stl: neither a binary STL"),
+             (("render", "two.stl"), 1, "two.stl:13: a facet needs exactly 3 vertices, this one "
+                                        "has 2"),
+             (("render", "cut.stl"), 1, "cut.stl: the file ends inside a facet"),
              (("render", "bad.ply"), 1, "bad.ply: vertex index 1 is out of range (1 vertices)"),
              (("render", "m.fbx"), 1, "m.fbx: .fbx is not a model rastercli reads: models are "
                                       ".obj, .gltf, .glb, .stl, .ply; scenes are .toml"),
@@ -282,8 +289,8 @@ def test_bad_stl_ply_and_unknown_files_are_one_line(run, tmp_path):
     result = run("render", "s.toml")
     assert result.exit_code == 1 and "m.fbx: .fbx is not a model" in result.stderr
     assert not (tmp_path / "work").exists()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ply", "m.fbx", "s.toml",
-                                                         "short.stl"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ply", "cut.stl", "m.fbx",
+                                                         "s.toml", "short.stl", "two.stl"]
 
 
 def test_an_unknown_extension_is_said_once_and_ignored(run, tmp_path, formats):
