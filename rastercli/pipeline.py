@@ -24,7 +24,7 @@ from rastercli.framing import orbiting_camera
 from rastercli.kernels.blend import SampleColors, accumulate_colors, composite, new_layer, \
     opaque_layer, peel, start_colors
 from rastercli.kernels.raster import AlphaTest, rasterize
-from rastercli.kernels.setup import bin_triangles, plan_setup, setup_chunks
+from rastercli.kernels.setup import bin_triangles, plan_setup, screen_triangles, setup_chunks
 from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
     accumulate_depth, last_passes, resolve, resolve_depth, setup_attributes, shade, \
     shade_depth
@@ -191,6 +191,33 @@ def check_buffer_memory(width: int, height: int, images: int = 1) -> None:
                           f"buffers, but only {available / 2**30:.1f} GiB of memory is available")
 
 
+class _Kept:
+    """Arrays a Renderer keeps from frame to frame, by name: each frame's is a view of the first
+    rows of one at least as long, made a quarter longer than asked when it is made. The arrays
+    sized by a mesh's triangles came back from the system as new pages every frame otherwise:
+    on a 268,686-triangle scan, page faults and the kernel's zeroing of those pages were 18 %
+    of the frame's time (perf)."""
+
+    def __init__(self) -> None:
+        self._arrays: dict[tuple, np.ndarray] = {}
+
+    def empty(self, name: tuple, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+        """An array of shape and dtype, unset; the same memory as the last one of this name
+        when that was as long."""
+        dtype = np.dtype(dtype)
+        kept = self._arrays.get(name)
+        if kept is None or kept.shape[0] < shape[0] or kept.shape[1:] != shape[1:] \
+                or kept.dtype != dtype:
+            kept = np.empty((shape[0] + shape[0] // 4,) + shape[1:], dtype)
+            self._arrays[name] = kept
+        return kept[:shape[0]]
+
+    def zeros(self, name: tuple, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+        array = self.empty(name, shape, dtype)
+        array.fill(0)
+        return array
+
+
 @dataclass(frozen=True)
 class Frame:
     """One rendered frame and the buffers behind it.
@@ -254,6 +281,7 @@ class Renderer:
             if compat.BINORMAL in self._differences:
                 self._handedness = read_only(compat.without_handedness(self._handedness))
         self.timings_ms: dict[str, float] = {}
+        self._kept = _Kept()
         # With a cold cache, the shading kernel compiles in a helper process during the first
         # frame's other stages (rastercli.compiling).
         self._compile_helper_started = False
@@ -464,8 +492,8 @@ class Renderer:
         truncate = compat.TRUNCATE in self._differences and self.mode != kernels.MODE_DEPTH
         float_color = truncate or (float_color and self.mode != kernels.MODE_DEPTH)
         accumulated = samples > 1 or float_color or self._blended is not None
-        accumulator = np.zeros((self.height, self.width, channels) if accumulated
-                               else (0, 0, channels))
+        accumulator = self._kept.zeros(("accumulator",), (self.height, self.width, channels)
+                                       if accumulated else (0, 0, channels))
         coverage = _NO_COVERAGE
         z_range = [np.inf, -np.inf]  # depth mode: the frame's z/w range over every sample
         triangles_in = mesh.triangles
@@ -482,7 +510,7 @@ class Renderer:
             after_setup = clock()
             coverage = (np.zeros((self._screen_height, self._screen_width), np.int32)
                         if count_coverage else _NO_COVERAGE)
-            visible = np.zeros(len(screen.areas), np.uint8)
+            visible = self._kept.zeros(("visible", "opaque"), (len(screen.areas),), np.uint8)
             taken = np.zeros(1, np.int64)  # the bands claimed so far (kernels.claim)
             run_parts(lambda _: rasterize(
                 self._band_order, taken, band_start, band_triangles, screen, BAND_ROWS,
@@ -537,18 +565,24 @@ class Renderer:
             image[..., 3] = np.rint(alpha[..., 0] * 255.0).astype(np.uint8)
         return np.concatenate([color, alpha], axis=-1)
 
-    def _attributes(self, count: int) -> Attributes:
-        """Room for the attribute planes of `count` screen triangles, for what the mode needs."""
-        def planes(components: int, needed: bool) -> np.ndarray:
-            return np.empty((count if needed else 0, components, 4))
+    def _attributes(self, count: int, role: str = "opaque") -> Attributes:
+        """Room for the attribute planes of `count` screen triangles, for what the mode needs;
+        the memory of the last frame's of the same role (the opaque or the blended triangles)."""
+        def empty(name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+            return self._kept.empty(("attributes", role, name), shape, dtype)
+
+        def planes(name: str, components: int, needed: bool) -> np.ndarray:
+            return empty(name, (count if needed else 0, components, 4))
 
         return Attributes(
-            one_over_w=np.empty((count, 3)), normal=planes(3, True),
-            face_normal=np.empty((count, 3)), uv=planes(2, self._needs_uv),
-            tangent=planes(3, self._normal_map), handedness=planes(1, self._normal_map),
-            world=planes(3, self._needs_world), color=planes(3, self._vertex_colors),
-            material=np.empty(count, np.int32),
-            origin=np.empty((count, 2)))
+            one_over_w=empty("one_over_w", (count, 3)), normal=planes("normal", 3, True),
+            face_normal=empty("face_normal", (count, 3)), uv=planes("uv", 2, self._needs_uv),
+            tangent=planes("tangent", 3, self._normal_map),
+            handedness=planes("handedness", 1, self._normal_map),
+            world=planes("world", 3, self._needs_world),
+            color=planes("color", 3, self._vertex_colors),
+            material=empty("material", (count,), np.int32),
+            origin=empty("origin", (count, 2)))
 
     def _set_up_attributes(self, visible: np.ndarray, screen, options: ShadeOptions,
                            attributes: Attributes) -> None:
@@ -579,12 +613,18 @@ class Renderer:
             self._compile_helper.wait()
             self._compile_helper = None
 
-    def _setup(self, triangles: np.ndarray, offset_x: float, offset_y: float, threads: int):
+    def _setup(self, triangles: np.ndarray, offset_x: float, offset_y: float, threads: int,
+               role: str = "opaque"):
         """Clip, cull, snap and bin the mesh triangles (M, 3) for one sample position: the
         ScreenTriangles, band_start and band_triangles (kernels.setup), each thread claiming the
-        next chunk of triangles left."""
-        bounds, slots, clip_slots, screen, used = plan_setup(
-            triangles, self._outcodes, SETUP_CHUNKS_PER_THREAD * threads)
+        next chunk of triangles left. The ScreenTriangles are in the memory of the last
+        frame's of the same role (the opaque or the blended triangles)."""
+        bounds, slots, clip_slots = plan_setup(triangles, self._outcodes,
+                                               SETUP_CHUNKS_PER_THREAD * threads)
+        screen = screen_triangles(
+            int(slots[-1]), int(clip_slots[-1]),
+            lambda name, shape, dtype: self._kept.empty(("screen", role, name), shape, dtype))
+        used = np.zeros(len(bounds) - 1, np.int64)
         taken = np.zeros(1, np.int64)  # the chunks claimed so far (kernels.claim)
         run_parts(lambda _: setup_chunks(
             taken, bounds, slots, clip_slots, triangles, self._clip, self._outcodes,
@@ -659,13 +699,14 @@ class Renderer:
                       lambda j, part: start_colors(j, self._triangle_ids, shaded, transparent,
                                                    part, colors))
         blend_screen, band_start, band_triangles = self._setup(blended_in, offset_x, offset_y,
-                                                               threads)
-        attributes = self._attributes(len(blend_screen.areas))
+                                                               threads, "blended")
+        attributes = self._attributes(len(blend_screen.areas), "blended")
         spans = np.empty((self._bands, 2), np.int64)
         behind, layer = opaque_layer(self._depth), self._layers[0]
         spare = self._layers[1]
         while True:
-            visible = np.zeros(len(blend_screen.areas), np.uint8)
+            visible = self._kept.zeros(("visible", "blended"), (len(blend_screen.areas),),
+                                       np.uint8)
             covered = [0] * len(band_shares)
 
             def peel_share(index: int) -> None:

@@ -432,6 +432,19 @@ def test_blend_agrees_with_the_reference(blended, msaa):
     assert (opaque != ours).any(axis=2).sum() > 10000  # the blending is in the picture
 
 
+def test_a_blended_frame_after_others_is_a_fresh_renderers(blended):
+    """The opaque and the blended triangles keep their per-triangle arrays apart from frame to
+    frame: a turning scene's frame after others is the one a new Renderer draws."""
+    scene = blend_scene(blended, "blend.glb", "diffuse", msaa=4)
+    scene = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle, rotate=True))
+    renderer = Renderer(scene)
+    for t in (0.0, 0.7, 1.9):
+        renderer.render(t)
+    assert ("screen", "blended", "edges") in renderer._kept._arrays
+    for t in (0.3, 1.2):
+        np.testing.assert_array_equal(renderer.render(t), Renderer(scene).render(t))
+
+
 @pytest.mark.parametrize("render", [{}, {"msaa": 4}, {"samples": 4}, {"samples": 16}])
 def test_mtl_opacity_draws_as_the_gltf_blend(blended, render):
     """MTL d 0.5 and map_d are the glTF's BLEND alphas: the same pixels in diffuse mode, where

@@ -228,20 +228,29 @@ def test_a_mesh_rewritten_in_place_is_read_again(tmp_path):
     assert right[:, 8:].sum() > 0 and right[:, :8].sum() == 0
 
 
-def test_a_frame_after_another_is_the_frame_a_fresh_renderer_draws(default_scene):
-    # The raster stage clears only the columns the last frame drew: a model that turns, moves
-    # off some bands and leaves the screen must leave nothing behind.
+@pytest.mark.parametrize("settings", [{}, {"msaa": 4}, {"samples": 4}])
+def test_a_frame_after_another_is_the_frame_a_fresh_renderer_draws(default_scene, settings):
+    # The raster stage clears only the columns the last frame drew, and the per-triangle arrays
+    # (screen triangles, attribute planes, the accumulator) are kept from frame to frame: a
+    # model that turns, moves off some bands and leaves the screen must leave nothing behind.
     from rastercli.scene import override
 
-    scene = override(default_scene, size=(96, 64))
+    scene = override(default_scene, size=(96, 64), **settings)
     renderer = Renderer(scene)
-    for t in (0.0, 1.3, 2.9):
-        renderer.render_frame(t)
+    frames = [renderer.render_frame(t) for t in (0.0, 1.3, 2.9)]
+    kept = {name: array.ctypes.data for name, array in renderer._kept._arrays.items()}
+    assert ("screen", "opaque", "edges") in kept and ("attributes", "opaque", "normal") in kept
     for t in (0.4, 2.0):
         again, fresh = renderer.render_frame(t), Renderer(scene).render_frame(t)
         np.testing.assert_array_equal(again.image, fresh.image)
         np.testing.assert_array_equal(again.triangle_ids, fresh.triangle_ids)
         np.testing.assert_array_equal(again.depth, fresh.depth)
+    # The same memory each frame (a quarter more than the first frame asked for is room
+    # enough here), and nothing a caller holds is in it.
+    assert {name: array.ctypes.data for name, array in renderer._kept._arrays.items()} == kept
+    first = Renderer(scene).render_frame(0.0)
+    for name in ("image", "triangle_ids", "depth"):
+        np.testing.assert_array_equal(getattr(frames[0], name), getattr(first, name))
     away = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
                                                                   position=(200.0, 0.0, 50.0)))
     off_screen = Renderer(away)

@@ -308,23 +308,33 @@ def plan_setup(triangles, outcodes, chunks):
     """Room for setup_chunks: the mesh triangles cut into `chunks` contiguous index ranges, each
     with its own slots for the screen triangles it can produce (so the arrays have unused slots
     between chunks; only the band lists index them). Returns the ranges' bounds (chunks + 1,)
-    int64, the slots and clip slots as _chunk_slots gives them, the empty ScreenTriangles (S
-    slots, R clip slots; shapes at setup_chunks) and used (chunks,) int64."""
+    int64 and the slots and clip slots as _chunk_slots gives them: screen_triangles makes the
+    ScreenTriangles of slots[-1] slots and clip_slots[-1] clip slots."""
     m = triangles.shape[0]
     chunks = max(1, min(chunks, m))
     bounds = np.empty(chunks + 1, np.int64)
     for c in range(chunks + 1):
         bounds[c] = (c * m) // chunks
     slots, clip_slots = _chunk_slots(triangles, outcodes, bounds)
-    count = slots[chunks]
-    screen = ScreenTriangles(
-        edges=np.empty((count, 3, 4), np.int64), areas=np.empty(count, np.int64),
-        back=np.empty(count, np.bool_),
-        mesh_triangle=np.empty(count, np.int32), clip_row=np.empty(count, np.int32),
-        x0=np.empty(count, np.int32), x1=np.empty(count, np.int32),
-        y0=np.empty(count, np.int32), y1=np.empty(count, np.int32),
-        zw=np.empty((count, 2, 3)), weights=np.empty((clip_slots[chunks], 3, 3)))
-    return bounds, slots, clip_slots, screen, np.zeros(chunks, np.int64)
+    return bounds, slots, clip_slots
+
+
+# Each field's shape after the slot (or clip slot, for weights) and dtype.
+_SCREEN_FIELDS = {"edges": ((3, 4), np.int64), "areas": ((), np.int64), "back": ((), np.bool_),
+                  "mesh_triangle": ((), np.int32), "clip_row": ((), np.int32),
+                  "x0": ((), np.int32), "x1": ((), np.int32), "y0": ((), np.int32),
+                  "y1": ((), np.int32), "zw": ((2, 3), np.float64),
+                  "weights": ((3, 3), np.float64)}
+
+
+def screen_triangles(count, clip_count, empty):
+    """ScreenTriangles of `count` slots and `clip_count` clip slots, unset: each field is
+    empty(name, shape, dtype), an array of that shape and dtype."""
+    def field(name):
+        rest, dtype = _SCREEN_FIELDS[name]
+        return empty(name, ((clip_count if name == "weights" else count),) + rest, dtype)
+
+    return ScreenTriangles(**{name: field(name) for name in ScreenTriangles._fields})
 
 
 @njit(cache=True, nogil=True)
