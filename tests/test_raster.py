@@ -258,3 +258,39 @@ def test_a_frame_after_another_is_the_frame_a_fresh_renderer_draws(default_scene
     off_screen._depth[:], off_screen._triangle_ids[:] = renderer._depth, renderer._triangle_ids
     frame = off_screen.render_frame(0.0)
     assert (frame.triangle_ids == -1).all() and np.isinf(frame.depth).all()
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0, 0.0), (0.0, math.inf, 0.0), (0.0, 0.0, -1.0)])
+def test_a_corner_no_projection_places_is_never_set_up(bad):
+    """The vertex stage marks a vertex whose clip position has w <= 0 or a coordinate that is
+    not finite (kernels.UNPLACEABLE); setup checks such a triangle's corners one by one even
+    when no plane clips it (NaN passes every outcode test) and draws nothing of it."""
+    from rastercli import kernels
+    from rastercli.fixedpoint import guard_band_ndc
+    from rastercli.kernels.setup import plan_setup, screen_triangles, setup_chunks
+    from rastercli.kernels.vertex import transform_vertices
+
+    positions = np.array([[-0.5, -0.5, 0.0], [0.5, -0.5, 0.0], [0.0, 0.5, 0.0], bad], np.float32)
+    normals = np.tile(np.float32([0.0, 0.0, 1.0]), (4, 1))
+    # clip = (x, y, 0.5, 1 + z): w is 1 but for the last vertex, where z = -1 makes it 0; its
+    # z = 0.5 > w sets FAR alone, which is no clip plane, so setup does not clip it either. (NaN
+    # and inf corners come out rejected even unchecked; w = 0 would be set up.)
+    clip_from_object = np.zeros((4, 4))
+    clip_from_object[0, 0] = clip_from_object[1, 1] = clip_from_object[2, 3] = 1.0
+    clip_from_object[3, 2], clip_from_object[3, 3] = 0.5, 1.0
+    guard = guard_band_ndc(64)
+    clip, outcodes = np.empty((4, 4)), np.empty(4, np.int32)
+    transform_vertices(positions, normals, np.zeros((0, 3), np.float32), clip_from_object,
+                       np.eye(4), guard, guard, clip, np.empty((4, 3)), np.empty((4, 3)),
+                       np.empty((0, 3)), outcodes)
+    assert outcodes[:3].tolist() == [0, 0, 0] and outcodes[3] & kernels.UNPLACEABLE
+    assert not outcodes[3] & kernels.CLIP_PLANES
+    triangles = np.array([[0, 1, 2], [0, 3, 2], [3, 1, 2]], np.int32)
+    bounds, slots, clip_slots = plan_setup(triangles, outcodes, 1)
+    screen = screen_triangles(int(slots[-1]), int(clip_slots[-1]),
+                              lambda name, shape, dtype: np.empty(shape, dtype))
+    used = np.zeros(len(bounds) - 1, np.int64)
+    setup_chunks(np.zeros(1, np.int64), bounds, slots, clip_slots, triangles, clip, outcodes,
+                 64, 64, 0.0, 0.0, 1, 0, guard, guard, kernels.CULL_NONE,
+                 np.zeros(3, np.bool_), screen, used)
+    assert used.tolist() == [1] and screen.mesh_triangle[0] == 0

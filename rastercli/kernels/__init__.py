@@ -23,6 +23,9 @@ LEFT = 8  # x < -guard·w
 TOP = 16  # y > guard·w
 BOTTOM = 32  # y < -guard·w
 CLIP_PLANES = NEAR | RIGHT | LEFT | TOP | BOTTOM
+# Not a plane: w <= 0 or a coordinate not finite, so no projection places the vertex (setup
+# checks the corners of a triangle that has one, or that it clips, one by one).
+UNPLACEABLE = 64
 
 # Shading modes, an explicit tag per variant.
 MODE_OBSERVED_AREA = 0

@@ -18,7 +18,7 @@ from numba import njit
 
 from rastercli.fixedpoint import SUBPIXEL_BITS, SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import BOTTOM, CLIP_PLANES, CULL_BACK, CULL_FRONT, CULL_NONE, LEFT, NEAR, \
-    RIGHT, TOP, helper
+    RIGHT, TOP, UNPLACEABLE, helper
 from rastercli.kernels.claim import claim
 
 # Sutherland-Hodgman against at most five planes: a triangle grows to at most 8 vertices, and its
@@ -121,28 +121,32 @@ def _snap(x, y, z, w, pixels_x, pixels_y, offset_x, offset_y, scale):
 
 
 @njit(inline="always")
-def _setup_screen_triangle(corners, width, height, pixels_x, pixels_y, offset_x, offset_y,
-                           scale, sample_reach, cull_mode, s, screen):
-    """Snap one clip-space triangle (3, 4) to the screen and write its setup at slot s of
-    screen (ScreenTriangles), but for its mesh triangle and clip row; cull_mode is the CULL_*
-    tag for this triangle; pixels_x and pixels_y as _snap takes them.
+def _setup_screen_triangle(corners, i0, i1, i2, check, width, height, pixels_x, pixels_y,
+                           offset_x, offset_y, scale, sample_reach, cull_mode, s, screen):
+    """Snap the clip-space triangle of rows i0, i1, i2 of corners (K, 4) to the screen and
+    write its setup at slot s of screen (ScreenTriangles), but for its mesh triangle and clip
+    row; cull_mode is the CULL_* tag for this triangle; pixels_x and pixels_y as _snap takes
+    them.
 
     Returns False when it covers no pixel centre: zero area, culled, or outside the screen, and
-    for corners no projection can place (not finite, or w <= 0 where rounding defeated clipping).
+    with check, for corners no projection can place (not finite, or w <= 0 where rounding
+    defeated clipping; without check, the vertex stage found every corner placeable).
     """
-    for k in range(3):
-        if not (corners[k, 3] > 0.0 and np.isfinite(corners[k, 0]) and np.isfinite(corners[k, 1])
-                and np.isfinite(corners[k, 2]) and np.isfinite(corners[k, 3])):
-            return False
+    if check:
+        for k in (i0, i1, i2):
+            if not (corners[k, 3] > 0.0 and np.isfinite(corners[k, 0])
+                    and np.isfinite(corners[k, 1]) and np.isfinite(corners[k, 2])
+                    and np.isfinite(corners[k, 3])):
+                return False
     zw = screen.zw
-    x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[0, 0], corners[0, 1], corners[0, 2],
-                                                 corners[0, 3], pixels_x, pixels_y, offset_x,
+    x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[i0, 0], corners[i0, 1], corners[i0, 2],
+                                                 corners[i0, 3], pixels_x, pixels_y, offset_x,
                                                  offset_y, scale)
-    x1_s, y1_s, zw[s, 0, 1], zw[s, 1, 1] = _snap(corners[1, 0], corners[1, 1], corners[1, 2],
-                                                 corners[1, 3], pixels_x, pixels_y, offset_x,
+    x1_s, y1_s, zw[s, 0, 1], zw[s, 1, 1] = _snap(corners[i1, 0], corners[i1, 1], corners[i1, 2],
+                                                 corners[i1, 3], pixels_x, pixels_y, offset_x,
                                                  offset_y, scale)
-    x2_s, y2_s, zw[s, 0, 2], zw[s, 1, 2] = _snap(corners[2, 0], corners[2, 1], corners[2, 2],
-                                                 corners[2, 3], pixels_x, pixels_y, offset_x,
+    x2_s, y2_s, zw[s, 0, 2], zw[s, 1, 2] = _snap(corners[i2, 0], corners[i2, 1], corners[i2, 2],
+                                                 corners[i2, 3], pixels_x, pixels_y, offset_x,
                                                  offset_y, scale)
     sx = (x0_s, x1_s, x2_s)
     sy = (y0_s, y1_s, y2_s)
@@ -250,13 +254,13 @@ def bin_triangles(screen, slots, used, height, band_rows):
 @helper(nogil=True, _nrt=False)
 def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, scale,
                  sample_reach, guard_x, guard_y, cull_mode, double_sided, first, last, first_slot,
-                 first_clip_slot, screen, corners, polygon, polygon_weights, scratch,
-                 scratch_weights):
+                 first_clip_slot, screen, polygon, polygon_weights, scratch, scratch_weights):
     """setup_chunks for mesh triangles first…last - 1, into the slots from first_slot on
     (and the clip weights from first_clip_slot on); returns the first slot left unused. The
-    caller's scratch (corners (3, 4), polygons (MAX_POLYGON, 4) and their weights
-    (MAX_POLYGON, 3)) lets it run without reference counting: numba counted references to each
-    of screen's arrays for every triangle."""
+    caller's scratch (polygons (MAX_POLYGON, 4) and their weights (MAX_POLYGON, 3)) lets it
+    run without reference counting: numba counted references to each of screen's arrays for
+    every triangle. A triangle that no plane clips and whose corners are placeable (most) is
+    read from clip as it is: no copy, and no check of its corners."""
     count = first_slot
     clip_count = first_clip_slot
     # Once here, not per corner: LLVM left the six integer divisions in the loop.
@@ -266,12 +270,14 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
         if outcodes[a] & outcodes[b] & outcodes[d]:
             continue  # wholly outside one plane
         planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
+        check = ((outcodes[a] | outcodes[b] | outcodes[d]) & UNPLACEABLE) != 0
         n = np.int64(3)  # not the literal 3: _clip_polygon would compile for it too (0.3 s)
-        for k in range(3):
-            for q in range(4):
-                polygon[k, q] = clip[triangles[f, k], q]
-            for q in range(3):
-                polygon_weights[k, q] = 1.0 if q == k else 0.0
+        if planes:
+            for k in range(3):
+                for q in range(4):
+                    polygon[k, q] = clip[triangles[f, k], q]
+                for q in range(3):
+                    polygon_weights[k, q] = 1.0 if q == k else 0.0
         for plane in PLANE_ORDER:
             if planes & plane and n >= 3:
                 n = _clip_polygon(polygon, polygon_weights, n, plane, guard_x, guard_y,
@@ -284,12 +290,13 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
         # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
         culled = CULL_NONE if double_sided[f] else cull_mode
         for i in range(1, n - 1):
-            for q in range(4):
-                corners[0, q] = polygon[0, q]
-                corners[1, q] = polygon[i, q]
-                corners[2, q] = polygon[i + 1, q]
-            if _setup_screen_triangle(corners, width, height, pixels_x, pixels_y, offset_x,
-                                      offset_y, scale, sample_reach, culled, count, screen):
+            if planes:  # new corners: checked one by one
+                corners, i0, i1, i2 = polygon, np.int64(0), np.int64(i), np.int64(i + 1)
+            else:
+                corners, i0, i1, i2 = clip, np.int64(a), np.int64(b), np.int64(d)
+            if _setup_screen_triangle(corners, i0, i1, i2, check or planes != 0, width, height,
+                                      pixels_x, pixels_y, offset_x, offset_y, scale,
+                                      sample_reach, culled, count, screen):
                 screen.mesh_triangle[count] = f
                 screen.clip_row[count] = -1
                 if planes:
@@ -354,7 +361,6 @@ def setup_chunks(taken, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     skips the mesh triangles marked in double_sided (M,) bool. Writes the slots of screen
     (ScreenTriangles) the chunks own.
     """
-    corners = np.empty((3, 4), np.float64)
     polygon = np.empty((MAX_POLYGON, 4), np.float64)
     polygon_weights = np.empty((MAX_POLYGON, 3), np.float64)
     scratch = np.empty((MAX_POLYGON, 4), np.float64)
@@ -363,7 +369,6 @@ def setup_chunks(taken, bounds, slots, clip_slots, triangles, clip, outcodes, wi
     while c < used.shape[0]:
         used[c] = _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y,
                                scale, sample_reach, guard_x, guard_y, cull_mode, double_sided,
-                               bounds[c],
-                               bounds[c + 1], slots[c], clip_slots[c], screen, corners,
+                               bounds[c], bounds[c + 1], slots[c], clip_slots[c], screen,
                                polygon, polygon_weights, scratch, scratch_weights) - slots[c]
         c = claim(taken)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numba import njit
 
-from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP
+from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP, UNPLACEABLE
 
 
 @njit(inline="always")
@@ -28,7 +28,7 @@ def transform_vertices(positions, normals, tangents, clip_from_object, world_fro
     positions, normals (N, 3) float32; tangents (N, 3) float32 or (0, 3) when not needed;
     clip_from_object, world_from_object (4, 4) float64. Writes clip (N, 4), world (N, 3),
     world_normals (N, 3) and world_tangents (N or 0, 3) float64, the last two normalized (zero
-    stays zero), and outcodes (N,) int32.
+    stays zero), and outcodes (N,) int32 (kernels.NEAR … UNPLACEABLE).
     """
     n = positions.shape[0]
     with_tangents = tangents.shape[0] == n
@@ -62,4 +62,7 @@ def transform_vertices(positions, normals, tangents, clip_from_object, world_fro
             code |= TOP
         if cy < -guard_y * cw:
             code |= BOTTOM
+        if not (cw > 0.0 and np.isfinite(cx) and np.isfinite(cy) and np.isfinite(cz)
+                and np.isfinite(cw)):
+            code |= UNPLACEABLE
         outcodes[i] = code
