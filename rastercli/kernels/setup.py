@@ -121,6 +121,14 @@ def _snap(x, y, z, w, pixels_x, pixels_y, offset_x, offset_y, scale):
 
 
 @njit(inline="always")
+def placeable(x, y, z, w):
+    """Whether a projection places a clip-space corner: w > 0 and every coordinate finite (w
+    <= 0 only where rounding defeated clipping). The vertex stage marks the vertices that are
+    not (kernels.UNPLACEABLE); setup asks it of the corners of what it clips."""
+    return w > 0.0 and np.isfinite(x) and np.isfinite(y) and np.isfinite(z) and np.isfinite(w)
+
+
+@njit(inline="always")
 def _setup_screen_triangle(corners, i0, i1, i2, check, width, height, pixels_x, pixels_y,
                            offset_x, offset_y, scale, sample_reach, cull_mode, s, screen):
     """Snap the clip-space triangle of rows i0, i1, i2 of corners (K, 4) to the screen and
@@ -134,9 +142,7 @@ def _setup_screen_triangle(corners, i0, i1, i2, check, width, height, pixels_x, 
     """
     if check:
         for k in (i0, i1, i2):
-            if not (corners[k, 3] > 0.0 and np.isfinite(corners[k, 0])
-                    and np.isfinite(corners[k, 1]) and np.isfinite(corners[k, 2])
-                    and np.isfinite(corners[k, 3])):
+            if not placeable(corners[k, 0], corners[k, 1], corners[k, 2], corners[k, 3]):
                 return False
     zw = screen.zw
     x0_s, y0_s, zw[s, 0, 0], zw[s, 1, 0] = _snap(corners[i0, 0], corners[i0, 1], corners[i0, 2],
@@ -269,8 +275,10 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
         a, b, d = triangles[f, 0], triangles[f, 1], triangles[f, 2]
         if outcodes[a] & outcodes[b] & outcodes[d]:
             continue  # wholly outside one plane
-        planes = (outcodes[a] | outcodes[b] | outcodes[d]) & CLIP_PLANES
-        check = ((outcodes[a] | outcodes[b] | outcodes[d]) & UNPLACEABLE) != 0
+        codes = outcodes[a] | outcodes[b] | outcodes[d]
+        planes = codes & CLIP_PLANES
+        # The corners of a clipped polygon are new, the others the vertex stage judged.
+        check = planes != 0 or (codes & UNPLACEABLE) != 0
         n = np.int64(3)  # not the literal 3: _clip_polygon would compile for it too (0.3 s)
         if planes:
             for k in range(3):
@@ -290,13 +298,13 @@ def _setup_chunk(triangles, clip, outcodes, width, height, offset_x, offset_y, s
         # The fan of the (clipped) polygon; an unclipped triangle is its own one-piece fan.
         culled = CULL_NONE if double_sided[f] else cull_mode
         for i in range(1, n - 1):
-            if planes:  # new corners: checked one by one
+            if planes:
                 corners, i0, i1, i2 = polygon, np.int64(0), np.int64(i), np.int64(i + 1)
             else:
                 corners, i0, i1, i2 = clip, np.int64(a), np.int64(b), np.int64(d)
-            if _setup_screen_triangle(corners, i0, i1, i2, check or planes != 0, width, height,
-                                      pixels_x, pixels_y, offset_x, offset_y, scale,
-                                      sample_reach, culled, count, screen):
+            if _setup_screen_triangle(corners, i0, i1, i2, check, width, height, pixels_x,
+                                      pixels_y, offset_x, offset_y, scale, sample_reach, culled,
+                                      count, screen):
                 screen.mesh_triangle[count] = f
                 screen.clip_row[count] = -1
                 if planes:

@@ -6,6 +6,7 @@ import numpy as np
 from numba import njit
 
 from rastercli.kernels import BOTTOM, FAR, LEFT, NEAR, RIGHT, TOP, UNPLACEABLE
+from rastercli.kernels.setup import placeable
 
 
 @njit(inline="always")
@@ -62,7 +63,6 @@ def transform_vertices(positions, normals, tangents, clip_from_object, world_fro
             code |= TOP
         if cy < -guard_y * cw:
             code |= BOTTOM
-        if not (cw > 0.0 and np.isfinite(cx) and np.isfinite(cy) and np.isfinite(cz)
-                and np.isfinite(cw)):
+        if not placeable(cx, cy, cz, cw):
             code |= UNPLACEABLE
         outcodes[i] = code

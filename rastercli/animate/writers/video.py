@@ -216,7 +216,7 @@ class VideoWriter(Writer):
                                              stdout=subprocess.DEVNULL, stderr=self._log,
                                              start_new_session=True)
             lower_priority(self._process.pid)  # before it starts its encoding threads
-            self._queue: queue.Queue[bytes | None] = queue.Queue(maxsize=2)
+            self._queue: queue.Queue[bytes | np.ndarray | None] = queue.Queue(maxsize=2)
             self._feed_error: BaseException | None = None
             self._feeder = threading.Thread(target=self._feed, name="ffmpeg-feeder", daemon=True)
             self._feeder.start()
