@@ -203,11 +203,13 @@ def scene_options(allow_all: bool) -> Callable:
 def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | None,
                 rotate: bool | None, size: tuple[int, int] | None, samples: str | None = None,
                 texture_filter: str | None = None, msaa: str | None = None,
-                compat: str | None = None, sheet: bool = False, **model_options) -> Scene:
+                compat: str | None = None, sheet: bool = False,
+                **model_options) -> tuple[Scene, list[str]]:
     """Load the scene (or the default, or a scene made for a bare model file), apply the command-line
-    overrides, resolve what needs the mesh (a "center" pivot, a framed camera), and say once on
-    stderr what the materials lack and what lies beside a bare model. `sheet`: for the four
-    modes of --mode all; model_options: the map flags, background, elevation and orbit."""
+    overrides and resolve what needs the mesh (a "center" pivot, a framed camera); with it, the
+    notes on what the materials lack and what lies beside a bare model, for say_notes once the
+    command's checks have passed. `sheet`: for the four modes of --mode all; model_options: the
+    map flags, background, elevation and orbit."""
     from rastercli.assets import resolve_scene, scene_for_mesh
     from rastercli.model_files import beside_hints, material_notes_for
     from rastercli.model_formats import is_model_file, unsupported
@@ -231,12 +233,28 @@ def build_scene(scene_path: Path | None, mode: str | None, normal_map: bool | No
                           msaa=int(msaa) if msaa else None, compat=compat, textures=textures,
                           **model_options)
         said += material_notes_for(scene, HANDOUT_MODES if sheet else (scene.shading.mode,))
-        # On a terminal, over the line of the loading stage (_Progress).
-        erase = "\r\x1b[K" if said and sys.stderr.isatty() else ""
-        for note in said:
-            click.echo(f"{erase}{scene_path or 'default scene'}: {note}", err=True)
-            erase = ""
-        return resolve_scene(scene)
+        return resolve_scene(scene), [f"{scene_path or 'default scene'}: {note}" for note in said]
+
+
+def say_notes(scene: Scene, notes: list[str], modes: tuple[str, ...]) -> None:
+    """Say build_scene's notes on stderr, when the maps that rendering the scene in these modes
+    reads can all be read: a command that fails on one says its error alone, not notes about a
+    scene it did not render. The maps read here stay in the assets' caches for the renderer."""
+    from rastercli.assets import load_vehicle
+    from rastercli.pipeline import maps_needed
+
+    if not notes:
+        return
+    needed: list[str] = []  # in the order a Renderer asks for them, for the same first error
+    for mode in modes:
+        needed += [kind for kind in maps_needed(override(scene, mode=mode)) if kind not in needed]
+    with library_errors():
+        load_vehicle(scene, tuple(needed))
+    # On a terminal, over the line of the loading stage (_Progress).
+    erase = "\r\x1b[K" if sys.stderr.isatty() else ""
+    for note in notes:
+        click.echo(f"{erase}{note}", err=True)
+        erase = ""
 
 
 # When the command is a process of its own (run), its clock starts with the process.
@@ -347,8 +365,9 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
     progress = _Progress(False, command_clock())
     progress.stage("load", f"loading {scene_path or 'the default scene'}…")
     sheet = mode == "all"
-    scene = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size, samples,
-                        texture_filter, msaa, compat, sheet=sheet, **model_options)
+    scene, notes = build_scene(scene_path, None if sheet else mode, normal_map, rotate, size,
+                               samples, texture_filter, msaa, compat, sheet=sheet,
+                               **model_options)
     out = output if output is not None else Path(f"{scene.name}{PNG_SUFFIX}")
     if out.suffix.lower() != PNG_SUFFIX:
         raise click.BadParameter(f"must end in {PNG_SUFFIX}, got {str(out)!r}",
@@ -367,6 +386,7 @@ def render(scene_path: Path | None, mode: str | None, normal_map: bool | None,
             check_writable(buffers_dir / "depth.npy")
         except RastercliError as exc:
             raise click.BadParameter(str(exc), param_hint="'--buffers'") from None
+    say_notes(scene, notes, HANDOUT_MODES if sheet else (scene.shading.mode,))
     with library_errors():
         if sheet:
             check_buffer_memory(scene.render.width, scene.render.height, images=len(HANDOUT_MODES))
@@ -508,13 +528,15 @@ def bench(scene_path: Path | None, frames: int, error_frames: int, size: tuple[i
                                  write_plot)
     from rastercli.output import check_writable
 
-    scene = build_scene(scene_path, None, None, None, size, msaa=msaa)
+    scene, notes = build_scene(scene_path, None, None, None, size, msaa=msaa)
     with library_errors():
         for path in (json_path, plot_path):
             if path is not None:
                 check_writable(path)
         if plot_path is not None:
             require_matplotlib()
+    say_notes(scene, notes, (scene.shading.mode,))
+    with library_errors():
         result = run_bench(scene, frames=frames, error_frames=error_frames, scaling=scaling,
                            startup=startup, llvmpipe=llvmpipe_path,
                            progress=lambda line: click.echo(line, err=True))
@@ -719,8 +741,8 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
 
     progress = _Progress(quiet, command_clock())
     progress.stage("load", f"loading {scene_path or 'the default scene'}…")
-    scene = build_scene(scene_path, mode, normal_map, rotate, size, samples, texture_filter, msaa,
-                        **model_options)
+    scene, notes = build_scene(scene_path, mode, normal_map, rotate, size, samples,
+                               texture_filter, msaa, **model_options)
     if turns is not None:
         scene = dataclasses.replace(scene, vehicle=dataclasses.replace(scene.vehicle,
                                                                        turns=turns))
@@ -774,6 +796,7 @@ def animate(scene_path: Path | None, mode: str | None, normal_map: bool | None,
         return (f"{done} of {len(plan.frames)} frames are in {target}; run again with --resume "
                 f"to finish")
 
+    say_notes(scene, notes, (scene.shading.mode,))
     with _interruptible(progress, remains), library_errors():
         result = run_animation(scene, plan, target, resume=resume, crf=crf, scheduler=scheduler,
                                on_start=progress.start, on_frame=progress.frame,

@@ -87,3 +87,30 @@ def test_a_ply_without_colours_is_told_which_flags_give_them(run, tmp_path):
         assert result.exit_code == 0, result.output + result.stderr
         assert result.stderr.startswith(said), result.stderr
         assert "Kd" not in result.stderr and "map_Bump" not in result.stderr
+
+
+def test_a_command_that_fails_says_its_error_alone(run, tmp_path):
+    """The notes on what a bare model's materials lack come after every check the command makes
+    before its work: a missing map of the .mtl, or a bad output name, is the one line said."""
+    model = write_offset_box(tmp_path / "speck.obj")
+    model.write_text("mtllib paint.mtl\nusemtl paint\n" + model.read_text())
+    model = model.name
+    (tmp_path / "paint.mtl").write_text("newmtl paint\nKd 1 0 0\nmap_Kd gone.png\n")
+    for arguments in [("render", model, "-o", "out.png"),
+                      ("render", model, "--mode", "all", "-o", "out.png"),
+                      ("animate", model, "--seconds", "0.1", "-o", "out.gif", "-q")]:
+        result = run(*arguments, "--size", "32x24")
+        assert result.exit_code == 1, result.output
+        assert result.stderr == "Error: paint.mtl:3: cannot read 'gone.png': No such file or " \
+                                "directory\n", result.stderr
+    (tmp_path / "paint.mtl").write_text("newmtl paint\nKd 1 0 0\n")
+    result = run("render", model, "--size", "32x24", "-o", "out.jpg")
+    assert result.exit_code == 2 and "no Ks" not in result.stderr, result.stderr
+    assert result.stderr.endswith("Error: Invalid value for '-o' / '--output': must end in .png, "
+                                  "got 'out.jpg'\n")
+    # Rendered, the same notes are said.
+    result = run("render", model, "--size", "32x24", "-o", "out.png")
+    assert result.exit_code == 0
+    assert result.stderr == ("speck.obj: diffuse mode: no Ks or map_Ks or Ns or map_Ns in 'paint' "
+                             "(paint.mtl:1)\nspeck.obj: normal map off: no norm or map_Bump in "
+                             "'paint' (paint.mtl:1)\n"), result.stderr
