@@ -1,10 +1,15 @@
 """The texture pool: every map of every material in one texel array, as the shading kernel reads
 it (rastercli.kernels.texture.sample_map; render spec, "Textures" and "Mipmaps").
 
-Materials that share an image (the same array, or another with the same content: a mesh whose
-materials all sample one atlas) share its texels in the pool. Mipmap levels are built once per
-image content and kept in a small module-level cache, so building a pool again for the same
-images (another mode, another renderer of the scene) costs hashing and one copy.
+The maps of a material that have one size (the usual case: a model's diffuse, normal, specular
+and gloss maps painted on one layout) are one block of the pool, interleaved texel by texel:
+a fragment reads the same texel of each, and this way those reads share one cache line where
+four maps apart would take four. Materials whose maps of one size are the same images (the same
+arrays, or others with the same content: a mesh whose materials all sample one atlas) share
+their block; an image is one column of a block however many of the material's kinds it serves.
+Mipmap levels are built once per image content and kept in a small module-level cache, so
+building a pool again for the same images (another mode, another renderer of the scene) costs
+hashing and one copy.
 """
 
 from __future__ import annotations
@@ -15,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rastercli.kernels.texture import MAP_HEIGHT, MAP_LEVELS, MAP_OFFSET, MAP_WIDTH, \
-    MATERIAL_DTYPE
+from rastercli.kernels.texture import MAP_BASE, MAP_COLUMNS, MAP_HEIGHT, MAP_LEVELS, MAP_STRIDE, \
+    MAP_WIDTH, MATERIAL_DTYPE
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels
 
@@ -28,13 +33,15 @@ _chains: collections.OrderedDict[bytes, np.ndarray] = collections.OrderedDict()
 
 @dataclass(frozen=True)
 class TexturePool:
-    """texels (T, 3) uint8: every level of every map, read-only. maps (n_materials, K, 4) int64,
-    K = len(MAP_KINDS): per material and kind (in MAP_KINDS order) the offset into texels,
-    width, height and number of levels; width 0 means "the constant". constants (n_materials,
-    K, 3) float64: the constant where width is 0 (0 for kinds not asked for or not given).
-    materials (n_materials,) kernels.texture.MATERIAL_DTYPE: per material, how its maps are read:
-    emissive_scale and normal_scale as the Material says (1 where that kind is not asked for),
-    and metallic_roughness, whether its gloss kind is its Material.metallic_roughness."""
+    """texels (B,) uint8: every level of every map, a block per material and size, its maps
+    interleaved (kernels.texture, "MAP_BASE"). maps (n_materials, K, MAP_COLUMNS) int64, K =
+    len(MAP_KINDS): per material and kind (in MAP_KINDS order) the kernel's MAP_* columns: the
+    byte of the map's first red, width, height, number of levels and stride; width 0 means "the
+    constant". constants (n_materials, K, 3) float64: the constant where width is 0 (0 for kinds
+    not asked for or not given). materials (n_materials,) kernels.texture.MATERIAL_DTYPE: per
+    material, how its maps are read: emissive_scale and normal_scale as the Material says (1
+    where that kind is not asked for), and metallic_roughness, whether its gloss kind is its
+    Material.metallic_roughness."""
 
     texels: np.ndarray
     maps: np.ndarray
@@ -76,13 +83,14 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
     unknown = [kind for kind in kinds if kind not in MAP_KINDS]
     if unknown:
         raise ValueError(f"unknown map kinds {unknown}: the kinds are {MAP_KINDS}")
-    maps = np.zeros((len(materials), len(MAP_KINDS), 4), np.int64)
+    maps = np.zeros((len(materials), len(MAP_KINDS), MAP_COLUMNS), np.int64)
     constants = np.zeros((len(materials), len(MAP_KINDS), 3))
     keys_by_id: dict[int, bytes] = {}  # the images stay referenced by materials meanwhile
-    placed: dict[bytes, np.ndarray] = {}  # content key -> its descriptor row
+    placed: dict[tuple[bytes, ...], int] = {}  # a block's images' content keys -> its first byte
     chunks: list[np.ndarray] = []
-    texel_count = 0
+    byte_count = 0
     for m, material in enumerate(materials):
+        by_size: dict[tuple[int, int], list[tuple[int, np.ndarray, bytes]]] = {}
         for kind in kinds:
             k = MAP_KINDS.index(kind)
             value = material.map_of(kind)
@@ -97,19 +105,27 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
             key = keys_by_id.get(id(image))
             if key is None:
                 key = keys_by_id[id(image)] = _content_key(image)
-            if key not in placed:
-                chunk = _mipmap_chain(image, key) if mipmaps else image.reshape(-1, 3)
-                height, width = image.shape[:2]
-                row = np.zeros(4, np.int64)
-                row[MAP_OFFSET] = texel_count
-                row[MAP_WIDTH] = width
-                row[MAP_HEIGHT] = height
-                row[MAP_LEVELS] = max(height, width).bit_length() if mipmaps else 1
-                placed[key] = row
-                chunks.append(chunk)
-                texel_count += len(chunk)
-            maps[m, k] = placed[key]
-    texels = np.concatenate(chunks) if chunks else np.zeros((0, 3), np.uint8)
+            by_size.setdefault(image.shape[:2], []).append((k, image, key))
+        for (height, width), group in by_size.items():
+            columns = list(dict.fromkeys(key for _, _, key in group))  # one per distinct image
+            block = tuple(columns)
+            if block not in placed:
+                images = {key: image for _, image, key in group}
+                chains = [_mipmap_chain(images[key], key) if mipmaps
+                          else images[key].reshape(-1, 3) for key in columns]
+                texels = np.empty((len(chains[0]), 3 * len(chains)), np.uint8)
+                for c, chain in enumerate(chains):
+                    texels[:, 3 * c:3 * c + 3] = chain
+                placed[block] = byte_count
+                chunks.append(texels.reshape(-1))
+                byte_count += texels.size
+            for k, _, key in group:
+                maps[m, k, MAP_BASE] = placed[block] + 3 * columns.index(key)
+                maps[m, k, MAP_WIDTH] = width
+                maps[m, k, MAP_HEIGHT] = height
+                maps[m, k, MAP_LEVELS] = max(height, width).bit_length() if mipmaps else 1
+                maps[m, k, MAP_STRIDE] = 3 * len(columns)
+    texels = np.concatenate(chunks) if chunks else np.zeros(0, np.uint8)
     reading = np.zeros(len(materials), MATERIAL_DTYPE)
     for m, material in enumerate(materials):
         reading[m] = (material.emissive_scale if "emissive" in kinds else (1.0, 1.0, 1.0),

@@ -9,7 +9,8 @@ from numba import njit
 from rastercli.kernels import (FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST,
                                FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE,
                                KIND_GLOSS, KIND_NORMAL, KIND_SPECULAR)
-from rastercli.kernels.texture import Textures, sample_filtered, sample_map, sample_nearest
+from rastercli.kernels.texture import MAP_BASE, MAP_COLUMNS, MAP_STRIDE, Textures, \
+    sample_filtered, sample_map, sample_nearest
 from rastercli.materials import MAP_KINDS, Material
 from rastercli.mipmaps import mipmap_levels, next_level
 from rastercli.texture_pool import build_texture_pool
@@ -102,63 +103,98 @@ def test_the_kernels_kinds_are_the_materials():
         KIND_DIFFUSE, KIND_NORMAL, KIND_SPECULAR, KIND_GLOSS, KIND_EMISSIVE]
 
 
+def texels_of(pool, material, kind, count):
+    """The first `count` texels (count, 3) of a map, at the bytes the kernel reads them from:
+    texel t's channel c at MAP_BASE + t · MAP_STRIDE + c."""
+    base, stride = pool.maps[material, kind, MAP_BASE], pool.maps[material, kind, MAP_STRIDE]
+    return pool.texels[base + stride * np.arange(count)[:, None] + np.arange(3)]
+
+
 def test_descriptors_point_at_each_map_and_its_levels():
     diffuse, gloss = random_image(2, 4), random_image(3, 5)
     materials = [Material("a", diffuse=diffuse, specular=(0.25, 0.5, 0.75), gloss=gloss),
                  Material("b", diffuse=(0.1, 0.2, 0.3), normal=gloss)]
     pool = build_texture_pool(materials, ("diffuse", "specular", "gloss"), mipmaps=True)
-    assert pool.texels.dtype == np.uint8 and pool.texels.shape == (8 + 2 + 1 + 15 + 2 + 1, 3)
+    assert pool.texels.dtype == np.uint8 and pool.texels.shape == (3 * (8 + 2 + 1 + 15 + 2 + 1),)
     kinds = len(MAP_KINDS)
-    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, kinds, 4)
+    assert pool.maps.dtype == np.int64 and pool.maps.shape == (2, kinds, MAP_COLUMNS)
     assert pool.constants.dtype == np.float64 and pool.constants.shape == (2, kinds, 3)
     assert not (pool.texels.flags.writeable or pool.maps.flags.writeable
                 or pool.constants.flags.writeable)
-    # (offset, width, height, levels); the normal kind was not asked for.
+    # (base byte, width, height, levels, stride): two sizes, two blocks of one map each; the
+    # normal kind was not asked for.
     np.testing.assert_array_equal(pool.maps, [
-        [[0, 4, 2, 3], [0, 0, 0, 0], [0, 0, 0, 0], [11, 5, 3, 3], [0, 0, 0, 0]],
-        [[0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]],
+        [[0, 4, 2, 3, 3], [0] * 5, [0] * 5, [33, 5, 3, 3, 3], [0] * 5],
+        [[0] * 5] * 5,
     ])
     np.testing.assert_array_equal(pool.constants[0, KIND_SPECULAR], (0.25, 0.5, 0.75))
     np.testing.assert_array_equal(pool.constants[1, KIND_DIFFUSE], (0.1, 0.2, 0.3))
     assert np.count_nonzero(pool.constants) == 6
-    for image, offset in ((diffuse, 0), (gloss, 11)):
-        for level in mipmap_levels(image):
-            size = level.shape[0] * level.shape[1]
-            np.testing.assert_array_equal(pool.texels[offset:offset + size], level.reshape(-1, 3))
-            offset += size
+    for image, kind in ((diffuse, KIND_DIFFUSE), (gloss, KIND_GLOSS)):
+        chain = np.concatenate([level.reshape(-1, 3) for level in mipmap_levels(image)])
+        np.testing.assert_array_equal(texels_of(pool, 0, kind, len(chain)), chain)
+
+
+def test_a_materials_maps_of_one_size_are_interleaved_texel_by_texel():
+    """The texels a fragment reads of each map lie side by side, one image a column however
+    many kinds it serves; a map of another size is a block of its own."""
+    diffuse, normal, specular, glow = (random_image(4, 8) for _ in range(4))
+    small = random_image(2, 2)
+    material = Material("m", diffuse=diffuse, normal=normal, specular=specular, gloss=diffuse,
+                        emissive=small)
+    pool = build_texture_pool([material, Material("n", diffuse=glow)], MAP_KINDS, mipmaps=True)
+    chain = 32 + 8 + 2 + 1
+    np.testing.assert_array_equal(pool.maps[0], [
+        [0, 8, 4, 4, 9], [3, 8, 4, 4, 9], [6, 8, 4, 4, 9], [0, 8, 4, 4, 9],
+        [9 * chain, 2, 2, 2, 3]])
+    np.testing.assert_array_equal(pool.maps[1, KIND_DIFFUSE], [9 * chain + 3 * 5, 8, 4, 4, 3])
+    assert len(pool.texels) == 9 * chain + 3 * 5 + 3 * chain
+    for image, material, kind in ((diffuse, 0, KIND_DIFFUSE), (normal, 0, KIND_NORMAL),
+                                  (specular, 0, KIND_SPECULAR), (diffuse, 0, KIND_GLOSS),
+                                  (small, 0, KIND_EMISSIVE), (glow, 1, KIND_DIFFUSE)):
+        levels = np.concatenate([level.reshape(-1, 3) for level in mipmap_levels(image)])
+        np.testing.assert_array_equal(texels_of(pool, material, kind, len(levels)), levels)
+    # Texel 0 of each of the three images, then texel 1 of each.
+    np.testing.assert_array_equal(pool.texels[:18].reshape(2, 3, 3), np.stack(
+        [diffuse.reshape(-1, 3)[:2], normal.reshape(-1, 3)[:2], specular.reshape(-1, 3)[:2]],
+        axis=1))
 
 
 def test_without_mipmaps_a_map_is_its_level_zero():
     image = random_image(3, 5)
     pool = build_texture_pool([Material(normal=image)], MAP_KINDS, mipmaps=False)
-    np.testing.assert_array_equal(pool.maps[0, KIND_NORMAL], (0, 5, 3, 1))
-    np.testing.assert_array_equal(pool.texels, image.reshape(-1, 3))
+    np.testing.assert_array_equal(pool.maps[0, KIND_NORMAL], (0, 5, 3, 1, 3))
+    np.testing.assert_array_equal(pool.texels, image.reshape(-1))
 
 
 def test_a_material_without_images_gives_an_empty_pool():
     pool = build_texture_pool([Material(diffuse=(1.0, 0.5, 0.0))], MAP_KINDS, mipmaps=True)
-    assert pool.texels.shape == (0, 3)
+    assert pool.texels.shape == (0,)
     assert sample(pool, 0, KIND_DIFFUSE, 0.3, 0.3, FILTER_TRILINEAR).tolist() == [[1.0, 0.5, 0.0]]
 
 
 def test_images_with_the_same_content_share_their_texels():
+    """Materials whose maps of one size are the same images share their block; a material
+    that pairs one of them with another image has a block of its own."""
     atlas, other = random_image(4, 4), random_image(4, 4)
     materials = ([Material(f"part{i}", diffuse=atlas, gloss=atlas) for i in range(30)]
                  + [Material("copy", diffuse=atlas.copy(), specular=other),
                     Material("view", diffuse=np.asfortranarray(atlas))])
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=True)
     chain = 16 + 4 + 1
-    assert len(pool.texels) == 2 * chain
-    assert (pool.maps[:, KIND_DIFFUSE] == (0, 4, 4, 3)).all()
-    assert (pool.maps[:30, KIND_GLOSS] == (0, 4, 4, 3)).all()
-    np.testing.assert_array_equal(pool.maps[30, KIND_SPECULAR], (chain, 4, 4, 3))
+    assert len(pool.texels) == 3 * chain + 6 * chain
+    assert (pool.maps[:30, KIND_DIFFUSE] == (0, 4, 4, 3, 3)).all()
+    assert (pool.maps[:30, KIND_GLOSS] == (0, 4, 4, 3, 3)).all()
+    np.testing.assert_array_equal(pool.maps[31, KIND_DIFFUSE], (0, 4, 4, 3, 3))
+    np.testing.assert_array_equal(pool.maps[30, KIND_DIFFUSE], (3 * chain, 4, 4, 3, 6))
+    np.testing.assert_array_equal(pool.maps[30, KIND_SPECULAR], (3 * chain + 3, 4, 4, 3, 6))
 
 
 def test_same_bytes_in_another_shape_are_another_image():
     image = random_image(2, 8)
     pool = build_texture_pool([Material(diffuse=image), Material(diffuse=image.reshape(8, 2, 3))],
                               ("diffuse",), mipmaps=False)
-    np.testing.assert_array_equal(pool.maps[:, KIND_DIFFUSE], [[0, 8, 2, 1], [16, 2, 8, 1]])
+    np.testing.assert_array_equal(pool.maps[:, KIND_DIFFUSE], [[0, 8, 2, 1, 3], [48, 2, 8, 1, 3]])
 
 
 def test_a_gltf_metallic_roughness_stands_in_the_gloss_maps_place():
@@ -169,10 +205,8 @@ def test_a_gltf_metallic_roughness_stands_in_the_gloss_maps_place():
                  Material("obj", gloss=gloss)]
     pool = build_texture_pool(materials, ("gloss",), mipmaps=False)
     assert pool.materials["metallic_roughness"].tolist() == [True, False]
-    np.testing.assert_array_equal(pool.texels[pool.maps[0, KIND_GLOSS, 0]:][:4],
-                                  packed.reshape(-1, 3))
-    np.testing.assert_array_equal(pool.texels[pool.maps[1, KIND_GLOSS, 0]:][:4],
-                                  gloss.reshape(-1, 3))
+    np.testing.assert_array_equal(texels_of(pool, 0, KIND_GLOSS, 4), packed.reshape(-1, 3))
+    np.testing.assert_array_equal(texels_of(pool, 1, KIND_GLOSS, 4), gloss.reshape(-1, 3))
     unread = build_texture_pool(materials, ("diffuse",), mipmaps=False)
     assert unread.materials["metallic_roughness"].tolist() == [False, False]
     assert len(unread.texels) == 0
@@ -230,9 +264,13 @@ def uv_cases():
 @pytest.mark.parametrize("filter_mode", [FILTER_NEAREST, FILTER_BILINEAR])
 def test_nearest_and_bilinear_are_the_shaders_formulas_bit_for_bit(shape, filter_mode):
     image = random_image(*shape)
-    # Behind another map, so the offset is not 0; with mipmaps, so levels follow it.
-    pool = build_texture_pool([Material(diffuse=random_image(3, 3)), Material(specular=image)],
+    # Behind another map, so the offset is not 0; with mipmaps, so levels follow it; between
+    # two maps of its size, so its texels are interleaved with theirs.
+    pool = build_texture_pool([Material(diffuse=random_image(3, 3)),
+                               Material(diffuse=random_image(*shape), specular=image,
+                                        gloss=random_image(*shape))],
                               MAP_KINDS, mipmaps=True)
+    assert pool.maps[1, KIND_SPECULAR, MAP_STRIDE] == 9
     u, v = uv_cases()
     assert_same_bits(sample(pool, 1, KIND_SPECULAR, u, v, filter_mode),
                      reference_texel(image, u, v, filter_mode == FILTER_BILINEAR))
@@ -302,8 +340,11 @@ def level_bilinear(image, level, u, v):
 @pytest.fixture(scope="module", params=[(8, 8), (2, 8), (5, 3)], ids=lambda s: f"{s[1]}x{s[0]}")
 def mipmapped(request):
     image = random_image(*request.param)
-    pool = build_texture_pool([Material(diffuse=random_image(2, 2)), Material(diffuse=image)],
-                              ("diffuse",), mipmaps=True)
+    # Interleaved with a normal map of its size, behind another material's map.
+    pool = build_texture_pool([Material(diffuse=random_image(2, 2)),
+                               Material(diffuse=image, normal=random_image(*request.param))],
+                              ("diffuse", "normal"), mipmaps=True)
+    assert pool.maps[1, KIND_DIFFUSE, MAP_STRIDE] == 6
     u, v = RNG.uniform(-2.0, 3.0, (2, 500))
     return image, pool, u, v
 

@@ -345,7 +345,7 @@ Fragments = namedtuple("Fragments", [
     "world",  # (3, RUN) float64: the world position
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
     "texel",  # (K, 3, RUN) float64: each map kind's value (KIND_*; emissive times its scale)
-    "texel_row",  # (RUN,) int64: scratch of nearest sampling, a texel's row in its map
+    "texel_row",  # (RUN,) int64: scratch of nearest sampling, a texel's index in its map
     "metallic_roughness",  # (RUN,) bool: the gloss texel is glTF's metallic-roughness
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64

@@ -1,11 +1,13 @@
 """Texture sampling from the texture pool (render spec, "Textures", "Mipmaps", "Anisotropic").
 
-The pool (rastercli.texture_pool) holds every level of every map in one (T, 3) uint8 array; a
-map is a row of the (n_materials, K, 4) int64 descriptor table (K map kinds), its columns the
+The pool (rastercli.texture_pool) holds every level of every map in one (B,) uint8 array; a
+map is a row of the (n_materials, K, 5) int64 descriptor table (K map kinds), its columns the
 MAP_* constants.
 Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major with row 0 at the
-top, and follows level k - 1 in the pool. A map of width 0 is the constant of the same material
-and kind.
+top, and follows level k - 1: texel t of the map, counted over its levels, has its red at
+MAP_BASE + t · MAP_STRIDE, then green and blue. The maps of a material that have one size are
+interleaved texel by texel (stride 3 per map), so that the texels a fragment reads of them share
+a cache line. A map of width 0 is the constant of the same material and kind.
 
 The shader reads texels in two passes over a run of fragments, sample_nearest and
 sample_filtered, with the address, weight and gather helpers inlined, so that a fragment's
@@ -24,8 +26,8 @@ from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINE
 
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
 Textures = namedtuple("Textures", [
-    "texels",  # (T, 3) uint8: every level of every map
-    "maps",  # (n_materials, K, 4) int64: per material and kind, the MAP_* columns below
+    "texels",  # (B,) uint8: every level of every map, a material's maps of one size interleaved
+    "maps",  # (n_materials, K, 5) int64: per material and kind, the MAP_* columns below
     "constants",  # (n_materials, K, 3) float64: the value of a map of width 0
     "materials",  # (n_materials,) MATERIAL_DTYPE: how the shader reads each material's maps
 ])
@@ -40,10 +42,12 @@ MATERIAL_DTYPE = np.dtype([
 ], align=True)
 
 # Columns of the descriptor table.
-MAP_OFFSET = 0  # row of level 0's first texel in the pool
+MAP_BASE = 0  # the byte of level 0's first texel's red in the pool
 MAP_WIDTH = 1  # level 0's size in texels; 0 means "the constant"
 MAP_HEIGHT = 2
 MAP_LEVELS = 3  # 1 without mipmaps
+MAP_STRIDE = 4  # bytes from a texel of the map to the next: 3 × the maps interleaved with it
+MAP_COLUMNS = 5
 
 # Below this magnitude a floored texel coordinate converts to int64 exactly and wraps in
 # integers; beyond it (and for inf and NaN) the rare float path below takes over.
@@ -73,7 +77,7 @@ def _wrap(index, size):
 
 @njit(inline="always")
 def nearest_texel(width, height, u, v):
-    """The row of texel (floor(u·W) mod W, floor(v·H) mod H), counted from the map's first."""
+    """The index of texel (floor(u·W) mod W, floor(v·H) mod H), counted from the map's first."""
     col = _wrap(np.floor(u * width), width)
     row = _wrap(np.floor(v * height), height)
     return row * width + col
@@ -81,8 +85,9 @@ def nearest_texel(width, height, u, v):
 
 @njit(inline="always")
 def _bilinear_taps(offset, width, height, u, v):
-    """The pool rows of the four texels of the level at `offset` around (u·W - ½, v·H - ½),
-    each wrapped, and their weights by distance: (t00, t01, t10, t11, w00, w01, w10, w11)."""
+    """The indices of the four texels of the level at `offset` (counted from the map's first
+    texel) around (u·W - ½, v·H - ½), each wrapped, and their weights by distance: (t00, t01,
+    t10, t11, w00, w01, w10, w11)."""
     x = u * width - 0.5
     y = v * height - 0.5
     x_floor = np.floor(x)
@@ -173,14 +178,19 @@ def _anisotropic_footprint(width, height, max_anisotropy, du_dx, dv_dx, du_dy, d
 
 
 @njit(inline="always")
-def _gather(texels, t00, t01, t10, t11, w00, w01, w10, w11):
-    """Σ weight · texel over four pool rows, as floats in [0, 1]."""
-    red = (w00 * texels[t00, 0] + w01 * texels[t01, 0] + w10 * texels[t10, 0]
-           + w11 * texels[t11, 0]) / 255.0
-    green = (w00 * texels[t00, 1] + w01 * texels[t01, 1] + w10 * texels[t10, 1]
-             + w11 * texels[t11, 1]) / 255.0
-    blue = (w00 * texels[t00, 2] + w01 * texels[t01, 2] + w10 * texels[t10, 2]
-            + w11 * texels[t11, 2]) / 255.0
+def _gather(texels, base, stride, t00, t01, t10, t11, w00, w01, w10, w11):
+    """Σ weight · texel over four texels of the map at base with stride (MAP_BASE, MAP_STRIDE),
+    as floats in [0, 1]."""
+    b00 = base + t00 * stride
+    b01 = base + t01 * stride
+    b10 = base + t10 * stride
+    b11 = base + t11 * stride
+    red = (w00 * texels[b00] + w01 * texels[b01] + w10 * texels[b10]
+           + w11 * texels[b11]) / 255.0
+    green = (w00 * texels[b00 + 1] + w01 * texels[b01 + 1] + w10 * texels[b10 + 1]
+             + w11 * texels[b11 + 1]) / 255.0
+    blue = (w00 * texels[b00 + 2] + w01 * texels[b01 + 2] + w10 * texels[b10 + 2]
+            + w11 * texels[b11 + 2]) / 255.0
     return red, green, blue
 
 
@@ -256,12 +266,13 @@ def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, 
                 for kind in range(leader, kinds):
                     if not group & (1 << kind):
                         continue
-                    offset = maps[material, kind, MAP_OFFSET]
-                    r, g, b = _gather(texels, offset + t00, offset + t01, offset + t10,
-                                      offset + t11, w00, w01, w10, w11)
+                    base = maps[material, kind, MAP_BASE]
+                    stride = maps[material, kind, MAP_STRIDE]
+                    r, g, b = _gather(texels, base, stride, t00, t01, t10, t11,
+                                      w00, w01, w10, w11)
                     if frac > 0.0:
-                        r1, g1, b1 = _gather(texels, offset + c00, offset + c01, offset + c10,
-                                             offset + c11, v00, v01, v10, v11)
+                        r1, g1, b1 = _gather(texels, base, stride, c00, c01, c10, c11,
+                                             v00, v01, v10, v11)
                         r = (1.0 - frac) * r + frac * r1
                         g = (1.0 - frac) * g + frac * g1
                         b = (1.0 - frac) * b + frac * b1
@@ -330,12 +341,13 @@ def _read_stretch(textures, reads, material, u, v, out, start, end, rows):
             for i in range(start, end):
                 rows[i] = nearest_texel(width, height, u[i], v[i])
             width_found, height_found = width, height
-        offset = maps[material, kind, MAP_OFFSET]
+        base = maps[material, kind, MAP_BASE]
+        stride = maps[material, kind, MAP_STRIDE]
         for i in range(start, end):
-            t = offset + rows[i]
-            out[kind, 0, i] = _UNIT_OF_BYTE[texels[t, 0]]
-            out[kind, 1, i] = _UNIT_OF_BYTE[texels[t, 1]]
-            out[kind, 2, i] = _UNIT_OF_BYTE[texels[t, 2]]
+            b = base + rows[i] * stride
+            out[kind, 0, i] = _UNIT_OF_BYTE[texels[b]]
+            out[kind, 1, i] = _UNIT_OF_BYTE[texels[b + 1]]
+            out[kind, 2, i] = _UNIT_OF_BYTE[texels[b + 2]]
 
 
 @helper
