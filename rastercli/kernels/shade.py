@@ -16,7 +16,7 @@ from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST,
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
     SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.claim import claim
-from rastercli.kernels.texture import sample_filtered, sample_nearest
+from rastercli.kernels.texture import MAP_WIDTH, sample_filtered, sample_nearest
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
 
@@ -527,7 +527,7 @@ def _interpolate(y, attributes, textures, options, fragments, count):
     if options.normal_map:
         maps = textures.maps
         for i in range(count):  # a normal map of width 0 is a constant: the unmapped normal
-            fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, 1] > 0
+            fragments.mapped[i] = maps[fragments.material[i], KIND_NORMAL, MAP_WIDTH] > 0
             fragments.normal_scale[i] = textures.materials[fragments.material[i]].normal_scale
         handedness = attributes.handedness
         _interpolate3(attributes.tangent, fragments, fragments.tangent, count)
