@@ -7,6 +7,8 @@ a fragment reads the same texel of each, and this way those reads share one cach
 four maps apart would take four. Materials whose maps of one size are the same images (the same
 arrays, or others with the same content: a mesh whose materials all sample one atlas) share
 their block; an image is one column of a block however many of the material's kinds it serves.
+No image is stored twice: one that materials pair with different images (a detail normal map
+under many colour maps) is a block of its own, read apart from the others.
 Mipmap levels are built once per image content and kept in a small module-level cache, so
 building a pool again for the same images (another mode, another renderer of the scene) costs
 hashing and one copy.
@@ -69,6 +71,26 @@ def _mipmap_chain(image: np.ndarray, key: bytes) -> np.ndarray:
     return chain
 
 
+def _blocks(groups: list[list[list[tuple[int, bytes]]]]) -> dict[bytes, tuple[bytes, ...]]:
+    """The block of every image (by content key): the distinct images of one material's
+    maps of one size, interleaved in the order of their kinds, unless the image is also in
+    another such set of another material; then it is a block of its own, so that no image is
+    stored twice (an image that a hundred materials pair with their own maps would otherwise be
+    a hundred copies)."""
+    wanted = [tuple(dict.fromkeys(key for _, key in group))
+              for material_groups in groups for group in material_groups]
+    sets_of: dict[bytes, set[tuple[bytes, ...]]] = {}
+    for block in wanted:
+        for key in block:
+            sets_of.setdefault(key, set()).add(block)
+    blocks: dict[bytes, tuple[bytes, ...]] = {}
+    for block in wanted:
+        alone = tuple(key for key in block if len(sets_of[key]) == 1)
+        for key in block:
+            blocks[key] = alone if len(sets_of[key]) == 1 else (key,)
+    return blocks
+
+
 def _checked_image(image: np.ndarray, material: Material, kind: str) -> np.ndarray:
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3 or 0 in image.shape:
         raise ValueError(f"material {material.name!r}: the {kind} map must be an (h, w, 3) uint8 "
@@ -86,11 +108,11 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
     maps = np.zeros((len(materials), len(MAP_KINDS), MAP_COLUMNS), np.int64)
     constants = np.zeros((len(materials), len(MAP_KINDS), 3))
     keys_by_id: dict[int, bytes] = {}  # the images stay referenced by materials meanwhile
-    placed: dict[tuple[bytes, ...], int] = {}  # a block's images' content keys -> its first byte
-    chunks: list[np.ndarray] = []
-    byte_count = 0
+    images: dict[bytes, np.ndarray] = {}
+    # Per material, its images by size: [(kind index, content key)] for each size.
+    groups: list[list[list[tuple[int, bytes]]]] = []
     for m, material in enumerate(materials):
-        by_size: dict[tuple[int, int], list[tuple[int, np.ndarray, bytes]]] = {}
+        by_size: dict[tuple[int, int], list[tuple[int, bytes]]] = {}
         for kind in kinds:
             k = MAP_KINDS.index(kind)
             value = material.map_of(kind)
@@ -105,26 +127,32 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
             key = keys_by_id.get(id(image))
             if key is None:
                 key = keys_by_id[id(image)] = _content_key(image)
-            by_size.setdefault(image.shape[:2], []).append((k, image, key))
-        for (height, width), group in by_size.items():
-            columns = list(dict.fromkeys(key for _, _, key in group))  # one per distinct image
-            block = tuple(columns)
-            if block not in placed:
-                images = {key: image for _, image, key in group}
-                chains = [_mipmap_chain(images[key], key) if mipmaps
-                          else images[key].reshape(-1, 3) for key in columns]
-                texels = np.empty((len(chains[0]), 3 * len(chains)), np.uint8)
-                for c, chain in enumerate(chains):
-                    texels[:, 3 * c:3 * c + 3] = chain
-                placed[block] = byte_count
-                chunks.append(texels.reshape(-1))
-                byte_count += texels.size
-            for k, _, key in group:
-                maps[m, k, MAP_BASE] = placed[block] + 3 * columns.index(key)
+            images[key] = image
+            by_size.setdefault(image.shape[:2], []).append((k, key))
+        groups.append(list(by_size.values()))
+    blocks = _blocks(groups)
+    placed: dict[tuple[bytes, ...], int] = {}  # a block's content keys -> its first byte
+    chunks: list[np.ndarray] = []
+    byte_count = 0
+    for m, material_groups in enumerate(groups):
+        for group in material_groups:
+            for k, key in group:
+                block = blocks[key]
+                if block not in placed:
+                    chains = [_mipmap_chain(images[c], c) if mipmaps
+                              else images[c].reshape(-1, 3) for c in block]
+                    texels = np.empty((len(chains[0]), 3 * len(chains)), np.uint8)
+                    for c, chain in enumerate(chains):
+                        texels[:, 3 * c:3 * c + 3] = chain
+                    placed[block] = byte_count
+                    chunks.append(texels.reshape(-1))
+                    byte_count += texels.size
+                height, width = images[key].shape[:2]
+                maps[m, k, MAP_BASE] = placed[block] + 3 * block.index(key)
                 maps[m, k, MAP_WIDTH] = width
                 maps[m, k, MAP_HEIGHT] = height
                 maps[m, k, MAP_LEVELS] = max(height, width).bit_length() if mipmaps else 1
-                maps[m, k, MAP_STRIDE] = 3 * len(columns)
+                maps[m, k, MAP_STRIDE] = 3 * len(block)
     texels = np.concatenate(chunks) if chunks else np.zeros(0, np.uint8)
     reading = np.zeros(len(materials), MATERIAL_DTYPE)
     for m, material in enumerate(materials):

@@ -174,20 +174,42 @@ def test_a_material_without_images_gives_an_empty_pool():
 
 
 def test_images_with_the_same_content_share_their_texels():
-    """Materials whose maps of one size are the same images share their block; a material
-    that pairs one of them with another image has a block of its own."""
+    """Images of the same content are stored once: materials whose maps of one size are the
+    same images share their block, and an image paired with different images in different
+    materials is a block of its own."""
     atlas, other = random_image(4, 4), random_image(4, 4)
     materials = ([Material(f"part{i}", diffuse=atlas, gloss=atlas) for i in range(30)]
                  + [Material("copy", diffuse=atlas.copy(), specular=other),
                     Material("view", diffuse=np.asfortranarray(atlas))])
     pool = build_texture_pool(materials, MAP_KINDS, mipmaps=True)
     chain = 16 + 4 + 1
-    assert len(pool.texels) == 3 * chain + 6 * chain
+    assert len(pool.texels) == 2 * 3 * chain
     assert (pool.maps[:30, KIND_DIFFUSE] == (0, 4, 4, 3, 3)).all()
     assert (pool.maps[:30, KIND_GLOSS] == (0, 4, 4, 3, 3)).all()
-    np.testing.assert_array_equal(pool.maps[31, KIND_DIFFUSE], (0, 4, 4, 3, 3))
-    np.testing.assert_array_equal(pool.maps[30, KIND_DIFFUSE], (3 * chain, 4, 4, 3, 6))
-    np.testing.assert_array_equal(pool.maps[30, KIND_SPECULAR], (3 * chain + 3, 4, 4, 3, 6))
+    assert (pool.maps[30:, KIND_DIFFUSE] == (0, 4, 4, 3, 3)).all()
+    np.testing.assert_array_equal(pool.maps[30, KIND_SPECULAR], (3 * chain, 4, 4, 3, 3))
+
+
+def test_a_map_many_materials_pair_differently_is_stored_once():
+    detail = random_image(4, 4)
+    colours = [random_image(4, 4) for _ in range(20)]
+    materials = [Material(f"m{i}", diffuse=colour, normal=detail) for i, colour in
+                 enumerate(colours)] + [Material("both", diffuse=colours[0], normal=detail),
+                                        Material("pair", diffuse=colours[1], specular=colours[2])]
+    pool = build_texture_pool(materials, MAP_KINDS, mipmaps=False)
+    assert len(pool.texels) == 21 * 16 * 3  # each image once
+    assert (pool.maps[:, KIND_NORMAL, MAP_STRIDE][:21] == 3).all()
+    assert len(set(pool.maps[:21, KIND_NORMAL, MAP_BASE])) == 1
+    for material, kind, image in [(0, KIND_DIFFUSE, colours[0]), (20, KIND_DIFFUSE, colours[0]),
+                                  (5, KIND_NORMAL, detail), (21, KIND_SPECULAR, colours[2])]:
+        np.testing.assert_array_equal(texels_of(pool, material, kind, 16), image.reshape(-1, 3))
+    # Two materials with the same pair share one interleaved block.
+    pair = build_texture_pool([Material("a", diffuse=colours[0], normal=detail),
+                               Material("b", diffuse=colours[0].copy(), normal=detail)],
+                              MAP_KINDS, mipmaps=False)
+    assert len(pair.texels) == 2 * 16 * 3
+    np.testing.assert_array_equal(pair.maps[0], pair.maps[1])
+    assert pair.maps[0, KIND_NORMAL, MAP_STRIDE] == 6
 
 
 def test_same_bytes_in_another_shape_are_another_image():
