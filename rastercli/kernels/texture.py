@@ -7,7 +7,8 @@ Level k of a map is max(1, width >> k) × max(1, height >> k) texels, row-major 
 top, and follows level k - 1: texel t of the map, counted over its levels, has its red at
 MAP_BASE + t · MAP_STRIDE, then green and blue. The maps of a material that have one size are
 interleaved texel by texel (stride 3 per map), so that the texels a fragment reads of them share
-a cache line. A map of width 0 is the constant of the same material and kind.
+a cache line; a map another material pairs differently is apart (stride 3), so that no image is
+stored twice. A map of width 0 is the constant of the same material and kind.
 
 The shader reads texels in two passes over a run of fragments, sample_nearest and
 sample_filtered, with the address, weight and gather helpers inlined, so that a fragment's
