@@ -159,7 +159,7 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
                   for key in block]
         rows = texels[start:start + 3 * len(block) * len(chains[0])].reshape(len(chains[0]), -1)
         for c, chain in enumerate(chains):
-            for channel in range(3):  # a byte column at a time: 5 times as fast as 3 at once
+            for channel in range(3):  # a byte column numpy copies as one strided run
                 rows[:, 3 * c + channel] = chain[:, channel]
     reading = np.zeros(len(materials), MATERIAL_DTYPE)
     for m, material in enumerate(materials):
