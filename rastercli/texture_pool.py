@@ -91,11 +91,6 @@ def _blocks(groups: list[list[list[tuple[int, bytes]]]]) -> dict[bytes, tuple[by
     return blocks
 
 
-def _texel_count(width: int, height: int, levels: int) -> int:
-    """Texels of a map's first `levels` levels (render spec, "Mipmaps")."""
-    return sum(max(1, width >> k) * max(1, height >> k) for k in range(levels))
-
-
 def _checked_image(image: np.ndarray, material: Material, kind: str) -> np.ndarray:
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3 or 0 in image.shape:
         raise ValueError(f"material {material.name!r}: the {kind} map must be an (h, w, 3) uint8 "
@@ -137,6 +132,7 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
         groups.append(list(by_size.values()))
     blocks = _blocks(groups)
     placed: dict[tuple[bytes, ...], int] = {}  # a block's content keys -> its first byte
+    chains_of: dict[tuple[bytes, ...], list[np.ndarray]] = {}  # and its images' (T, 3) levels
     byte_count = 0
     for m, material_groups in enumerate(groups):
         for group in material_groups:
@@ -145,8 +141,10 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
                 height, width = images[key].shape[:2]
                 levels = max(height, width).bit_length() if mipmaps else 1
                 if block not in placed:
+                    chains_of[block] = [_mipmap_chain(images[c], c) if mipmaps
+                                        else images[c].reshape(-1, 3) for c in block]
                     placed[block] = byte_count
-                    byte_count += 3 * len(block) * _texel_count(width, height, levels)
+                    byte_count += 3 * len(block) * len(chains_of[block][0])
                 maps[m, k, MAP_BASE] = placed[block] + 3 * block.index(key)
                 maps[m, k, MAP_WIDTH] = width
                 maps[m, k, MAP_HEIGHT] = height
@@ -155,8 +153,7 @@ def build_texture_pool(materials: list[Material], kinds: tuple[str, ...],
     # Each block written in place: the pool is the only copy made of the levels.
     texels = np.empty(byte_count, np.uint8)
     for block, start in placed.items():
-        chains = [_mipmap_chain(images[key], key) if mipmaps else images[key].reshape(-1, 3)
-                  for key in block]
+        chains = chains_of[block]
         rows = texels[start:start + 3 * len(block) * len(chains[0])].reshape(len(chains[0]), -1)
         for c, chain in enumerate(chains):
             for channel in range(3):  # a byte column numpy copies as one strided run
