@@ -241,15 +241,12 @@ def say_notes(scene: Scene, notes: list[str], modes: tuple[str, ...]) -> None:
     reads can all be read: a command that fails on one says its error alone, not notes about a
     scene it did not render. The maps read here stay in the assets' caches for the renderer."""
     from rastercli.assets import load_vehicle
-    from rastercli.pipeline import maps_needed
+    from rastercli.model_files import maps_needed_in
 
     if not notes:
         return
-    needed: list[str] = []  # in the order a Renderer asks for them, for the same first error
-    for mode in modes:
-        needed += [kind for kind in maps_needed(override(scene, mode=mode)) if kind not in needed]
-    with library_errors():
-        load_vehicle(scene, tuple(needed))
+    with library_errors():  # in a Renderer's order of kinds: the same first error
+        load_vehicle(scene, maps_needed_in(scene, modes))
     # On a terminal, over the line of the loading stage (_Progress).
     erase = "\r\x1b[K" if sys.stderr.isatty() else ""
     for note in notes:

@@ -100,12 +100,21 @@ def beside_hints(mesh_path: Path, scene: Scene) -> list[str]:
     return hints
 
 
+def maps_needed_in(scene: Scene, modes: tuple[str, ...]) -> tuple[str, ...]:
+    """The map kinds that rendering the scene in these modes reads, each once, in the order a
+    Renderer of the first mode that reads it asks for them (pipeline.maps_needed)."""
+    from rastercli.pipeline import maps_needed
+
+    needed: list[str] = []
+    for mode in modes:
+        needed += [kind for kind in maps_needed(override(scene, mode=mode)) if kind not in needed]
+    return tuple(needed)
+
+
 def material_notes_for(scene: Scene, modes: tuple[str, ...]) -> list[str]:
     """assets.material_notes for every kind that rendering the scene in these modes reads; []
     when a file it needs cannot be read, which the Renderer reports, wherever it runs."""
-    from rastercli.pipeline import maps_needed
-
-    needed = {kind for mode in modes for kind in maps_needed(override(scene, mode=mode))}
+    needed = maps_needed_in(scene, modes)
     try:
         return material_notes(scene, tuple(k for k in TEXTURE_KINDS if k in needed))
     except RastercliError:
