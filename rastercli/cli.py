@@ -175,6 +175,11 @@ def scene_options(allow_all: bool) -> Callable:
                               "the filtered normal map's normals spread (render.specular_aa). "
                               "Default: the scene's (none)."),
             MSAA_OPTION,
+            click.option("--centroid/--no-centroid", default=None,
+                         help="With --msaa: shade each triangle at the mean of the samples it "
+                              "covers in a pixel instead of the pixel centre, so that its "
+                              "attributes are never extrapolated past its edges "
+                              "(render.centroid). Default: the scene's (off)."),
             map_option("diffuse", "diffuse map (albedo)"),
             map_option("normal", "tangent-space normal map"),
             map_option("specular", "specular map (colour)"),

@@ -149,6 +149,8 @@ class RenderSettings:
     # default gray as the colour for formats without alpha).
     transparent: bool = False
     msaa: int = 1  # multisamples: coverage and depth at this many positions, shaded once
+    # With msaa: shade a triangle at the mean of the samples it covers, not the pixel centre.
+    centroid: bool = False
     compat: str = "none"  # "course": the course framework's differences from the render spec
 
     def __post_init__(self) -> None:
@@ -166,6 +168,7 @@ class RenderSettings:
             raise SceneError("render.msaa", f"cannot be combined with render.samples = "
                                             f"{self.samples}: use one or the other")
         _set(self, "msaa", msaa)
+        _set(self, "centroid", _boolean("render.centroid", self.centroid))
         _set(self, "cull", _choice("render.cull", self.cull, CULL_MODES))
         samples = _integer("render.samples", self.samples, 1, max(SAMPLE_COUNTS))
         if samples not in SAMPLE_COUNTS:
@@ -627,7 +630,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
              samples: int | None = None, filter: str | None = None,
              msaa: int | None = None, compat: str | None = None,
              max_anisotropy: int | None = None, specular_aa: str | None = None,
-             lod_bias: float | None = None, background: Vec3 | str | None = None,
+             lod_bias: float | None = None, centroid: bool | None = None,
+             background: Vec3 | str | None = None,
              elevation: float | None = None, orbit: bool | None = None,
              textures: dict[str, Path | Vec3] | None = None) -> Scene:
     """The scene with command-line overrides applied; None leaves a value as the scene has it.
@@ -642,7 +646,8 @@ def override(scene: Scene, *, mode: str | None = None, normal_map: bool | None =
     # One replace per table: each validates its fields once, on the values they end up with.
     render = dataclasses.replace(render, **_given(
         samples=samples, msaa=msaa, filter=filter, max_anisotropy=max_anisotropy,
-        specular_aa=specular_aa, lod_bias=lod_bias, compat=compat, background=background,
+        specular_aa=specular_aa, lod_bias=lod_bias, centroid=centroid, compat=compat,
+        background=background,
         transparent=transparent, width=width, height=height))
     shading = dataclasses.replace(shading, **_given(mode=mode, normal_map=normal_map))
     camera = dataclasses.replace(camera, **_given(

@@ -23,7 +23,7 @@ FAILURE_DIR = Path(os.environ.get("RASTERCLI_TEST_OUTPUT", REPO / "test-output")
 REVIEW_DIR = REPO / "golden-review"
 
 _KEYS = {"scene", "mode", "normal_map", "rotate", "size", "time", "samples", "sample_grid",
-         "filter", "max_anisotropy", "specular_aa", "lod_bias", "msaa"}
+         "filter", "max_anisotropy", "specular_aa", "lod_bias", "msaa", "centroid"}
 
 
 def cases() -> dict[str, dict]:
@@ -43,7 +43,8 @@ def render_case(case: dict) -> np.ndarray:
                      rotate=case.get("rotate"), size=size, samples=case.get("samples"),
                      filter=case.get("filter"), msaa=case.get("msaa"),
                      max_anisotropy=case.get("max_anisotropy"),
-                     specular_aa=case.get("specular_aa"), lod_bias=case.get("lod_bias"))
+                     specular_aa=case.get("specular_aa"), lod_bias=case.get("lod_bias"),
+                     centroid=case.get("centroid"))
     if "sample_grid" in case:
         scene = dataclasses.replace(scene, render=dataclasses.replace(
             scene.render, sample_grid=case["sample_grid"]))

@@ -130,6 +130,7 @@ def reference_of(scene: Scene, t: float, texture_filter: str | None = None) -> n
         shininess=s.shading.shininess, ambient=s.shading.ambient,
         background=s.render.background, cull=s.render.cull,
         texture_filter=texture_filter or s.render.filter, msaa=s.render.msaa,
+        centroid=s.render.centroid,
         max_anisotropy=s.render.max_anisotropy, specular_aa=s.render.specular_aa,
         lod_bias=s.render.lod_bias,
         **{kind: getattr(s.vehicle.textures, kind) for kind in ("diffuse", "normal", "specular", "gloss")},

@@ -743,7 +743,7 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
                              ambient=(0.025, 0.025, 0.025), background=(0.392, 0.392, 0.392),
                              cull="back", diffuse=None, normal=None, specular=None, gloss=None,
                              texture_filter="nearest", msaa=1, msaa_offsets=None,
-                             mesh=None, max_anisotropy=16, specular_aa="none",
+                             centroid=False, mesh=None, max_anisotropy=16, specular_aa="none",
                              lod_bias=0.0, double_sided=None, alpha_test=None,
                              emissive=None, emissive_factor=(1.0, 1.0, 1.0),
                              emissive_strength=1.0, metallic_roughness=None,
@@ -758,7 +758,8 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
     ``max_anisotropy`` probes at most; ``lod_bias`` added to their level of detail).
     ``specular_aa``: "none" or "toksvig". ``msaa``: 1, 2, 4
     or 8 samples, at ``msaa_offsets`` (pixels from the centre, y down; default
-    MSAA_OFFSETS[msaa]).
+    MSAA_OFFSETS[msaa]). ``centroid``: a primitive is shaded in a pixel at the mean of the
+    positions of the samples it covers there, not at the centre (opaque primitives only).
     ``mesh``: an already loaded ``load_obj_reference(obj_path)`` dict (then obj_path is unused),
     which may have ``colors`` (N, 3), vertex colours that multiply the diffuse albedo.
     ``double_sided``: (M,) bool per triangle, or None: those are never culled, and where their
@@ -973,6 +974,12 @@ def render_reference_buffers(obj_path, *, width=640, height=480, t=0.0,
         pixel = unique // n_prims
         lam, grads = _centre_barycentrics(np.array(prim_geom, dtype=np.int64)[pid],
                                           pixel % width, pixel // width)
+        if centroid:  # barycentrics are affine on the screen: step them to the samples' mean
+            at = np.asarray(offsets, dtype=np.float64)[sample_index] / SUBPIXEL
+            covers = np.bincount(inverse, minlength=len(unique))
+            mean_x = np.bincount(inverse, weights=at[:, 0], minlength=len(unique)) / covers
+            mean_y = np.bincount(inverse, weights=at[:, 1], minlength=len(unique)) / covers
+            lam = lam + grads[:, :, 0] * mean_x[:, None] + grads[:, :, 1] * mean_y[:, None]
         z = np.einsum("pk,pk->p", lam, np.array(prim_z, dtype=np.float64)[pid])
         prim_tri_arr = np.array(prim_tri, dtype=np.int64)
         shaded = _shade(shade_mode, table, np.array(prim_rows, dtype=np.int64)[pid], lam, grads,
@@ -1204,7 +1211,7 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
                      mode="combined", normal_map=True, shininess=25.0, ambient=(0.025, 0.025, 0.025),
                      background=(0.392, 0.392, 0.392), cull="back",
                      diffuse=None, normal=None, specular=None, gloss=None,
-                     texture_filter="nearest", msaa=1, msaa_offsets=None,
+                     texture_filter="nearest", msaa=1, msaa_offsets=None, centroid=False,
                      max_anisotropy=16, specular_aa="none", lod_bias=0.0) -> np.ndarray:
     """One frame as (height, width, 3) uint8, row 0 at the top. See the module docstring."""
     return render_reference_buffers(
@@ -1214,5 +1221,5 @@ def render_reference(obj_path, *, width=640, height=480, t=0.0,
         rotate=rotate, light_direction=light_direction, light_intensity=light_intensity, mode=mode,
         normal_map=normal_map, shininess=shininess, ambient=ambient, background=background,
         cull=cull, diffuse=diffuse, normal=normal, specular=specular, gloss=gloss,
-        texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets,
+        texture_filter=texture_filter, msaa=msaa, msaa_offsets=msaa_offsets, centroid=centroid,
         max_anisotropy=max_anisotropy, specular_aa=specular_aa, lod_bias=lod_bias)["image"]

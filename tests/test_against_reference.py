@@ -115,3 +115,20 @@ def test_a_lod_bias_agrees_on_the_textured_scene(texture_filter, msaa):
     scene = with_render(quality_scene("textured"), filter=texture_filter, msaa=msaa)
     assert_agrees(with_render(scene, lod_bias=-1.0), t=0.5)
     assert changed_pixels(scene, 0.5, lod_bias=-1.0) > 5000
+
+
+# Centroid shading: a triangle that covers part of a pixel is shaded at the mean of its samples
+# there, so its uv and normal are not extrapolated past its edges. It changes thousands of
+# pixels of these frames (the textured rover's small triangles, with their own uv islands,
+# most), and with one sample none.
+@pytest.mark.parametrize("name, texture_filter, msaa, changed", [
+    ("default", "bilinear", 4, 3000), ("default", "nearest", 2, 2500),
+    ("textured", "bilinear", 4, 5000), ("textured", "anisotropic", 8, 5500),
+    ("default", "bilinear", 1, 0)])
+def test_centroid_shading_agrees(name, texture_filter, msaa, changed):
+    scene = with_render(quality_scene(name), filter=texture_filter, msaa=msaa)
+    assert_agrees(with_render(scene, centroid=True), t=0.5)
+    if changed:
+        assert changed_pixels(scene, 0.5, centroid=True) > changed
+    else:
+        assert changed_pixels(scene, 0.5, centroid=True) == 0

@@ -95,6 +95,8 @@ def scene_file(tmp_path, text, name="scene.toml"):
      "Error: scene.toml: render.lod_bias: must be a number, got 'sharp'"),
     ('[render]\nspecular_aa = "toksvik"\n', None,
      "Error: scene.toml: render.specular_aa: must be one of 'none', 'toksvig'"),
+    ("[render]\ncentroid = 1\n", None,
+     "Error: scene.toml: render.centroid: must be true or false, got 1"),
     ('[vehicle.textures]\ndiffuse = "gone.png"\n', None,
      "Error: scene.toml: vehicle.textures.diffuse: cannot read '"),
     ('[vehicle]\nmesh = "car.obj"\n[shading]\nmode = "depth"\n', "v 0 0 0\nv 1 0 0\nf 1 2 x\n",

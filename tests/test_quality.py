@@ -355,6 +355,23 @@ def test_specular_aa_on_the_command_line_is_the_scene_key(tmp_path):
     assert (expected != Renderer(scene).render()).any()
 
 
+def test_centroid_on_the_command_line_is_the_scene_key(tmp_path):
+    from click.testing import CliRunner
+    from PIL import Image
+
+    from rastercli.cli import main
+    from rastercli.scene import override
+
+    out = tmp_path / "c.png"
+    result = CliRunner().invoke(main, ["render", str(TEXTURED), "--size", "96x72", "--msaa", "4",
+                                       "--centroid", "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    scene = with_render(override(load_scene(TEXTURED), size=(96, 72)), msaa=4)
+    expected = Renderer(with_render(scene, centroid=True)).render()
+    np.testing.assert_array_equal(np.asarray(Image.open(out)), expected)
+    assert (expected != Renderer(scene).render()).any()
+
+
 # --- Trilinear ------------------------------------------------------------------------------
 
 

@@ -307,6 +307,8 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "needs_world",  # bool: the mode has a specular term, which needs the view vector
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
     "grid_shift",  # int: log2 of the samples per pixel side on a grid of samples, else 0
+    "centroid",  # bool: with multisamples, shade at the mean of the covered samples' positions
+    "sample_offsets",  # (K, 2) float64: each multisample's (x, y) from the pixel centre, pixels
     "vertex_colors",  # bool: the interpolated vertex colour tints the albedo and glTF's ks
     "transparent",  # bool: RGBA output; the accumulator counts covered samples last
     "background",  # (3,) float64
@@ -332,7 +334,9 @@ Fragments = namedtuple("Fragments", [
     "material",  # (RUN,) int64
     "mapped",  # (RUN,) bool: the material has a normal map (when the normal map is on)
     "normal_scale",  # (RUN,) float64: the material's scale of s.x and s.y (normal map on)
-    "dx",  # (RUN,) float64: the pixel's offset from the triangle's planes' origin
+    "offset_x",  # (RUN,) float64: where in the pixel it is shaded, from the centre (centroid)
+    "offset_y",
+    "dx",  # (RUN,) float64: the shaded point's offset from the triangle's planes' origin
     "dy",
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
     "normal",  # (3, RUN) float64, unit, world space
@@ -372,7 +376,7 @@ def new_fragments():
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
         material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
         normal_scale=np.ones(RUN),
-        dx=np.empty(RUN), dy=np.empty(RUN),
+        offset_x=np.zeros(RUN), offset_y=np.zeros(RUN), dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         unit=np.empty(RUN, np.bool_), handedness=np.empty(RUN), normal_length=np.ones(RUN),
@@ -436,8 +440,10 @@ def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, frag
     """The fragments of pixels x0…x1 - 1 of row y, in pixel order; a pixel no triangle covers
     gets the background at once. Multisampling (render spec, "Quality settings beyond the
     handout"): each triangle covering any of the pixel's samples is one fragment, shaded at the
-    pixel centre, counting for the samples it covers."""
+    pixel centre, counting for the samples it covers; with options.centroid, at the mean of
+    those samples' positions (the centre when it covers them all)."""
     samples = triangle_ids.shape[2]
+    offsets = options.sample_offsets
     count = 0
     none = 0.0  # variables, not literals, for the one compiled _store_mix
     uncovered = 0
@@ -453,6 +459,18 @@ def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, frag
             fragments.x[count] = x
             fragments.triangle[count] = s
             fragments.count[count] = covers
+            if options.centroid and covers < samples:
+                ox = offsets[j, 0]
+                oy = offsets[j, 1]
+                for i in range(j + 1, samples):
+                    if triangle_ids[y, x, i] == s:
+                        ox += offsets[i, 0]
+                        oy += offsets[i, 1]
+                fragments.offset_x[count] = ox / covers
+                fragments.offset_y[count] = oy / covers
+            else:
+                fragments.offset_x[count] = 0.0
+                fragments.offset_y[count] = 0.0
             count += 1
         if count == first:
             _store_mix(image, accumulator, y, x, none, none, none, uncovered, samples, options)
@@ -471,7 +489,8 @@ def _seen_before(triangle_ids, y, x, j, s):
 @helper(nogil=True, _nrt=False, error_model="numpy")
 def _interpolate(y, attributes, textures, options, fragments, count):
     """Perspective-correct attributes (render spec, "Attributes"): attr = Σ(λ·attr/w) / Σ(λ/w),
-    from the triangle's planes, for what the options need: the unit normal always (the face
+    from the triangle's planes at the point the fragment is shaded (the pixel centre, or its
+    centroid offset), for what the options need: the unit normal always (the face
     normal where it has no length), uv and its screen derivatives, the tangent frame, the
     world position; with the normal map, whether each fragment's material has one. One loop
     per attribute, each without branches (a fallback is computed and selected)."""
@@ -479,8 +498,8 @@ def _interpolate(y, attributes, textures, options, fragments, count):
     origin = attributes.origin
     for i in range(count):
         s = fragments.triangle[i]
-        dx = fragments.x[i] - origin[s, 0]
-        dy = y - origin[s, 1]
+        dx = fragments.x[i] - origin[s, 0] + fragments.offset_x[i]
+        dy = y - origin[s, 1] + fragments.offset_y[i]
         fragments.dx[i] = dx
         fragments.dy[i] = dy
         fragments.inv_w[i] = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy
