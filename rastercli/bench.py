@@ -52,6 +52,9 @@ ANISOTROPY = (4, 8, 16)  # max_anisotropy of the anisotropic configurations
 ANISOTROPIC_MSAA = (1, 4)
 SPECULAR_AA = (None, "toksvig")  # None: the renderer's default, no specular anti-aliasing
 LOD_BIAS = -1.0  # of the biased trilinear configurations, at one sample and with msaa 4
+# Centroid shading: with bilinear filtering at each msaa count, and with anisotropic filtering
+# (16 probes) at msaa 4.
+CENTROID = tuple(("bilinear", msaa, None) for msaa in MSAA_COUNTS) + (("anisotropic", 4, 16),)
 PRECISIONS = ("float32", "float64")
 
 
@@ -67,6 +70,7 @@ class Configuration:
     max_anisotropy: int | None = None  # anisotropic only
     specular_aa: str | None = None
     lod_bias: float | None = None
+    centroid: bool = False
 
     @property
     def name(self) -> str:
@@ -75,6 +79,7 @@ class Configuration:
         return (f"{coverage}-{self.filter}{probes}"
                 + (f"-lod{self.lod_bias:g}" if self.lod_bias is not None else "")
                 + (f"-{self.specular_aa}" if self.specular_aa else "")
+                + ("-centroid" if self.centroid else "")
                 + (f"-{self.precision}" if self.precision else ""))
 
     def settings(self) -> dict:
@@ -91,6 +96,8 @@ class Configuration:
             settings["specular_aa"] = self.specular_aa
         if self.lod_bias is not None:
             settings["lod_bias"] = self.lod_bias
+        if self.centroid:
+            settings["centroid"] = True
         return settings
 
 
@@ -111,7 +118,7 @@ def configurations_for(scene: Scene) -> list[Configuration]:
     """Every configuration the scene accepts: 1, 4 and 16 samples and msaa 2, 4 and 8, with each
     texture filter but anisotropic; anisotropic with each of ANISOTROPY at one sample and msaa
     4, with and without specular anti-aliasing; trilinear at LOD_BIAS at one sample and msaa 4;
-    at each precision when there is a choice."""
+    the CENTROID ones; at each precision when there is a choice."""
     filters = [f for f in FILTERS if accepts(scene, filter=f)]
     shapes = [Configuration(samples, f) for f in filters for samples in (1, 4, 16)]
     shapes += [Configuration(1, f, msaa) for f in filters for msaa in MSAA_COUNTS
@@ -122,6 +129,10 @@ def configurations_for(scene: Scene) -> list[Configuration]:
                           **({"specular_aa": aa} if aa else {}))]
     shapes += [Configuration(1, "trilinear", msaa, lod_bias=LOD_BIAS) for msaa in ANISOTROPIC_MSAA
                if accepts(scene, filter="trilinear", msaa=msaa, lod_bias=LOD_BIAS)]
+    shapes += [Configuration(1, f, msaa, max_anisotropy=probes, centroid=True)
+               for f, msaa, probes in CENTROID
+               if accepts(scene, filter=f, msaa=msaa, centroid=True,
+                          **({"max_anisotropy": probes} if probes else {}))]
     precisions = [p for p in PRECISIONS if accepts(scene, precision=p)]
     if not precisions:
         return shapes
@@ -202,6 +213,7 @@ def measure_configurations(scene: Scene, frames: int, error_frames: int,
                "max_anisotropy": configuration.max_anisotropy,
                "specular_aa": configuration.specular_aa or "none",
                "lod_bias": configuration.lod_bias or 0.0,
+               "centroid": configuration.centroid,
                **_summary(time_frames(renderer.render, times))}
         images = [renderer.render(t) for t in pair_times]
         errors = [(difference(truth, image), _mean_flip(truth, image))

@@ -54,10 +54,16 @@ def test_configurations_follow_what_the_scene_accepts():
     for count in (2, 4, 8):
         assert accepts(scene, msaa=count) and f"msaa{count}-nearest" in names
     assert accepts(scene, filter="trilinear") and "1spp-trilinear" in names
-    anisotropic = [n for n in names if "anisotropic" in n]
+    anisotropic = [n for n in names if "anisotropic" in n and "centroid" not in n]
     assert anisotropic == [f"{coverage}-anisotropic{probes}{aa}" for aa in ("", "-toksvig")
                            for coverage in ("1spp", "msaa4") for probes in (4, 8, 16)]
     assert [n for n in names if "lod" in n] == ["1spp-trilinear-lod-1", "msaa4-trilinear-lod-1"]
+    assert [n for n in names if "centroid" in n] == [
+        "msaa2-bilinear-centroid", "msaa4-bilinear-centroid", "msaa8-bilinear-centroid",
+        "msaa4-anisotropic16-centroid"]
+    centroid = next(c for c in configurations_for(scene) if c.name == "msaa4-bilinear-centroid")
+    assert centroid.settings() == {"samples": 1, "filter": "bilinear", "msaa": 4,
+                                   "centroid": True}
     configuration = next(c for c in configurations_for(scene) if c.name == anisotropic[-1])
     assert configuration.settings() == {"samples": 1, "filter": "anisotropic", "msaa": 4,
                                         "max_anisotropy": 16, "specular_aa": "toksvig"}
@@ -114,7 +120,7 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     assert "1spp-nearest" in result.output and "wrote out.json" in result.output
     document = json.loads((tmp_path / "out.json").read_text())
     names = [row["name"] for row in document["configurations"]]
-    assert len(names) == 32 and names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
+    assert len(names) == 36 and names[:6] == ["1spp-nearest", "4spp-nearest", "16spp-nearest",
                                               "1spp-bilinear", "4spp-bilinear", "16spp-bilinear"]
     assert {"1spp-trilinear", "msaa2-nearest", "msaa4-trilinear", "msaa8-bilinear",
             "1spp-anisotropic4", "msaa4-anisotropic16-toksvig", "1spp-trilinear-lod-1",
@@ -122,6 +128,8 @@ def test_the_command_writes_its_json(tmp_path, monkeypatch):
     row = next(r for r in document["configurations"] if r["name"] == "msaa4-anisotropic8-toksvig")
     assert (row["filter"], row["msaa"], row["max_anisotropy"], row["specular_aa"]) == (
         "anisotropic", 4, 8, "toksvig")
+    row = next(r for r in document["configurations"] if r["name"] == "msaa4-bilinear-centroid")
+    assert (row["filter"], row["msaa"], row["centroid"]) == ("bilinear", 4, True)
 
 
 def _round(rastercli_ms, gl_ms):
