@@ -99,6 +99,20 @@ def has_entry(kernel: Dispatcher, signature: tuple) -> bool:
     return cache._index_key(signature, kernel.targetctx.codegen()) in index
 
 
+def is_ready(kernel: Dispatcher) -> bool:
+    """Whether a call of kernel (whose callers all pass the same types) needs no compile: it is
+    compiled in this process, or its cache holds an entry (not loaded, nor checked)."""
+    if kernel.signatures:
+        return True
+    cache = kernel._cache
+    if not isinstance(cache, KernelCache):
+        return False
+    try:
+        return bool(cache._cache_file._load_index())
+    except Exception:  # an index that cannot be read: loading will rebuild it
+        return False
+
+
 def install() -> None:
     """Give every rastercli kernel decorated with cache=True from now on the guarded cache.
 

@@ -17,13 +17,16 @@ import numpy as np
 
 from rastercli.errors import MeshError
 from rastercli.kernels.obj import unique_corners
-from rastercli.obj_scan import MATERIAL_STATEMENT, Scanned, scan_obj
+from rastercli.obj_scan import MATERIAL_STATEMENT, Scanned, scan_is_compiled, scan_obj
 from rastercli.polygons import triangulate_faces
 
 # Files from this size on are read by the compiled scan, meshes from this many corners on are
 # deduplicated by the compiled hash table: below, numpy and the careful pass take well under a
 # second, and the first run after an install does not wait for their compile (several seconds).
 COMPILED_SCAN_BYTES = 8 * 2**20
+# From this size on the scan reads a file when its kernels are compiled already (in the cache):
+# loading them costs less than the careful pass's 0.2–0.4 s a megabyte.
+CACHED_SCAN_BYTES = 2 * 2**20
 COMPILED_DEDUP_CORNERS = 500_000
 
 # Below this |det| a triangle's UVs are taken as degenerate: it adds nothing to the tangents.
@@ -317,7 +320,9 @@ def parse_obj(data: bytes, shown: str) -> Mesh:
     """
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
-    scanned = scan_obj(data) if len(data) >= COMPILED_SCAN_BYTES else None
+    fast = len(data) >= COMPILED_SCAN_BYTES or (len(data) >= CACHED_SCAN_BYTES
+                                                and scan_is_compiled())
+    scanned = scan_obj(data) if fast else None
     if scanned is not None:
         try:
             return _build_mesh(shown, scanned)

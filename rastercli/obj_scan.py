@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rastercli import kernel_cache
 from rastercli.kernels import obj
 
 # More lines to look at than this (led by a blank, by u or m, or by v or f without being one of
@@ -53,6 +54,11 @@ class Scanned:
     face_sizes: np.ndarray
     face_lines: np.ndarray
     materials: list[tuple[int, str, str]]
+
+
+def scan_is_compiled() -> bool:
+    """Whether scan_obj would run without compiling its kernels first."""
+    return all(kernel_cache.is_ready(kernel) for kernel in (obj.count, obj.fill))
 
 
 def scan_obj(data: bytes) -> Scanned | None:

@@ -258,3 +258,18 @@ def test_a_changed_helper_in_another_file_is_not_run_from_the_cache(tmp_path):
                                       "_UNIT_OF_BYTE = np.arange(256)[::-1] / 255.0"))
     after = picture("after.png")  # the same cache folder
     assert (before != after).any(axis=2).sum() > 20  # the maps read inverted: the new code ran
+
+
+def test_the_obj_scan_counts_as_compiled_once_it_is_in_the_cache(tmp_path):
+    """mesh.parse_obj reads mid-size files with the compiled scan only when that costs no
+    compile: not in an empty cache, then in this process once compiled, and in a new one."""
+    from rastercli.scene import EMBEDDED_MESH
+
+    script = ("import sys; import rastercli.mesh as m; from rastercli.obj_scan import "
+              "scan_is_compiled; before = scan_is_compiled(); m.COMPILED_SCAN_BYTES = 0; "
+              "m.read_obj(sys.argv[1]); print(before, scan_is_compiled())")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    said = [subprocess.run([sys.executable, "-c", script, str(EMBEDDED_MESH)], env=env,
+                           cwd=REPO, capture_output=True, text=True, check=True).stdout.split()
+            for _ in range(2)]
+    assert said == [["False", "True"], ["True", "True"]]

@@ -218,3 +218,25 @@ def test_usemtl_without_a_name_names_its_line(tmp_path):
     path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl\nf 1 2 3\n")
     with pytest.raises(MeshError, match=r"m.obj:4: 'usemtl' needs a name"):
         read_obj(path)
+
+
+@pytest.mark.parametrize("megabytes, compiled, scanned", [
+    (2.1, True, True), (2.1, False, False), (1.9, True, False), (8.1, False, True)])
+def test_which_files_the_compiled_scan_reads(tmp_path, monkeypatch, megabytes, compiled,
+                                             scanned):
+    """From 8 MiB on always (its compile pays for itself), from 2 MiB on when its kernels need
+    no compile (they load in less time than the careful pass takes), never below."""
+    import rastercli.mesh as mesh_module
+
+    calls = []
+    real_scan = mesh_module.scan_obj
+    monkeypatch.setattr(mesh_module, "scan_is_compiled", lambda: compiled)
+    monkeypatch.setattr(mesh_module, "scan_obj", lambda data: calls.append(len(data))
+                        or real_scan(data))
+    square = (SQUARE + "f 1 2 3 4\n").encode()
+    comment = b"# " + b"x" * 1000 + b"\n"
+    padding = comment * int(megabytes * 2**20 / len(comment))
+    path = tmp_path / "padded.obj"
+    path.write_bytes(padding + square)
+    mesh = read_obj(path)
+    assert bool(calls) == scanned and mesh.triangle_count == 2
