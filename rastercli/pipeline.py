@@ -19,7 +19,7 @@ from rastercli.assets import ContentCache, content_key, load_vehicle, resolve_sc
 from rastercli.compiling import compile_beside
 from rastercli.errors import RenderError
 from rastercli.fixedpoint import BAND_ROWS, MSAA_POSITION_UNIT, MSAA_POSITIONS_16TH, \
-    SUBPIXEL_ONE, guard_band_ndc
+    guard_band_ndc
 from rastercli.framing import orbiting_camera
 from rastercli.kernels.blend import SampleColors, accumulate_colors, composite, new_layer, \
     opaque_layer, peel, start_colors
@@ -347,7 +347,6 @@ class Renderer:
             needs_uv=self._needs_uv, needs_world=self._needs_world,
             accumulate=scene.render.samples > 1, grid_shift=self._grid.bit_length() - 1,
             centroid=scene.render.centroid and msaa > 1,
-            sample_offsets=read_only(self._msaa_offsets / float(SUBPIXEL_ONE)),
             vertex_colors=self._vertex_colors, transparent=self._transparent,
             background=self._background)
         per_triangle = getattr(self.mesh, "triangle_materials", None)

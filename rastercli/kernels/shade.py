@@ -10,7 +10,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from rastercli.fixedpoint import SUBPIXEL_HALF, SUBPIXEL_ONE
+from rastercli.fixedpoint import MSAA_POSITIONS_16TH, SUBPIXEL_HALF, SUBPIXEL_ONE
 from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST, \
     FILTER_TRILINEAR, KIND_COUNT, KIND_DIFFUSE, KIND_EMISSIVE, KIND_GLOSS, KIND_NORMAL, \
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
@@ -308,7 +308,6 @@ ShadeOptions = namedtuple("ShadeOptions", [
     "accumulate",  # bool: add each sample to the float accumulator (supersampling)
     "grid_shift",  # int: log2 of the samples per pixel side on a grid of samples, else 0
     "centroid",  # bool: with multisamples, shade at the mean of the covered samples' positions
-    "sample_offsets",  # (K, 2) float64: each multisample's (x, y) from the pixel centre, pixels
     "vertex_colors",  # bool: the interpolated vertex colour tints the albedo and glTF's ks
     "transparent",  # bool: RGBA output; the accumulator counts covered samples last
     "background",  # (3,) float64
@@ -334,9 +333,9 @@ Fragments = namedtuple("Fragments", [
     "material",  # (RUN,) int64
     "mapped",  # (RUN,) bool: the material has a normal map (when the normal map is on)
     "normal_scale",  # (RUN,) float64: the material's scale of s.x and s.y (normal map on)
-    "offset_x",  # (RUN,) float64: where in the pixel it is shaded, from the centre (centroid)
-    "offset_y",
-    "dx",  # (RUN,) float64: the shaded point's offset from the triangle's planes' origin
+    # (RUN,) float64: the shaded point's offset from the triangle's planes' origin; with
+    # options.centroid, from _centroid_offsets to _interpolate, its offset from the pixel centre.
+    "dx",
     "dy",
     "inv_w",  # (RUN,) float64: w at the pixel, 1 / (1/w)
     "normal",  # (3, RUN) float64, unit, world space
@@ -365,6 +364,17 @@ _BYTE_ROUNDING_LENGTH = math.sqrt(3.0) / 255.0
 # The least roughness of glTF's Phong exponent (2/α² - 2)/4, α = max(roughness, 0.05)² (render
 # spec, "glTF 2.0, STL and PLY, as read"): 79999.5 at most.
 _MIN_ROUGHNESS = 0.05
+# Per multisample count k: the k positions (x, y) from the pixel centre, in pixels (centroid
+# shading). A constant of the compiled code, so that no call passes it.
+def _sample_offsets() -> np.ndarray:
+    k = max(MSAA_POSITIONS_16TH)
+    table = np.zeros((k + 1, k, 2))
+    for count, positions in MSAA_POSITIONS_16TH.items():
+        table[count, :count] = np.array(positions) / 16.0
+    return table
+
+
+SAMPLE_OFFSETS = _sample_offsets()
 # Fragments per run: the scratch arrays of a band (about 40 KB) stay in the first-level cache.
 RUN = 256
 
@@ -376,7 +386,7 @@ def new_fragments():
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
         material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
         normal_scale=np.ones(RUN),
-        offset_x=np.zeros(RUN), offset_y=np.zeros(RUN), dx=np.empty(RUN), dy=np.empty(RUN),
+        dx=np.empty(RUN), dy=np.empty(RUN),
         inv_w=np.empty(RUN), normal=np.empty((3, RUN)), uv=np.zeros((2, RUN)),
         uv_derivatives=np.zeros((4, RUN)), tangent=np.empty((3, RUN)),
         unit=np.empty(RUN, np.bool_), handedness=np.empty(RUN), normal_length=np.ones(RUN),
@@ -427,6 +437,8 @@ def _shade_row(y, span0, span1, triangle_ids, attributes, textures, lighting, op
                                   image, accumulator, fragments)
         if count == 0:
             continue
+        if options.centroid:
+            _centroid_offsets(y, triangle_ids, fragments, count)
         _interpolate(y, attributes, textures, options, fragments, count)
         _sample_maps(attributes, textures, options, fragments, count)
         if options.normal_map:
@@ -440,10 +452,9 @@ def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, frag
     """The fragments of pixels x0…x1 - 1 of row y, in pixel order; a pixel no triangle covers
     gets the background at once. Multisampling (render spec, "Quality settings beyond the
     handout"): each triangle covering any of the pixel's samples is one fragment, shaded at the
-    pixel centre, counting for the samples it covers; with options.centroid, at the mean of
-    those samples' positions (the centre when it covers them all)."""
+    pixel centre (with options.centroid, see _centroid_offsets), counting for the samples it
+    covers."""
     samples = triangle_ids.shape[2]
-    offsets = options.sample_offsets
     count = 0
     none = 0.0  # variables, not literals, for the one compiled _store_mix
     uncovered = 0
@@ -459,22 +470,34 @@ def _gather_fragments(y, x0, x1, triangle_ids, options, image, accumulator, frag
             fragments.x[count] = x
             fragments.triangle[count] = s
             fragments.count[count] = covers
-            if options.centroid and covers < samples:
-                ox = offsets[j, 0]
-                oy = offsets[j, 1]
-                for i in range(j + 1, samples):
-                    if triangle_ids[y, x, i] == s:
-                        ox += offsets[i, 0]
-                        oy += offsets[i, 1]
-                fragments.offset_x[count] = ox / covers
-                fragments.offset_y[count] = oy / covers
-            else:
-                fragments.offset_x[count] = 0.0
-                fragments.offset_y[count] = 0.0
             count += 1
         if count == first:
             _store_mix(image, accumulator, y, x, none, none, none, uncovered, samples, options)
     return count
+
+
+@helper(nogil=True, _nrt=False)
+def _centroid_offsets(y, triangle_ids, fragments, count):
+    """Centroid shading (render spec, "Centroid shading"): each fragment's offset from its pixel
+    centre to the mean of the positions of the samples its triangle covers there, (0, 0) when it
+    covers them all, into fragments.dx and dy, where _interpolate adds the rest. A pass of its
+    own, so that without the setting the gather loop is as it was."""
+    samples = triangle_ids.shape[2]
+    offsets = SAMPLE_OFFSETS[samples]
+    for f in range(count):
+        x = fragments.x[f]
+        s = fragments.triangle[f]
+        ox = 0.0
+        oy = 0.0
+        if fragments.count[f] < samples:
+            for i in range(samples):
+                if triangle_ids[y, x, i] == s:
+                    ox += offsets[i, 0]
+                    oy += offsets[i, 1]
+            ox /= fragments.count[f]
+            oy /= fragments.count[f]
+        fragments.dx[f] = ox
+        fragments.dy[f] = oy
 
 
 @helper(_nrt=False)
@@ -496,15 +519,28 @@ def _interpolate(y, attributes, textures, options, fragments, count):
     per attribute, each without branches (a fallback is computed and selected)."""
     one_over_w = attributes.one_over_w
     origin = attributes.origin
-    for i in range(count):
-        s = fragments.triangle[i]
-        dx = fragments.x[i] - origin[s, 0] + fragments.offset_x[i]
-        dy = y - origin[s, 1] + fragments.offset_y[i]
-        fragments.dx[i] = dx
-        fragments.dy[i] = dy
-        fragments.inv_w[i] = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy
-                                    + one_over_w[s, 2])
-        fragments.material[i] = attributes.material[s]
+    # The point shaded: the pixel centre, or with centroid shading the offset from it that
+    # _centroid_offsets left in dx, dy. Two loops, so that the one without it has no test.
+    if options.centroid:
+        for i in range(count):
+            s = fragments.triangle[i]
+            dx = fragments.x[i] - origin[s, 0] + fragments.dx[i]
+            dy = y - origin[s, 1] + fragments.dy[i]
+            fragments.dx[i] = dx
+            fragments.dy[i] = dy
+            fragments.inv_w[i] = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy
+                                        + one_over_w[s, 2])
+            fragments.material[i] = attributes.material[s]
+    else:
+        for i in range(count):
+            s = fragments.triangle[i]
+            dx = fragments.x[i] - origin[s, 0]
+            dy = y - origin[s, 1]
+            fragments.dx[i] = dx
+            fragments.dy[i] = dy
+            fragments.inv_w[i] = 1.0 / (one_over_w[s, 0] * dx + one_over_w[s, 1] * dy
+                                        + one_over_w[s, 2])
+            fragments.material[i] = attributes.material[s]
     normal = attributes.normal
     face_normal = attributes.face_normal
     _interpolate3(normal, fragments, fragments.normal, count)
