@@ -227,3 +227,39 @@ def test_a_scene_without_a_normal_map_shades_the_unmapped_normal(plate):
     for mode in ("observed-area", "combined"):
         np.testing.assert_array_equal(render(without, mode, light, normal_map=True),
                                       expected_image(mode, light, normal_map=False))
+
+
+@pytest.mark.parametrize("msaa", [1, 4])
+@pytest.mark.parametrize("transparent", [False, True])
+def test_depth_mode_is_each_pixels_mean_of_its_samples_grays(msaa, transparent):
+    """Depth mode's bytes from the frame's own depth buffer: a covered sample is gray by
+    (z - z_min)/(z_max - z_min) over every covered sample's z/w, an uncovered one the
+    background (transparent: the mean of the covered ones, alpha their share)."""
+    from rastercli import load_scene
+    from rastercli.scene import override
+
+    scene = override(load_scene(), mode="depth", msaa=msaa, size=(160, 120),
+                     background="transparent" if transparent else (0.2, 0.5, 0.8))
+    renderer = Renderer(scene)
+    image = renderer.render(0.3)
+    ids, depth = renderer._triangle_ids, renderer._depth
+    covered = ids >= 0
+    low, high = depth[covered].min(), depth[covered].max()
+    gray = np.where(covered, np.clip((depth - low) * (1.0 / (high - low)), 0.0, 1.0), 0.0)
+    total = gray.sum(axis=2)  # in sample order, as the kernel adds them
+    count = covered.sum(axis=2)
+
+    def byte(value):
+        return np.rint(np.clip(value, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+    if transparent:
+        mean = total / np.maximum(count, 1)
+        alpha = np.where(count == msaa, 255, byte(count / msaa))
+        expected = np.where(count[..., None] > 0,
+                            np.dstack([byte(mean)] * 3 + [alpha]), 0).astype(np.uint8)
+    else:
+        background = np.asarray(scene.render.background)
+        mixed = (total[..., None] + (msaa - count)[..., None] * background) * (1.0 / msaa)
+        expected = np.where(count[..., None] > 0, byte(mixed), byte(background))
+    assert 0 < covered.any(axis=2).mean() < 0.5
+    np.testing.assert_array_equal(image, expected)

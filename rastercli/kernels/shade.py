@@ -94,6 +94,16 @@ def _to_byte(c):
     return np.uint8(np.rint(min(max(c, 0.0), 1.0) * 255.0))
 
 
+@njit(inline="always")
+def _put_bytes(image, y, x, r, g, b):
+    """Pixel (y, x) of an opaque 8-bit image without an accumulator: _store's bytes, inlined
+    into depth mode's loop over every pixel. A call of _store_mix there passed the options and
+    both buffers, dozens of words, for three bytes, and took half of the mode's shading."""
+    image[y, x, 0] = _to_byte(r)
+    image[y, x, 1] = _to_byte(g)
+    image[y, x, 2] = _to_byte(b)
+
+
 @helper(_nrt=False)
 def _store(image, accumulator, y, x, r, g, b, options, transparent):
     """Write one covered sample: 8-bit into the image (alpha 255 when transparent), or, when
@@ -867,6 +877,9 @@ def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
     span = z_max - z_min
     inv_span = 1.0 / span if span > 0.0 else 0.0
     no_accumulator = np.zeros((0, 0, image.shape[2]))
+    background = options.background
+    plain = not options.transparent  # options.accumulate is False
+    inv = 1.0 / samples
     k = claim(bands.taken)
     while k < bands.order.shape[0]:
         row0 = bands.order[k] * bands.rows
@@ -879,8 +892,16 @@ def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
                     if triangle_ids[y, x, j] >= 0:
                         gray += min(max((depth[y, x, j] - z_min) * inv_span, 0.0), 1.0)
                         covered += 1
-                _store_mix(image, no_accumulator, y, x, gray, gray, gray, covered, samples,
-                           options)
+                if plain and covered == 0:  # _store_mix's colours, stored without a call
+                    _put_bytes(image, y, x, background[0], background[1], background[2])
+                elif plain:
+                    rest = samples - covered
+                    _put_bytes(image, y, x, (gray + rest * background[0]) * inv,
+                               (gray + rest * background[1]) * inv,
+                               (gray + rest * background[2]) * inv)
+                else:
+                    _store_mix(image, no_accumulator, y, x, gray, gray, gray, covered,
+                               samples, options)
         k = claim(bands.taken)
 
 
