@@ -86,31 +86,29 @@ def can_save(kernel: Dispatcher) -> bool:
     return isinstance(kernel._cache, KernelCache) and not _saving_stopped
 
 
-def has_entry(kernel: Dispatcher, signature: tuple) -> bool:
-    """Whether kernel's cache holds an entry for signature (not loaded, nor checked: a damaged
-    entry is found when it is loaded)."""
+def _cache_index(kernel: Dispatcher) -> dict:
+    """kernel's cache index as it is on disk (entries not loaded, nor checked: a damaged entry
+    is found when it is loaded); empty without a KernelCache or when the index cannot be read,
+    which loading will rebuild."""
     cache = kernel._cache
     if not isinstance(cache, KernelCache):
-        return False
+        return {}
     try:
-        index = cache._cache_file._load_index()
-    except Exception:  # an index that cannot be read: loading will rebuild it
-        return False
-    return cache._index_key(signature, kernel.targetctx.codegen()) in index
+        return cache._cache_file._load_index()
+    except Exception:
+        return {}
+
+
+def has_entry(kernel: Dispatcher, signature: tuple) -> bool:
+    """Whether kernel's cache holds an entry for signature."""
+    index = _cache_index(kernel)
+    return bool(index) and kernel._cache._index_key(signature, kernel.targetctx.codegen()) in index
 
 
 def is_ready(kernel: Dispatcher) -> bool:
     """Whether a call of kernel (whose callers all pass the same types) needs no compile: it is
-    compiled in this process, or its cache holds an entry (not loaded, nor checked)."""
-    if kernel.signatures:
-        return True
-    cache = kernel._cache
-    if not isinstance(cache, KernelCache):
-        return False
-    try:
-        return bool(cache._cache_file._load_index())
-    except Exception:  # an index that cannot be read: loading will rebuild it
-        return False
+    compiled in this process, or its cache holds an entry."""
+    return bool(kernel.signatures) or bool(_cache_index(kernel))
 
 
 def install() -> None:
