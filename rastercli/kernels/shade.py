@@ -16,6 +16,7 @@ from rastercli.kernels import DIELECTRIC_KS, FILTER_ANISOTROPIC, FILTER_NEAREST,
     KIND_SPECULAR, MODE_COMBINED, MODE_DIFFUSE, MODE_OBSERVED_AREA, MODE_SPECULAR, \
     SPECULAR_AA_TOKSVIG, helper
 from rastercli.kernels.claim import claim
+from rastercli.kernels.powers import pow_run
 from rastercli.kernels.texture import MAP_WIDTH, sample_filtered, sample_nearest
 
 # The stage boundary, by name (numba passes namedtuples of arrays and scalars as plain structs).
@@ -367,6 +368,9 @@ Fragments = namedtuple("Fragments", [
     "specular_scale",  # (RUN,) float64: the specular term's factor, 1 but for Toksvig's energy
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
     "phong",  # (RUN,) float64: cosine^exponent
+    "power_base",  # (RUN,) float64: scratch of pow_run, its bases
+    "power_bits",  # (2, RUN) uint64: scratch of pow_run
+    "power_floats",  # (2, RUN) float64: power_bits's memory, read as floats
 ])
 # The most length a unit normal loses to 8-bit rounding, √3/255 (render spec, "Specular
 # anti-aliasing"): a single texel of a normal map counts as unit.
@@ -392,6 +396,7 @@ RUN = 256
 @helper
 def new_fragments():
     """Room for one run's Fragments."""
+    bits = np.zeros((2, RUN), np.uint64)
     return Fragments(
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
         material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
@@ -405,7 +410,8 @@ def new_fragments():
         texel_row=np.empty(RUN, np.int64),
         metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
-        specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN))
+        specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN),
+        power_base=np.empty(RUN), power_bits=bits, power_floats=bits.view(np.float64))
 
 
 @njit(cache=True, nogil=True)
@@ -806,12 +812,23 @@ def _light(attributes, lighting, options, fragments, count):
 def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
     """Phong's pow, the specular term, ambient, emission and MaxToOne per fragment, then each
     pixel from the sum of its fragments' colours (in gather order) and its background samples.
-    pow is a library call, in a loop of its own; the colour arithmetic after it is a loop
-    without branches; the stores, which scatter, come last."""
+    pow is pow_run's, in passes of its own; the colour arithmetic after it is a loop without
+    branches; the stores, which scatter, come last."""
     phong = fragments.phong
+    cosine = fragments.cosine
+    exponent = fragments.exponent
+    base = fragments.power_base
+    for i in range(count):  # pow_run's domain; the rest is selected below
+        c = cosine[i]
+        base[i] = c if c > 0.0 else 1.0
+    pow_run(base, exponent, phong, count, fragments.power_bits, fragments.power_floats)
     for i in range(count):
-        phong[i] = _phong(fragments.cosine[i], fragments.exponent[i]) \
-            * fragments.specular_scale[i] if fragments.specular[i] else 0.0
+        # cosine^exponent for cosine >= 0: pow only where it matters, 0^e = 0 for e > 0,
+        # 0^0 = 1, and 1^e = 1 for any e (as C's pow).
+        c = cosine[i]
+        zero = 1.0 if exponent[i] == 0.0 else 0.0
+        power = (1.0 if c == 1.0 else phong[i]) if c > 0.0 else zero
+        phong[i] = power * fragments.specular_scale[i] if fragments.specular[i] else 0.0
     color = fragments.color
     k = fragments.texel
     ambient_r, ambient_g, ambient_b = (lighting.ambient[0], lighting.ambient[1],
@@ -857,15 +874,6 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
             _store_mix(image, accumulator, y, x, red, green, blue, covered, samples, options)
             red = green = blue = 0.0
             covered = 0
-
-
-@helper
-def _phong(cosine, exponent):
-    """cosine^exponent for cosine >= 0, with pow only where it matters: 0^e = 0 for e > 0,
-    and 0^0 = 1."""
-    if cosine > 0.0:
-        return cosine ** exponent
-    return 1.0 if exponent == 0.0 else 0.0
 
 
 @njit(cache=True, nogil=True)
