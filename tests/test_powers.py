@@ -15,12 +15,9 @@ def _pow_run(base, exponent):
     """pow_run over whole arrays, in runs of 256 as the shader calls it."""
     n = base.shape[0]
     out = np.empty(n)
-    bits = np.zeros((2, 256), np.uint64)
-    floats = bits.view(np.float64)
     for start in range(0, n, 256):
         stop = min(n, start + 256)
-        pow_run(base[start:stop], exponent[start:stop], out[start:stop], stop - start, bits,
-                floats)
+        pow_run(base[start:stop], exponent[start:stop], out[start:stop], stop - start)
     return out
 
 

@@ -6,9 +6,10 @@ largest part of the lighting. pow_run computes the same function with the arithm
 open: c = 2^E · m with m in [1/√2, √2) from the bits of c, log m = 2·atanh(s) with
 s = (m - 1)/(m + 1) as a series in s², log c = E·ln 2 + log m, then e^t for t = e·log c as
 2^k · e^r, with k = round(t/ln 2), r = t - k·ln 2 (ln 2 in two parts, so that k·ln 2 is exact),
-and e^r a Taylor polynomial. Conversions between int64 and float64 go through the bits (a float
-in [2^52, 2^53) holds an integer in its low bits), because the CPUs this targets have no packed
-instruction for them. So every loop below is straight-line arithmetic on whole arrays.
+and e^r a Taylor polynomial. The bits are read and written by bitcasts in registers (_bits,
+_float), and integers become floats through them (a float in [2^52, 2^53) holds an integer in
+its low bits): the CPUs this targets have no packed instruction for a conversion between
+int64 and float64. So the loop is straight-line arithmetic, and LLVM vectorizes it.
 
 Accuracy (render spec, "PixelShading"; tests/test_powers.py): the relative error against the
 exact power is within 2^-51 · (4 + |t|), so where the term can be seen at all (a power above
@@ -21,6 +22,9 @@ import math
 from decimal import Decimal, getcontext
 
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 from rastercli.kernels import helper
 
@@ -56,34 +60,47 @@ E0, E1, E2, E3, E4, E5, E6, E7, E8, E9, E10, E11, E12, E13 = (
     1.0 / math.factorial(j) for j in range(14))
 
 
+@intrinsic
+def _bits(typingctx, x):
+    """The bits of a float64 as a uint64: a bitcast, which is no instruction at all."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.uint64(types.float64), codegen
+
+
+@intrinsic
+def _float(typingctx, x):
+    """The float64 whose bits a uint64 holds."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.uint64), codegen
+
+
 @helper(nogil=True, _nrt=False, error_model="numpy")
-def pow_run(base, exponent, out, count, bits, floats):
+def pow_run(base, exponent, out, count):
     """out[i] = base[i] ** exponent[i] for i < count, for base > 0 and exponent >= 0, both
-    finite (the caller selects other cases away). bits (2, n) uint64 is scratch, and floats
-    (2, n) float64 a view of the same memory."""
-    a, b = bits[0], bits[1]
-    af, bf = floats[0], floats[1]
-    for i in range(count):  # subnormal bases scaled to normal ones, their exponent kept aside
+    finite (the caller selects other cases away). One loop without branches."""
+    for i in range(count):
+        # c = 2^E · m, m in [1/√2, √2), from the bits (a subnormal c scaled to a normal one
+        # first, its exponent kept aside); E as the float (2^52 + E + 1023) - 2^52 - 1023.
         c = base[i]
         small = c < _SMALLEST_NORMAL
-        af[i] = c * _SUBNORMAL_SCALE if small else c
-        out[i] = -54.0 if small else 0.0
-    for i in range(count):  # c = 2^E · m: m's bits into a, E + 1023 as the float 2^52 + E
-        x = a[i]
+        x = _bits(c * _SUBNORMAL_SCALE if small else c)
         mantissa = x & _MANTISSA
         high = mantissa > _SQRT2_MANTISSA  # m in [√2, 2): m/2, E + 1
-        a[i] = mantissa | (_EXPONENT_MINUS_ONE if high else _EXPONENT_ZERO)
-        b[i] = ((x >> _SHIFT) + np.uint64(high)) | _TWO_52_BITS
-    for i in range(count):  # e^(e·log c) = 2^k · e^r: e^r into out, 2^52 + 1023 + k into b
-        m = af[i]
-        e = (bf[i] - _TWO_52) - 1023.0 + out[i]
+        m = _float(mantissa | (_EXPONENT_MINUS_ONE if high else _EXPONENT_ZERO))
+        biased = _float(((x >> _SHIFT) + np.uint64(high)) | _TWO_52_BITS)
+        e = (biased - _TWO_52) - 1023.0 - (54.0 if small else 0.0)
+        # log c = E·ln 2 + 2·atanh(s), s = (m - 1)/(m + 1); the polynomials by Estrin's
+        # scheme, whose chains of dependent steps are short.
         s = (m - 1.0) / (m + 1.0)
         z = s * s
-        z2 = z * z  # the polynomials by Estrin's scheme: short chains of dependent steps
+        z2 = z * z
         z4 = z2 * z2
         p = (((A1 + A2 * z) + (A3 + A4 * z) * z2) + ((A5 + A6 * z) + (A7 + A8 * z) * z2) * z4
              + ((A9 + A10 * z) + A11 * z2) * (z4 * z4))
         log_c = e * LN2_HI + (e * LN2_LO + (2.0 * s + s * (z * p)))
+        # e^t = 2^k · e^r, k = round(t/ln 2), r = t - k·ln 2.
         t = exponent[i] * log_c
         under = t < _UNDERFLOW
         over = t > _OVERFLOW
@@ -94,9 +111,6 @@ def pow_run(base, exponent, out, count, bits, floats):
         r4 = r2 * r2
         q = ((((E0 + E1 * r) + (E2 + E3 * r) * r2) + ((E4 + E5 * r) + (E6 + E7 * r) * r2) * r4)
              + (((E8 + E9 * r) + (E10 + E11 * r) * r2) + (E12 + E13 * r) * r4) * (r4 * r4))
-        out[i] = 0.0 if under else (math.inf if over else q)
-        bf[i] = (k + 1023.0) + _TWO_52
-    for i in range(count):  # 2^k from its biased exponent
-        a[i] = (b[i] & _MANTISSA) << _SHIFT
-    for i in range(count):
-        out[i] *= af[i]
+        # 2^k from its biased exponent k + 1023, the low bits of the float 2^52 + k + 1023.
+        scale = _float((_bits((k + 1023.0) + _TWO_52) & _MANTISSA) << _SHIFT)
+        out[i] = 0.0 if under else (math.inf if over else q * scale)

@@ -368,9 +368,7 @@ Fragments = namedtuple("Fragments", [
     "specular_scale",  # (RUN,) float64: the specular term's factor, 1 but for Toksvig's energy
     "specular",  # (RUN,) bool: whether the fragment has a specular term at all
     "phong",  # (RUN,) float64: cosine^exponent
-    "power_base",  # (RUN,) float64: scratch of pow_run, its bases
-    "power_bits",  # (2, RUN) uint64: scratch of pow_run
-    "power_floats",  # (2, RUN) float64: power_bits's memory, read as floats
+    "power_base",  # (RUN,) float64: scratch, pow_run's bases
 ])
 # The most length a unit normal loses to 8-bit rounding, √3/255 (render spec, "Specular
 # anti-aliasing"): a single texel of a normal map counts as unit.
@@ -396,7 +394,6 @@ RUN = 256
 @helper
 def new_fragments():
     """Room for one run's Fragments."""
-    bits = np.zeros((2, RUN), np.uint64)
     return Fragments(
         x=np.empty(RUN, np.int64), triangle=np.empty(RUN, np.int64), count=np.empty(RUN),
         material=np.empty(RUN, np.int64), mapped=np.empty(RUN, np.bool_),
@@ -411,7 +408,7 @@ def new_fragments():
         metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN),
-        power_base=np.empty(RUN), power_bits=bits, power_floats=bits.view(np.float64))
+        power_base=np.empty(RUN))
 
 
 @njit(cache=True, nogil=True)
@@ -812,7 +809,7 @@ def _light(attributes, lighting, options, fragments, count):
 def _finish(y, samples, lighting, options, image, accumulator, fragments, count):
     """Phong's pow, the specular term, ambient, emission and MaxToOne per fragment, then each
     pixel from the sum of its fragments' colours (in gather order) and its background samples.
-    pow is pow_run's, in passes of its own; the colour arithmetic after it is a loop without
+    pow is pow_run's, a loop of its own; the colour arithmetic after it is a loop without
     branches; the stores, which scatter, come last."""
     phong = fragments.phong
     cosine = fragments.cosine
@@ -821,7 +818,7 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
     for i in range(count):  # pow_run's domain; the rest is selected below
         c = cosine[i]
         base[i] = c if c > 0.0 else 1.0
-    pow_run(base, exponent, phong, count, fragments.power_bits, fragments.power_floats)
+    pow_run(base, exponent, phong, count)
     for i in range(count):
         # cosine^exponent for cosine >= 0: pow only where it matters, 0^e = 0 for e > 0,
         # 0^0 = 1, and 1^e = 1 for any e (as C's pow).
