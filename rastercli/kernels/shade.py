@@ -200,10 +200,12 @@ def _set_plane(plane, s, c, a0, a1, a2, q):
     plane[s, c, 3] = a0
 
 
-@helper(_nrt=False)
+@helper(_nrt=False, forceinline=True)
 def _set_planes(plane, values, i0, i1, i2, weights, row, s, q):
-    """The planes of every component of one attribute (not inlined: it runs per triangle, and
-    four attributes of different dtypes would each be inlined into the kernel)."""
+    """The planes of every component of one attribute. Inlined by LLVM (forceinline), not by
+    numba: numba's inliner would type and lower it again at each of its six calls, while a
+    call per attribute and triangle passed every array's shape and strides, and was most of
+    the stage's time."""
     for c in range(plane.shape[1]):
         _set_plane(plane, s, c, _corner(values, i0, i1, i2, weights, row, 0, c),
                    _corner(values, i0, i1, i2, weights, row, 1, c),
