@@ -2,7 +2,7 @@
 2^-51 · (4 + |t|) relative, t = e · ln c, and exact where the render spec needs it to be."""
 
 import math
-from decimal import Decimal, getcontext
+from decimal import Context, Decimal
 
 import numpy as np
 from numba import njit
@@ -22,8 +22,7 @@ def _pow_run(base, exponent):
 
 
 def _exact(c: float, e: float) -> Decimal:
-    getcontext().prec = 40
-    return Decimal(c) ** Decimal(e)
+    return Context(prec=40).power(Decimal(c), Decimal(e))
 
 
 def _bases_and_exponents() -> tuple[np.ndarray, np.ndarray]:
@@ -47,7 +46,7 @@ def test_pow_run_is_within_its_bound_of_the_exact_power():
         if t < -708.0:  # the result's own underflow, below
             continue
         exact = _exact(c, e)
-        error = float(abs(Decimal(o) - exact) / exact) / 2.0 ** -51
+        error = float(abs((Decimal(o) - exact) / exact)) / 2.0 ** -51
         worst = max(worst, error / (4.0 + abs(t)))
         checked += 1
     assert checked > 8000

@@ -19,7 +19,7 @@ colour lies that close to a rounding tie; pow(1, e) = pow(c, 0) = 1 exactly; a p
 """
 
 import math
-from decimal import Decimal, getcontext
+from decimal import Context, Decimal
 
 import numpy as np
 from llvmlite import ir
@@ -35,8 +35,8 @@ def _ln2_parts() -> tuple[float, float]:
     hi = np.array([math.log(2.0)]).view(np.int64)
     hi &= ~np.int64(0xFFFFFFFF)
     hi_value = float(hi.view(np.float64)[0])
-    getcontext().prec = 60
-    return hi_value, float(Decimal(2).ln() - Decimal(hi_value))
+    digits = Context(prec=60)  # a context of its own: the process's stays as it was
+    return hi_value, float(digits.subtract(digits.ln(Decimal(2)), Decimal(hi_value)))
 
 
 LN2_HI, LN2_LO = _ln2_parts()
