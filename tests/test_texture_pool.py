@@ -604,6 +604,31 @@ def sample_nearest_all(textures, reads, materials, u, v):
     return out
 
 
+@pytest.mark.parametrize("shape", [(8, 4), (1, 1), (2, 16), (3, 5)])
+@pytest.mark.parametrize("tail", ["nothing", "2^51 + 1 texels", "NaN", "-inf"])
+def test_nearest_of_a_run_is_the_shaders_formula_bit_for_bit(shape, tail):
+    # A run is addressed in one pass where every floored coordinate is below 2^51 texels and
+    # the map's sides are powers of two, else fragment by fragment: both must give the formula's
+    # texel, up to the largest coordinates that pass takes and with one fragment that it does
+    # not (then the whole run is addressed again).
+    image = random_image(*shape)
+    pool = build_texture_pool([Material(diffuse=random_image(*shape), specular=image)],
+                              MAP_KINDS, mipmaps=False)
+    height, width = shape
+    n = 400
+    u = RNG.uniform(-3.0, 3.0, n)
+    v = RNG.uniform(-3.0, 3.0, n)
+    largest = 2.0 ** 51 - 1.0  # in texels: the largest floored coordinate of the one pass
+    u[:6] = [largest / width, -largest / width, -0.0, 1.0 - 2.0 ** -53, -(2.0 ** -60), 0.5]
+    v[:6] = [-largest / height, 0.5, largest / height, -0.0, 1.0, -(2.0 ** 40) - 0.25]
+    u[200] = {"nothing": 0.25, "2^51 + 1 texels": (2.0 ** 51 + 1.0) / width,
+              "NaN": np.nan, "-inf": -np.inf}[tail]
+    reads = np.zeros(KIND_COUNT, np.bool_)
+    reads[KIND_SPECULAR] = True
+    got = sample_nearest_all(textures_of(pool), reads, np.zeros(n, np.int64), u, v)
+    assert_same_bits(got[KIND_SPECULAR].T, reference_texel(image, u, v, bilinear=False))
+
+
 @pytest.mark.parametrize("runs", ["first material", "second material", "stretches", "mixed"])
 def test_nearest_reads_a_run_of_one_material_as_each_fragment_alone(runs):
     # A run of one material is read a map at a time, a run of several a stretch of one material

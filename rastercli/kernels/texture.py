@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, helper
+from rastercli.kernels.powers import _bits
 
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
 Textures = namedtuple("Textures", [
@@ -53,6 +54,11 @@ MAP_COLUMNS = 5
 # Below this magnitude a floored texel coordinate converts to int64 exactly and wraps in
 # integers; beyond it (and for inf and NaN) the rare float path below takes over.
 _INT64_SAFE = 2.0 ** 62
+# Below this magnitude an integral float f plus _INTEGER_BIAS lies in [2^52, 2^53), where a
+# float is an integer in its low 52 bits: f + 2^51, which has f's remainder modulo any power of
+# two up to 2^51 (_texel_indices).
+_BIAS_SAFE = 2.0 ** 51
+_INTEGER_BIAS = 1.5 * 2.0 ** 52
 # k / 255.0 for every byte k, the very quotient a division gives, without the division.
 _UNIT_OF_BYTE = np.arange(256) / 255.0
 
@@ -339,8 +345,7 @@ def _read_stretch(textures, reads, material, u, v, out, start, end, rows):
                 out[kind, 2, i] = blue
             continue
         if width != width_found or height != height_found:
-            for i in range(start, end):
-                rows[i] = nearest_texel(width, height, u[i], v[i])
+            _texel_indices(width, height, u, v, rows, start, end)
             width_found, height_found = width, height
         base = maps[material, kind, MAP_BASE]
         stride = maps[material, kind, MAP_STRIDE]
@@ -349,6 +354,33 @@ def _read_stretch(textures, reads, material, u, v, out, start, end, rows):
             out[kind, 0, i] = _UNIT_OF_BYTE[texels[b]]
             out[kind, 1, i] = _UNIT_OF_BYTE[texels[b + 1]]
             out[kind, 2, i] = _UNIT_OF_BYTE[texels[b + 2]]
+
+
+@njit(inline="always")
+def _texel_indices(width, height, u, v, rows, start, end):
+    """rows[i] = nearest_texel(width, height, u[i], v[i]) for i in start…end - 1. For a map
+    whose sides are powers of two, first in a loop LLVM vectorizes: the floored coordinates
+    wrapped by a mask on the bits of f + _INTEGER_BIAS (the CPUs this targets have no packed
+    conversion from float64 to int64), which is nearest_texel's result wherever |f| < 2^51;
+    where some coordinate is not (huge, infinite or NaN), the run again through nearest_texel."""
+    if width & (width - 1) == 0 and height & (height - 1) == 0:
+        col_mask = np.uint64(width - 1)
+        row_mask = np.uint64(height - 1)
+        shift = np.uint64(0)  # log2 width
+        while (np.uint64(1) << shift) <= col_mask:
+            shift += np.uint64(1)
+        outside = False
+        for i in range(start, end):
+            x = np.floor(u[i] * width)
+            y = np.floor(v[i] * height)
+            outside |= not (abs(x) < _BIAS_SAFE and abs(y) < _BIAS_SAFE)
+            col = _bits(x + _INTEGER_BIAS) & col_mask
+            row = _bits(y + _INTEGER_BIAS) & row_mask
+            rows[i] = (row << shift) | col
+        if not outside:
+            return
+    for i in range(start, end):
+        rows[i] = nearest_texel(width, height, u[i], v[i])
 
 
 @helper
