@@ -15,7 +15,6 @@ import os
 import signal
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import TypeVar
 
 import numba
@@ -27,7 +26,8 @@ THREADING = "python threads over GIL-free serial kernels"
 
 _lock = threading.Lock()
 _count: int | None = None
-_pool: ThreadPoolExecutor | None = None
+_idle: list[_Worker] = []  # the workers not running a part now
+_started = 0  # workers made in this process: at most NUMBA_NUM_THREADS - 1
 
 
 def thread_count() -> int:
@@ -45,59 +45,108 @@ def set_thread_count(count: int) -> None:
     _count = count
 
 
-def _executor() -> ThreadPoolExecutor:
-    global _pool
+class _Worker:
+    """A thread that runs one part at a time, handed to it by releasing a lock it waits on and
+    handed back by releasing another: no queue and no future in between, each of which costs a
+    wake-up and Python of its own. A stage's parts are a few milliseconds, and at five stages a
+    frame the handoff is counted in every frame (ThreadPoolExecutor's took 31 µs for two empty
+    parts on a 2-core host, these 19)."""
+
+    def __init__(self, name: str):
+        self._go = threading.Lock()
+        self._go.acquire()
+        self._done = threading.Lock()
+        self._done.acquire()
+        self._job: tuple[Callable, object] | None = None
+        self._error: BaseException | None = None
+        # A daemon: it holds nothing between parts, and run_parts waits for every part it gave.
+        threading.Thread(target=self._serve, name=name, daemon=True).start()
+
+    def _serve(self) -> None:
+        while True:
+            self._go.acquire()
+            work, part = self._job
+            self._job = None
+            try:
+                work(part)
+            except BaseException as error:  # raised on the calling thread, as its own
+                self._error = error
+            del work, part  # an idle worker keeps no frame's arrays alive
+            self._done.release()
+
+    def start(self, work: Callable[[Part], object], part: Part) -> None:
+        self._error = None
+        self._job = (work, part)
+        self._go.release()
+
+    def wait(self) -> tuple[BaseException | None, bool]:
+        """The part's error (None for success) once it is done, and whether a Ctrl-C came while
+        waiting: it is held until then (the part's kernel writes into this frame's arrays, and
+        leaving before it ends would free the arrays under it: a crash, not an exit)."""
+        interrupted = False
+        while True:
+            try:
+                self._done.acquire()
+                error, self._error = self._error, None
+                return error, interrupted
+            except KeyboardInterrupt:
+                interrupted = True
+
+
+def _take_workers(count: int) -> list[_Worker]:
+    """Up to count idle workers, made when there are fewer than NUMBA_NUM_THREADS - 1."""
+    global _started
     with _lock:
-        if _pool is None:
-            _pool = ThreadPoolExecutor(max(1, int(numba.config.NUMBA_NUM_THREADS) - 1),
-                                       thread_name_prefix="rastercli")
-        return _pool
+        taken = [_idle.pop() for _ in range(min(count, len(_idle)))]
+        while len(taken) < count and _started < int(numba.config.NUMBA_NUM_THREADS) - 1:
+            _started += 1
+            taken.append(_Worker(f"rastercli-{_started}"))
+        return taken
 
 
-def _forget_pool() -> None:
-    """In a forked child the pool's threads are gone: make a new pool when one is needed."""
-    global _pool
-    _pool = None
+def _forget_workers() -> None:
+    """In a forked child the workers' threads are gone: make new ones when they are needed."""
+    global _lock, _started
+    _lock = threading.Lock()
+    _idle.clear()
+    _started = 0
 
 
-os.register_at_fork(after_in_child=_forget_pool)
+os.register_at_fork(after_in_child=_forget_workers)
 
 
 def run_parts(work: Callable[[Part], object], parts: Sequence[Part]) -> None:
-    """work(part) for every part at once, the first on this thread and the others on the
-    pool's; returns when all are done, raising the first part's error if any failed."""
+    """work(part) for every part at once, the first on this thread and the others on workers'
+    (those beyond the workers there are on this thread too, after the first); returns when all
+    are done, raising the error of the first part that failed, if any, and then a Ctrl-C that
+    came while waiting."""
     if len(parts) <= 1:
         for part in parts:
             work(part)
         return
-    futures = []
-    try:
-        for part in parts[1:]:
-            futures.append(_executor().submit(work, part))
-        work(parts[0])
-    finally:
-        errors = _outcomes(futures)
-    for error in errors:
-        if error is not None:
-            raise error
-
-
-def _outcomes(futures: list) -> list[BaseException | None]:
-    """Each future's exception (None for success), once every one is done. A Ctrl-C while
-    waiting is held until then: the other threads' kernels write into this frame's arrays, and
-    leaving before they end would free the arrays under them (a crash, not an exit)."""
+    workers = _take_workers(len(parts) - 1)
+    errors: dict[int, BaseException] = {}
     interrupted = False
-    outcomes = []
-    for future in futures:
-        while True:
+    try:
+        for index, worker in enumerate(workers, 1):
+            worker.start(work, parts[index])
+        for index in [0, *range(1 + len(workers), len(parts))]:
             try:
-                outcomes.append(future.exception())
-                break
-            except KeyboardInterrupt:
-                interrupted = True
+                work(parts[index])
+            except BaseException as error:
+                errors[index] = error
+    finally:
+        for index, worker in enumerate(workers, 1):
+            error, held = worker.wait()
+            if error is not None:
+                errors[index] = error
+            interrupted |= held
+        with _lock:
+            _idle.extend(workers)
+    if errors:
+        raise errors[min(errors)]
     if interrupted:
         raise KeyboardInterrupt
-    return outcomes
 
 
 @contextlib.contextmanager

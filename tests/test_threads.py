@@ -1,8 +1,11 @@
 """The render's threads (rastercli.threads): shares, and what a Ctrl-C waits for."""
 
+import gc
 import os
 import signal
+import threading
 import time
+import weakref
 
 import pytest
 
@@ -51,3 +54,37 @@ def test_a_ctrl_c_during_a_frame_is_raised_when_the_frame_is_done():
             reached.append(True)
     assert reached == [True]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_parts_from_several_threads_at_once_each_run_once():
+    """Callers share the workers: a caller that finds none idle runs its parts itself."""
+    done = []
+    lock = threading.Lock()
+
+    def work(part: tuple[int, int]) -> None:
+        time.sleep(0.002)
+        with lock:
+            done.append(part)
+
+    def caller(c: int) -> None:
+        for _ in range(20):
+            run_parts(work, [(c, p) for p in range(4)])
+
+    callers = [threading.Thread(target=caller, args=(c,)) for c in range(3)]
+    for thread in callers:
+        thread.start()
+    for thread in callers:
+        thread.join()
+    assert sorted(done) == sorted([(c, p) for c in range(3) for p in range(4)] * 20)
+
+
+def test_a_worker_keeps_nothing_of_a_part_once_it_is_done():
+    class Arrays:  # stands in for a frame's buffers, held by the part's closure
+        pass
+
+    arrays = Arrays()
+    gone = weakref.ref(arrays)
+    run_parts(lambda part: part, [arrays, arrays])
+    del arrays
+    gc.collect()
+    assert gone() is None
