@@ -26,8 +26,8 @@ from rastercli.kernels.blend import SampleColors, accumulate_colors, composite, 
 from rastercli.kernels.raster import AlphaTest, rasterize
 from rastercli.kernels.setup import bin_triangles, plan_setup, screen_triangles, setup_chunks
 from rastercli.kernels.shade import Attributes, Bands, Lighting, ShadeOptions, WorldMesh, \
-    accumulate_depth, last_passes, resolve, resolve_depth, setup_attributes, shade, \
-    shade_depth
+    accumulate_depth, depth_range, last_passes, resolve, resolve_depth, setup_attributes, \
+    shade, shade_depth
 from rastercli.kernels.texture import Textures
 from rastercli.kernels.vertex import transform_vertices
 from rastercli.materials import MAP_KINDS, Material
@@ -648,16 +648,20 @@ class Renderer:
                options: ShadeOptions) -> None:
         shares = self._claimed_bands(band_threads, self._band_spans)
         if self.mode == kernels.MODE_DEPTH:
-            covered = self._triangle_ids >= 0
-            if covered.any():
-                z_range[0] = min(z_range[0], float(self._depth[covered].min()))
-                z_range[1] = max(z_range[1], float(self._depth[covered].max()))
+            found = [np.array([np.inf, -np.inf]) for _ in shares]
+            run_parts(lambda job: depth_range(job[0], self._triangle_ids, self._depth, job[1]),
+                      list(zip(self._claimed_bands(band_threads, self._band_spans), found)))
+            low, high = min(f[0] for f in found), max(f[1] for f in found)
+            covered = low <= high  # some sample of this pass is covered
+            if covered:
+                z_range[0] = min(z_range[0], float(low))
+                z_range[1] = max(z_range[1], float(high))
             if options.accumulate:
                 run_parts(lambda bands: accumulate_depth(
                     bands, self._triangle_ids, self._depth, options.grid_shift,
                     accumulator), shares)
             else:
-                z_min, z_max = z_range if covered.any() else (0.0, 0.0)
+                z_min, z_max = z_range if covered else (0.0, 0.0)
                 run_parts(lambda bands: shade_depth(bands, self._triangle_ids, self._depth,
                                                     z_min, z_max, options, image), shares)
             return

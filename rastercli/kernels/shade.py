@@ -876,6 +876,33 @@ def _finish(y, samples, lighting, options, image, accumulator, fragments, count)
 
 
 @njit(cache=True, nogil=True)
+def depth_range(bands, triangle_ids, depth, found):
+    """The least and the greatest z/w of the covered samples (triangle_ids and depth (H, W, K))
+    in the bands this call claims, folded into found (2,) float64, which starts as (inf, -inf):
+    so it is still that where no sample is covered. Depth mode's range, before either pass
+    below; the columns outside a band's span have no covered sample (shade)."""
+    height, width, samples = triangle_ids.shape
+    z_min, z_max = found[0], found[1]
+    k = claim(bands.taken)
+    while k < bands.order.shape[0]:
+        band = bands.order[k]
+        row0 = band * bands.rows
+        row1 = min(height, row0 + bands.rows)
+        span0 = min(bands.spans[band, 0], width)
+        span1 = max(bands.spans[band, 1] + 1, span0)
+        for y in range(row0, row1):
+            for x in range(span0, span1):
+                for j in range(samples):
+                    if triangle_ids[y, x, j] >= 0:
+                        z = depth[y, x, j]
+                        z_min = min(z_min, z)
+                        z_max = max(z_max, z)
+        k = claim(bands.taken)
+    found[0] = z_min
+    found[1] = z_max
+
+
+@njit(cache=True, nogil=True)
 def shade_depth(bands, triangle_ids, depth, z_min, z_max, options, image):
     """Depth mode in one pass: covered samples gray by (z - z_min)/(z_max - z_min), near dark,
     each of the K samples (triangle_ids and depth (H, W, K)) counting once (options.accumulate
