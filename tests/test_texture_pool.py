@@ -558,8 +558,9 @@ def two_materials():
 def sample_filtered_all(textures, reads, materials, u, v, derivatives, filter_mode,
                         max_anisotropy, lod_bias):
     out = np.full((reads.shape[0], 3, u.shape[0]), -1.0)
+    n = u.shape[0]
     sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, max_anisotropy,
-                    lod_bias, out, u.shape[0])
+                    lod_bias, out, n, np.empty((4, n), np.int64), np.empty((4, n)))
     return out
 
 
@@ -597,19 +598,26 @@ def test_maps_of_one_size_read_together_are_each_read_alone_bit_for_bit(filter_m
 
 # Not cached, as sample_all.
 @njit
-def sample_nearest_all(textures, reads, materials, u, v):
+def sample_texels_all(textures, reads, materials, u, v, bilinear=False):
     out = np.full((reads.shape[0], 3, u.shape[0]), -1.0)
-    sample_nearest(textures, reads, materials, u, v, out, u.shape[0],
-                   np.empty(u.shape[0], np.int64))
+    n = u.shape[0]
+    taps, weights = np.empty((4, n), np.int64), np.empty((4, n))
+    if bilinear:
+        sample_filtered(textures, reads, materials, u, v, np.zeros((4, n)), FILTER_BILINEAR, 1,
+                        0.0, out, n, taps, weights)
+    else:
+        sample_nearest(textures, reads, materials, u, v, out, n, taps[0])
     return out
 
 
 @pytest.mark.parametrize("shape", [(8, 4), (1, 1), (2, 16), (3, 5)])
 @pytest.mark.parametrize("tail", ["nothing", "2^51 + 1 texels", "NaN", "-inf"])
-def test_nearest_of_a_run_is_the_shaders_formula_bit_for_bit(shape, tail):
+@pytest.mark.parametrize("bilinear", [False, True])
+def test_nearest_and_bilinear_of_a_run_are_the_shaders_formulas_bit_for_bit(shape, tail,
+                                                                           bilinear):
     # A run is addressed in one pass where every floored coordinate is below 2^51 texels and
     # the map's sides are powers of two, else fragment by fragment: both must give the formula's
-    # texel, up to the largest coordinates that pass takes and with one fragment that it does
+    # texels, up to the largest coordinates that pass takes and with one fragment that it does
     # not (then the whole run is addressed again).
     image = random_image(*shape)
     pool = build_texture_pool([Material(diffuse=random_image(*shape), specular=image)],
@@ -625,8 +633,11 @@ def test_nearest_of_a_run_is_the_shaders_formula_bit_for_bit(shape, tail):
               "NaN": np.nan, "-inf": -np.inf}[tail]
     reads = np.zeros(KIND_COUNT, np.bool_)
     reads[KIND_SPECULAR] = True
-    got = sample_nearest_all(textures_of(pool), reads, np.zeros(n, np.int64), u, v)
-    assert_same_bits(got[KIND_SPECULAR].T, reference_texel(image, u, v, bilinear=False))
+    if bilinear:  # the same floored coordinates, of u·W - ½
+        u[[0, 1, 200]] += 0.5 / width
+        v[[0, 2]] += 0.5 / height
+    got = sample_texels_all(textures_of(pool), reads, np.zeros(n, np.int64), u, v, bilinear)
+    assert_same_bits(got[KIND_SPECULAR].T, reference_texel(image, u, v, bilinear))
 
 
 @pytest.mark.parametrize("runs", ["first material", "second material", "stretches", "mixed"])
@@ -644,7 +655,7 @@ def test_nearest_reads_a_run_of_one_material_as_each_fragment_alone(runs):
                    "stretches": np.repeat(np.array([0, 1, 0], np.int64), n // 3),
                    "mixed": RNG.integers(0, 2, n).astype(np.int64)}[runs]
     for reads in [np.ones(KIND_COUNT, np.bool_), np.array([0, 1, 1, 0, 1], np.bool_)]:
-        got = sample_nearest_all(textures_of(pool), reads, material_of, u, v)
+        got = sample_texels_all(textures_of(pool), reads, material_of, u, v)
         for kind in range(KIND_COUNT):
             if not reads[kind]:
                 assert (got[kind] == -1.0).all()  # kinds not read are left alone

@@ -362,6 +362,8 @@ Fragments = namedtuple("Fragments", [
     "tint",  # (3, RUN) float64: the vertex colour (with options.vertex_colors)
     "texel",  # (K, 3, RUN) float64: each map kind's value (KIND_*; emissive times its scale)
     "texel_row",  # (RUN,) int64: scratch of nearest sampling, a texel's index in its map
+    "texel_taps",  # (4, RUN) int64: scratch of bilinear sampling, the four texels' indices
+    "tap_weights",  # (4, RUN) float64: scratch of bilinear sampling, their weights
     "metallic_roughness",  # (RUN,) bool: the gloss texel is glTF's metallic-roughness
     "color",  # (3, RUN) float64: the colour before the specular term
     "observed_area",  # (RUN,) float64
@@ -406,7 +408,8 @@ def new_fragments():
         unit=np.empty(RUN, np.bool_), handedness=np.empty(RUN), normal_length=np.ones(RUN),
         world=np.empty((3, RUN)),
         tint=np.empty((3, RUN)), texel=np.zeros((KIND_COUNT, 3, RUN)),
-        texel_row=np.empty(RUN, np.int64),
+        texel_row=np.empty(RUN, np.int64), texel_taps=np.empty((4, RUN), np.int64),
+        tap_weights=np.empty((4, RUN)),
         metallic_roughness=np.zeros(RUN, np.bool_), color=np.empty((3, RUN)),
         observed_area=np.empty(RUN), cosine=np.empty(RUN), exponent=np.empty(RUN),
         specular_scale=np.ones(RUN), specular=np.empty(RUN, np.bool_), phong=np.empty(RUN),
@@ -657,7 +660,8 @@ def _sample_maps(attributes, textures, options, fragments, count):
     else:
         sample_filtered(textures, options.reads, fragments.material, fragments.uv[0],
                         fragments.uv[1], fragments.uv_derivatives, options.filter_mode,
-                        options.max_anisotropy, options.lod_bias, fragments.texel, count)
+                        options.max_anisotropy, options.lod_bias, fragments.texel, count,
+                        fragments.texel_taps, fragments.tap_weights)
     if options.reads[KIND_EMISSIVE]:
         texel = fragments.texel
         for i in range(count):

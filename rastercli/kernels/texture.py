@@ -11,9 +11,9 @@ a cache line; a map another material pairs differently is apart (stride 3), so t
 stored twice. A map of width 0 is the constant of the same material and kind.
 
 The shader reads texels in two passes over a run of fragments, sample_nearest and
-sample_filtered, with the address, weight and gather helpers inlined, so that a fragment's
-texel costs no call (LLVM does not inline them across numba's compile units); sample_map reads
-one texel through them.
+sample_filtered, with the address, weight and gather
+helpers inlined, so that a fragment's texel costs no call (LLVM does not inline them across
+numba's compile units); sample_map reads one texel through them.
 """
 
 import math
@@ -23,7 +23,8 @@ import numpy as np
 
 from numba import njit
 
-from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_NEAREST, FILTER_TRILINEAR, helper
+from rastercli.kernels import FILTER_ANISOTROPIC, FILTER_BILINEAR, FILTER_NEAREST, FILTER_TRILINEAR, \
+    helper
 from rastercli.kernels.powers import _bits
 
 # The texture pool as the shader reads it (rastercli.texture_pool.TexturePool's arrays).
@@ -203,17 +204,23 @@ def _gather(texels, base, stride, t00, t01, t10, t11, w00, w01, w10, w11):
 
 @helper(nogil=True, _nrt=False)
 def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, max_anisotropy,
-                    lod_bias, out, count):
+                    lod_bias, out, count, taps, weights):
     """Each map kind in reads (K,) bool at (u[i], v[i]), i < count, of material materials[i],
     with a bilinear, trilinear or anisotropic filter_mode, into out (K, 3, n) float64: texel/255
     for images, else the constant. derivatives (4, n) are the uv derivatives (du/dx, dv/dx,
     du/dy, dv/dy, uv units per pixel), read with lod_bias (added to the level of detail) by
     trilinear and anisotropic only, max_anisotropy (1…16) by anisotropic only; trilinear on a map
-    without mipmaps is bilinear.
+    without mipmaps is bilinear. taps (4, n) int64 and weights (4, n) float64 are scratch.
 
-    The maps of a material with one size and level count share their footprint, level and
-    bilinear taps: found once per probe, then read in each map, each map's value the same sum in
-    the same order as when it is read alone: the same bits."""
+    Bilinear reads a map at a time, as sample_nearest does: the taps and weights of every
+    fragment first (_bilinear_run, shared by the material's maps of one size), then each map's
+    texels. Trilinear and anisotropic go fragment by fragment: the maps of a material with one
+    size and level count share their footprint, level and bilinear taps, found once per probe,
+    then read in each map. Either way each map's value is the same sum in the same order as when
+    it is read alone: the same bits."""
+    if filter_mode == FILTER_BILINEAR:  # no level to choose: read as sample_nearest reads
+        _read_stretches(textures, reads, materials, u, v, out, count, taps, weights, True)
+        return
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     kinds = reads.shape[0]
     for i in range(count):
@@ -305,6 +312,13 @@ def sample_nearest(textures, reads, materials, u, v, out, count, rows):
     nothing else, so that the loads that miss the cache wait side by side instead of one after
     another. A run of one material (every run of the benchmark scenes) is one stretch; a run of
     several is read a stretch of one material at a time."""
+    _read_stretches(textures, reads, materials, u, v, out, count, rows, rows, False)
+
+
+@njit(inline="always")
+def _read_stretches(textures, reads, materials, u, v, out, count, taps, weights, bilinear):
+    """sample_nearest (bilinear False) or sample_filtered's bilinear filter, a stretch of one
+    material at a time; bilinear is a constant in each, so each compiles its own reads only."""
     if count == 0:
         return
     material = materials[0]
@@ -314,20 +328,21 @@ def sample_nearest(textures, reads, materials, u, v, out, count, rows):
             one_material = False
             break
     if one_material:
-        _read_stretch(textures, reads, material, u, v, out, 0, count, rows)
+        _read_stretch(textures, reads, material, u, v, out, 0, count, taps, weights, bilinear)
         return
     start = 0
     while start < count:
         end = start + 1
         while end < count and materials[end] == materials[start]:
             end += 1
-        _read_stretch(textures, reads, materials[start], u, v, out, start, end, rows)
+        _read_stretch(textures, reads, materials[start], u, v, out, start, end, taps, weights,
+                      bilinear)
         start = end
 
 
 @njit(inline="always")
-def _read_stretch(textures, reads, material, u, v, out, start, end, rows):
-    """sample_nearest of fragments start…end - 1, all of one material."""
+def _read_stretch(textures, reads, material, u, v, out, start, end, taps, weights, bilinear):
+    """_read_stretches of fragments start…end - 1, all of one material."""
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     width_found = height_found = -1
     for kind in range(reads.shape[0]):
@@ -345,15 +360,28 @@ def _read_stretch(textures, reads, material, u, v, out, start, end, rows):
                 out[kind, 2, i] = blue
             continue
         if width != width_found or height != height_found:
-            _texel_indices(width, height, u, v, rows, start, end)
+            if bilinear:
+                _bilinear_run(width, height, u, v, taps, weights, start, end)
+            else:
+                _texel_indices(width, height, u, v, taps, start, end)
             width_found, height_found = width, height
         base = maps[material, kind, MAP_BASE]
         stride = maps[material, kind, MAP_STRIDE]
-        for i in range(start, end):
-            b = base + rows[i] * stride
-            out[kind, 0, i] = _UNIT_OF_BYTE[texels[b]]
-            out[kind, 1, i] = _UNIT_OF_BYTE[texels[b + 1]]
-            out[kind, 2, i] = _UNIT_OF_BYTE[texels[b + 2]]
+        if bilinear:
+            for i in range(start, end):
+                red, green, blue = _gather(texels, base, stride, taps[0, i], taps[1, i],
+                                           taps[2, i], taps[3, i], weights[0, i], weights[1, i],
+                                           weights[2, i], weights[3, i])
+                out[kind, 0, i] = red
+                out[kind, 1, i] = green
+                out[kind, 2, i] = blue
+        else:
+            rows = taps
+            for i in range(start, end):
+                b = base + rows[i] * stride
+                out[kind, 0, i] = _UNIT_OF_BYTE[texels[b]]
+                out[kind, 1, i] = _UNIT_OF_BYTE[texels[b + 1]]
+                out[kind, 2, i] = _UNIT_OF_BYTE[texels[b + 2]]
 
 
 @njit(inline="always")
@@ -366,9 +394,7 @@ def _texel_indices(width, height, u, v, rows, start, end):
     if width & (width - 1) == 0 and height & (height - 1) == 0:
         col_mask = np.uint64(width - 1)
         row_mask = np.uint64(height - 1)
-        shift = np.uint64(0)  # log2 width
-        while (np.uint64(1) << shift) <= col_mask:
-            shift += np.uint64(1)
+        shift = _log2_of_power(col_mask)
         outside = False
         for i in range(start, end):
             x = np.floor(u[i] * width)
@@ -381,6 +407,56 @@ def _texel_indices(width, height, u, v, rows, start, end):
             return
     for i in range(start, end):
         rows[i] = nearest_texel(width, height, u[i], v[i])
+
+
+@njit(inline="always")
+def _bilinear_run(width, height, u, v, taps, weights, start, end):
+    """_bilinear_taps of level 0 for i in start…end - 1: the four texels' indices into
+    taps[:, i] and their weights into weights[:, i]. For a map whose sides are powers of two,
+    first in a loop LLVM vectorizes (as _texel_indices: a neighbour's column or row is the next
+    one masked); where some floored coordinate is 2^51 or more, infinite or NaN, the run again
+    through _bilinear_taps."""
+    if width & (width - 1) == 0 and height & (height - 1) == 0:
+        col_mask = np.uint64(width - 1)
+        row_mask = np.uint64(height - 1)
+        shift = _log2_of_power(col_mask)
+        one = np.uint64(1)
+        outside = False
+        for i in range(start, end):
+            x = u[i] * width - 0.5
+            y = v[i] * height - 0.5
+            x_floor = np.floor(x)
+            y_floor = np.floor(y)
+            outside |= not (abs(x_floor) < _BIAS_SAFE and abs(y_floor) < _BIAS_SAFE)
+            fx = x - x_floor
+            fy = y - y_floor
+            c0 = _bits(x_floor + _INTEGER_BIAS) & col_mask
+            c1 = (c0 + one) & col_mask
+            r0 = _bits(y_floor + _INTEGER_BIAS) & row_mask
+            r1 = (r0 + one) & row_mask
+            taps[0, i] = (r0 << shift) | c0
+            taps[1, i] = (r0 << shift) | c1
+            taps[2, i] = (r1 << shift) | c0
+            taps[3, i] = (r1 << shift) | c1
+            weights[0, i] = (1.0 - fx) * (1.0 - fy)
+            weights[1, i] = fx * (1.0 - fy)
+            weights[2, i] = (1.0 - fx) * fy
+            weights[3, i] = fx * fy
+        if not outside:
+            return
+    for i in range(start, end):
+        (taps[0, i], taps[1, i], taps[2, i], taps[3, i],
+         weights[0, i], weights[1, i], weights[2, i], weights[3, i]) = _bilinear_taps(
+            0, width, height, u[i], v[i])
+
+
+@njit(inline="always")
+def _log2_of_power(mask):
+    """log2 of a power of two, as a uint64, from that power minus 1 (a uint64 mask)."""
+    shift = np.uint64(0)
+    while (np.uint64(1) << shift) <= mask:
+        shift += np.uint64(1)
+    return shift
 
 
 @helper
@@ -405,5 +481,6 @@ def sample_map(textures, material, kind, u, v, filter_mode, du_dx, dv_dx, du_dy,
         derivatives[2, 0] = du_dy
         derivatives[3, 0] = dv_dy
         sample_filtered(textures, reads, materials, us, vs, derivatives, filter_mode,
-                        max_anisotropy, lod_bias, out, 1)
+                        max_anisotropy, lod_bias, out, 1, np.empty((4, 1), np.int64),
+                        np.empty((4, 1)))
     return out[kind, 0, 0], out[kind, 1, 0], out[kind, 2, 0]
