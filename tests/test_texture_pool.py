@@ -626,7 +626,9 @@ def test_nearest_and_bilinear_of_a_run_are_the_shaders_formulas_bit_for_bit(shap
     n = 400
     u = RNG.uniform(-3.0, 3.0, n)
     v = RNG.uniform(-3.0, 3.0, n)
-    largest = 2.0 ** 51 - 1.0  # in texels: the largest floored coordinate of the one pass
+    # In texels, the largest floored coordinate of the one pass (exact in uv for the sides that
+    # are powers of two; for the others, coordinates that pass takes).
+    largest = 2.0 ** 51 - 1.0 if width & (width - 1) == height & (height - 1) == 0 else 1e6
     u[:6] = [largest / width, -largest / width, -0.0, 1.0 - 2.0 ** -53, -(2.0 ** -60), 0.5]
     v[:6] = [-largest / height, 0.5, largest / height, -0.0, 1.0, -(2.0 ** 40) - 0.25]
     u[200] = {"nothing": 0.25, "2^51 + 1 texels": (2.0 ** 51 + 1.0) / width,

@@ -212,14 +212,14 @@ def sample_filtered(textures, reads, materials, u, v, derivatives, filter_mode, 
     trilinear and anisotropic only, max_anisotropy (1…16) by anisotropic only; trilinear on a map
     without mipmaps is bilinear. taps (4, n) int64 and weights (4, n) float64 are scratch.
 
-    Bilinear reads a map at a time, as sample_nearest does: the taps and weights of every
-    fragment first (_bilinear_run, shared by the material's maps of one size), then each map's
-    texels. Trilinear and anisotropic go fragment by fragment: the maps of a material with one
+    Bilinear reads a stretch of one material and a map at a time, as sample_nearest does
+    (_bilinear_stretches), where every map it reads has sides that are powers of two and every
+    floored coordinate is below 2^51 texels; else the run goes as trilinear's does. Trilinear and anisotropic go fragment by fragment: the maps of a material with one
     size and level count share their footprint, level and bilinear taps, found once per probe,
     then read in each map. Either way each map's value is the same sum in the same order as when
     it is read alone: the same bits."""
-    if filter_mode == FILTER_BILINEAR:  # no level to choose: read as sample_nearest reads
-        _read_stretches(textures, reads, materials, u, v, out, count, taps, weights, True)
+    if filter_mode == FILTER_BILINEAR and _bilinear_stretches(textures, reads, materials, u, v,
+                                                              out, count, taps, weights):
         return
     texels, maps, constants = textures.texels, textures.maps, textures.constants
     kinds = reads.shape[0]
@@ -307,43 +307,37 @@ def sample_nearest(textures, reads, materials, u, v, out, count, rows):
     with the nearest filter, into out (K, 3, n) float64: texel/255 for images, else the
     constant. rows (n,) int64 is scratch.
 
-    The run is read a map at a time (_read_stretch): first every fragment's texel address,
-    shared by the material's maps of one size, then each map's texels in a loop that does
-    nothing else, so that the loads that miss the cache wait side by side instead of one after
-    another. A run of one material (every run of the benchmark scenes) is one stretch; a run of
-    several is read a stretch of one material at a time."""
-    _read_stretches(textures, reads, materials, u, v, out, count, rows, rows, False)
-
-
-@njit(inline="always")
-def _read_stretches(textures, reads, materials, u, v, out, count, taps, weights, bilinear):
-    """sample_nearest (bilinear False) or sample_filtered's bilinear filter, a stretch of one
-    material at a time; bilinear is a constant in each, so each compiles its own reads only."""
+    A stretch of fragments of one material at a time (a run of the benchmark scenes is one), a
+    map at a time (_read_nearest): first every fragment's texel address, shared by the
+    material's maps of one size, then each map's texels in a loop that does nothing else, so
+    that the loads that miss the cache wait side by side instead of one after another."""
     if count == 0:
         return
-    material = materials[0]
-    one_material = True
-    for i in range(1, count):
-        if materials[i] != material:
-            one_material = False
-            break
-    if one_material:
-        _read_stretch(textures, reads, material, u, v, out, 0, count, taps, weights, bilinear)
+    end = _stretch_end(materials, 0, count)
+    if end == count:  # one material
+        _read_nearest(textures, reads, materials[0], u, v, out, 0, count, rows)
         return
     start = 0
     while start < count:
-        end = start + 1
-        while end < count and materials[end] == materials[start]:
-            end += 1
-        _read_stretch(textures, reads, materials[start], u, v, out, start, end, taps, weights,
-                      bilinear)
+        end = _stretch_end(materials, start, count)
+        _read_nearest(textures, reads, materials[start], u, v, out, start, end, rows)
         start = end
 
 
 @njit(inline="always")
-def _read_stretch(textures, reads, material, u, v, out, start, end, taps, weights, bilinear):
-    """_read_stretches of fragments start…end - 1, all of one material."""
-    texels, maps, constants = textures.texels, textures.maps, textures.constants
+def _stretch_end(materials, start, count):
+    """The end of the stretch of fragments from start on that are of materials[start]."""
+    end = start + 1
+    while end < count and materials[end] == materials[start]:
+        end += 1
+    return end
+
+
+@helper(nogil=True, _nrt=False)
+def _read_nearest(textures, reads, material, u, v, out, start, end, rows):
+    """sample_nearest of fragments start…end - 1, all of one material (a function of its own:
+    numba's inliner would type it again at each of sample_nearest's two calls)."""
+    texels, maps = textures.texels, textures.maps
     width_found = height_found = -1
     for kind in range(reads.shape[0]):
         if not reads[kind]:
@@ -351,23 +345,47 @@ def _read_stretch(textures, reads, material, u, v, out, start, end, taps, weight
         width = maps[material, kind, MAP_WIDTH]
         height = maps[material, kind, MAP_HEIGHT]
         if width == 0:
-            red = constants[material, kind, 0]
-            green = constants[material, kind, 1]
-            blue = constants[material, kind, 2]
-            for i in range(start, end):
-                out[kind, 0, i] = red
-                out[kind, 1, i] = green
-                out[kind, 2, i] = blue
+            _read_constant(textures, material, kind, out, start, end)
             continue
         if width != width_found or height != height_found:
-            if bilinear:
-                _bilinear_run(width, height, u, v, taps, weights, start, end)
-            else:
-                _texel_indices(width, height, u, v, taps, start, end)
+            _texel_indices(width, height, u, v, rows, start, end)
             width_found, height_found = width, height
         base = maps[material, kind, MAP_BASE]
         stride = maps[material, kind, MAP_STRIDE]
-        if bilinear:
+        for i in range(start, end):
+            b = base + rows[i] * stride
+            out[kind, 0, i] = _UNIT_OF_BYTE[texels[b]]
+            out[kind, 1, i] = _UNIT_OF_BYTE[texels[b + 1]]
+            out[kind, 2, i] = _UNIT_OF_BYTE[texels[b + 2]]
+
+
+@njit(inline="always")
+def _bilinear_stretches(textures, reads, materials, u, v, out, count, taps, weights):
+    """sample_filtered's bilinear filter a stretch of one material and a map at a time, as
+    _read_nearest reads: the taps and weights of every fragment first, shared by the material's
+    maps of one size (_bilinear_run), then each map's texels. False as soon as a map read has a
+    side that is not a power of two, or a floored coordinate is 2^51 texels or more, infinite
+    or NaN: then sample_filtered reads the run as trilinear's, which overwrites all of out."""
+    texels, maps = textures.texels, textures.maps
+    start = 0
+    while start < count:
+        end = _stretch_end(materials, start, count)
+        material = materials[start]
+        width_found = height_found = -1
+        for kind in range(reads.shape[0]):
+            if not reads[kind]:
+                continue
+            width = maps[material, kind, MAP_WIDTH]
+            height = maps[material, kind, MAP_HEIGHT]
+            if width == 0:
+                _read_constant(textures, material, kind, out, start, end)
+                continue
+            if width != width_found or height != height_found:
+                if not _bilinear_run(width, height, u, v, taps, weights, start, end):
+                    return False
+                width_found, height_found = width, height
+            base = maps[material, kind, MAP_BASE]
+            stride = maps[material, kind, MAP_STRIDE]
             for i in range(start, end):
                 red, green, blue = _gather(texels, base, stride, taps[0, i], taps[1, i],
                                            taps[2, i], taps[3, i], weights[0, i], weights[1, i],
@@ -375,13 +393,20 @@ def _read_stretch(textures, reads, material, u, v, out, start, end, taps, weight
                 out[kind, 0, i] = red
                 out[kind, 1, i] = green
                 out[kind, 2, i] = blue
-        else:
-            rows = taps
-            for i in range(start, end):
-                b = base + rows[i] * stride
-                out[kind, 0, i] = _UNIT_OF_BYTE[texels[b]]
-                out[kind, 1, i] = _UNIT_OF_BYTE[texels[b + 1]]
-                out[kind, 2, i] = _UNIT_OF_BYTE[texels[b + 2]]
+        start = end
+    return True
+
+
+@njit(inline="always")
+def _read_constant(textures, material, kind, out, start, end):
+    """The constant of a map of width 0 into out[kind] for fragments start…end - 1."""
+    red = textures.constants[material, kind, 0]
+    green = textures.constants[material, kind, 1]
+    blue = textures.constants[material, kind, 2]
+    for i in range(start, end):
+        out[kind, 0, i] = red
+        out[kind, 1, i] = green
+        out[kind, 2, i] = blue
 
 
 @njit(inline="always")
@@ -411,43 +436,39 @@ def _texel_indices(width, height, u, v, rows, start, end):
 
 @njit(inline="always")
 def _bilinear_run(width, height, u, v, taps, weights, start, end):
-    """_bilinear_taps of level 0 for i in start…end - 1: the four texels' indices into
-    taps[:, i] and their weights into weights[:, i]. For a map whose sides are powers of two,
-    first in a loop LLVM vectorizes (as _texel_indices: a neighbour's column or row is the next
-    one masked); where some floored coordinate is 2^51 or more, infinite or NaN, the run again
-    through _bilinear_taps."""
-    if width & (width - 1) == 0 and height & (height - 1) == 0:
-        col_mask = np.uint64(width - 1)
-        row_mask = np.uint64(height - 1)
-        shift = _log2_of_power(col_mask)
-        one = np.uint64(1)
-        outside = False
-        for i in range(start, end):
-            x = u[i] * width - 0.5
-            y = v[i] * height - 0.5
-            x_floor = np.floor(x)
-            y_floor = np.floor(y)
-            outside |= not (abs(x_floor) < _BIAS_SAFE and abs(y_floor) < _BIAS_SAFE)
-            fx = x - x_floor
-            fy = y - y_floor
-            c0 = _bits(x_floor + _INTEGER_BIAS) & col_mask
-            c1 = (c0 + one) & col_mask
-            r0 = _bits(y_floor + _INTEGER_BIAS) & row_mask
-            r1 = (r0 + one) & row_mask
-            taps[0, i] = (r0 << shift) | c0
-            taps[1, i] = (r0 << shift) | c1
-            taps[2, i] = (r1 << shift) | c0
-            taps[3, i] = (r1 << shift) | c1
-            weights[0, i] = (1.0 - fx) * (1.0 - fy)
-            weights[1, i] = fx * (1.0 - fy)
-            weights[2, i] = (1.0 - fx) * fy
-            weights[3, i] = fx * fy
-        if not outside:
-            return
+    """_bilinear_taps of level 0 for i in start…end - 1, the four texels' indices into taps[:, i]
+    and their weights into weights[:, i], in a loop LLVM vectorizes (as _texel_indices: a
+    neighbour's column or row is the next one masked), and True; False, with nothing of use
+    written, for a map whose sides are not both powers of two or where some floored coordinate
+    is 2^51 or more, infinite or NaN."""
+    if width & (width - 1) != 0 or height & (height - 1) != 0:
+        return False
+    col_mask = np.uint64(width - 1)
+    row_mask = np.uint64(height - 1)
+    shift = _log2_of_power(col_mask)
+    one = np.uint64(1)
+    outside = False
     for i in range(start, end):
-        (taps[0, i], taps[1, i], taps[2, i], taps[3, i],
-         weights[0, i], weights[1, i], weights[2, i], weights[3, i]) = _bilinear_taps(
-            0, width, height, u[i], v[i])
+        x = u[i] * width - 0.5
+        y = v[i] * height - 0.5
+        x_floor = np.floor(x)
+        y_floor = np.floor(y)
+        outside |= not (abs(x_floor) < _BIAS_SAFE and abs(y_floor) < _BIAS_SAFE)
+        fx = x - x_floor
+        fy = y - y_floor
+        c0 = _bits(x_floor + _INTEGER_BIAS) & col_mask
+        c1 = (c0 + one) & col_mask
+        r0 = _bits(y_floor + _INTEGER_BIAS) & row_mask
+        r1 = (r0 + one) & row_mask
+        taps[0, i] = (r0 << shift) | c0
+        taps[1, i] = (r0 << shift) | c1
+        taps[2, i] = (r1 << shift) | c0
+        taps[3, i] = (r1 << shift) | c1
+        weights[0, i] = (1.0 - fx) * (1.0 - fy)
+        weights[1, i] = fx * (1.0 - fy)
+        weights[2, i] = (1.0 - fx) * fy
+        weights[3, i] = fx * fy
+    return not outside
 
 
 @njit(inline="always")
