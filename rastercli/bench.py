@@ -44,6 +44,10 @@ from rastercli.threads import THREADING, thread_count
 TRUTH_SAMPLES = 64
 TRUTH_FILTER = "bilinear"
 FRAME_STEP_S = 1.0 / 30.0  # timed frames are 1/30 s apart: a turntable at 30 fps
+# The configurations' timed frames are taken in this many rounds, each configuration in turn
+# in every round: on a shared machine, a slow minute then slows every configuration alike
+# instead of the one that happened to run in it.
+TIMING_ROUNDS = 6
 
 
 MSAA_COUNTS = (2, 4, 8)
@@ -193,9 +197,11 @@ def error_times(frames: int, error_frames: int) -> list[float]:
 
 def measure_configurations(scene: Scene, frames: int, error_frames: int,
                            progress: Callable[[str], None]) -> tuple[list[dict], dict]:
-    """Time every configuration over `frames` frames and measure its error on `error_frames`
-    pairs of consecutive frames against the ground truth, per frame and from frame to frame.
-    Returns the rows and the ground truth's own cost."""
+    """Time every configuration over `frames` frames, in TIMING_ROUNDS rounds that take every
+    configuration in turn (each round's first frame untimed: the caches of the configuration
+    before it), and measure its error on `error_frames` pairs of consecutive frames against the
+    ground truth, per frame and from frame to frame. Returns the rows and the ground truth's
+    own cost."""
     times = _times(frames)
     pair_times = error_times(frames, error_frames)
     progress(f"ground truth: {TRUTH_SAMPLES} samples, {TRUTH_FILTER}, {len(pair_times)} frames")
@@ -203,10 +209,20 @@ def measure_configurations(scene: Scene, frames: int, error_frames: int,
     start = time.perf_counter()
     truths = [truth_renderer.render(t) for t in pair_times]
     truth_ms = (time.perf_counter() - start) * 1e3 / len(pair_times)
-    rows = []
+    renderers = []
     for configuration in configurations_for(scene):
         progress(f"configuration {configuration.name}")
         renderer = Renderer(configured(scene, configuration))
+        renderer.render(times[0])  # compiled and warm before any round
+        renderers.append((configuration, renderer))
+    spent = [[] for _ in renderers]
+    rounds = min(TIMING_ROUNDS, len(times))
+    for k in range(rounds):
+        progress(f"timing round {k + 1} of {rounds}")
+        for (_, renderer), ms in zip(renderers, spent):
+            ms += time_frames(renderer.render, times[k::rounds])
+    rows = []
+    for (configuration, renderer), ms in zip(renderers, spent):
         row = {"name": configuration.name, "samples": configuration.samples,
                "filter": configuration.filter, "msaa": configuration.msaa,
                "precision": configuration.precision or "float64",
@@ -214,7 +230,7 @@ def measure_configurations(scene: Scene, frames: int, error_frames: int,
                "specular_aa": configuration.specular_aa or "none",
                "lod_bias": configuration.lod_bias or 0.0,
                "centroid": configuration.centroid,
-               **_summary(time_frames(renderer.render, times))}
+               **_summary(ms)}
         images = [renderer.render(t) for t in pair_times]
         errors = [(difference(truth, image), _mean_flip(truth, image))
                   for truth, image in zip(truths, images)]

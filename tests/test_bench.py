@@ -75,6 +75,33 @@ def test_error_frames_come_in_pairs_one_frame_apart():
     assert error_times(60, 2) == pytest.approx([0.0, 1 / 30, 1.0, 1.0 + 1 / 30])
 
 
+def test_configurations_are_timed_in_rounds_each_in_turn(monkeypatch):
+    """A slow stretch of a shared machine must slow every configuration alike: each round
+    times every configuration, and over the rounds each renders every timed frame once."""
+    calls = []
+
+    class Recording:
+        def __init__(self, scene):
+            self.name = scene.render.msaa
+
+        def render(self, t):
+            calls.append((self.name, round(t * 30)))
+            return np.zeros((2, 2, 3), np.uint8)
+
+    configurations = [c for c in configurations_for(load_scene()) if c.name in
+                      ("msaa2-nearest", "msaa4-nearest")]
+    monkeypatch.setattr(rastercli.bench, "configurations_for", lambda scene: configurations)
+    monkeypatch.setattr(rastercli.bench, "Renderer", Recording)
+    monkeypatch.setattr(rastercli.bench, "TIMING_ROUNDS", 3)
+    rows, _ = rastercli.bench.measure_configurations(load_scene(), 6, 1, lambda _: None)
+    assert [row["frames"] for row in rows] == [6, 6]
+    truth_and_warm_up = 2 + 2  # the truth's pair (its msaa is the scene's), one each to warm up
+    timed = calls[truth_and_warm_up:truth_and_warm_up + 3 * 2 * 3]
+    # Round k: an untimed first frame, then frames k and k + 3, for msaa 2 and then msaa 4.
+    assert timed == [(msaa, frame) for k in range(3) for msaa in (2, 4)
+                     for frame in (k, k, k + 3)]
+
+
 def test_temporal_error_is_the_change_against_the_truths_change():
     truth = [np.full((2, 4, 3), 100, np.uint8), np.full((2, 4, 3), 110, np.uint8)]
     assert temporal_rmse([t.copy() for t in truth], truth) == 0.0
