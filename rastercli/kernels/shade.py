@@ -416,6 +416,16 @@ def new_fragments():
         power_base=np.empty(RUN))
 
 
+@njit(inline="always")
+def _band_extent(bands, band, height, width):
+    """Rows row0…row1 - 1 and the pixels span0…span1 - 1 of a band in which it has covered
+    samples: (row0, row1, span0, span1)."""
+    row0 = band * bands.rows
+    span0 = min(bands.spans[band, 0], width)
+    return (row0, min(height, row0 + bands.rows), span0,
+            max(bands.spans[band, 1] + 1, span0))
+
+
 @njit(cache=True, nogil=True)
 def shade(bands, triangle_ids, attributes, textures, lighting, options, image, accumulator):
     """Write image (H, W, 3 or 4) uint8, or add to accumulator (H, W, 3 or 4) float64 when
@@ -430,11 +440,7 @@ def shade(bands, triangle_ids, attributes, textures, lighting, options, image, a
     column0 = np.int64(0)  # a variable: a literal 0 would compile the callee again
     k = claim(bands.taken)
     while k < bands.order.shape[0]:
-        band = bands.order[k]
-        row0 = band * bands.rows
-        row1 = min(height, row0 + bands.rows)
-        span0 = min(bands.spans[band, 0], width)
-        span1 = max(bands.spans[band, 1] + 1, span0)  # pixels span0…span1 - 1
+        row0, row1, span0, span1 = _band_extent(bands, bands.order[k], height, width)
         for y in range(row0, row1):
             _store_background(image, accumulator, y, column0, span0, options)
             _store_background(image, accumulator, y, span1, width, options)
@@ -889,11 +895,7 @@ def depth_range(bands, triangle_ids, depth, found):
     z_min, z_max = found[0], found[1]
     k = claim(bands.taken)
     while k < bands.order.shape[0]:
-        band = bands.order[k]
-        row0 = band * bands.rows
-        row1 = min(height, row0 + bands.rows)
-        span0 = min(bands.spans[band, 0], width)
-        span1 = max(bands.spans[band, 1] + 1, span0)
+        row0, row1, span0, span1 = _band_extent(bands, bands.order[k], height, width)
         for y in range(row0, row1):
             for x in range(span0, span1):
                 for j in range(samples):

@@ -340,12 +340,8 @@ def _read_nearest(textures, reads, material, u, v, out, start, end, rows):
     texels, maps = textures.texels, textures.maps
     width_found = height_found = -1
     for kind in range(reads.shape[0]):
-        if not reads[kind]:
-            continue
-        width = maps[material, kind, MAP_WIDTH]
-        height = maps[material, kind, MAP_HEIGHT]
+        width, height = _image_size(textures, reads, material, kind, out, start, end)
         if width == 0:
-            _read_constant(textures, material, kind, out, start, end)
             continue
         if width != width_found or height != height_found:
             _texel_indices(width, height, u, v, rows, start, end)
@@ -373,12 +369,8 @@ def _bilinear_stretches(textures, reads, materials, u, v, out, count, taps, weig
         material = materials[start]
         width_found = height_found = -1
         for kind in range(reads.shape[0]):
-            if not reads[kind]:
-                continue
-            width = maps[material, kind, MAP_WIDTH]
-            height = maps[material, kind, MAP_HEIGHT]
+            width, height = _image_size(textures, reads, material, kind, out, start, end)
             if width == 0:
-                _read_constant(textures, material, kind, out, start, end)
                 continue
             if width != width_found or height != height_found:
                 if not _bilinear_run(width, height, u, v, taps, weights, start, end):
@@ -395,6 +387,20 @@ def _bilinear_stretches(textures, reads, materials, u, v, out, count, taps, weig
                 out[kind, 2, i] = blue
         start = end
     return True
+
+
+@njit(inline="always")
+def _image_size(textures, reads, material, kind, out, start, end):
+    """(width, height) of the material's image of a kind read; (0, 0) for a kind not read, and
+    for a map of width 0, whose constant is then written into out[kind] for fragments
+    start…end - 1."""
+    if not reads[kind]:
+        return np.int64(0), np.int64(0)
+    width = textures.maps[material, kind, MAP_WIDTH]
+    if width == 0:
+        _read_constant(textures, material, kind, out, start, end)
+        return np.int64(0), np.int64(0)
+    return width, textures.maps[material, kind, MAP_HEIGHT]
 
 
 @njit(inline="always")
